@@ -1,0 +1,18 @@
+//! The error type of gs-core.
+
+/// What can go wrong building core values from outside data.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum CoreError {
+    /// Camera intrinsics that cannot describe a camera.
+    #[error("invalid intrinsics: {0}")]
+    InvalidIntrinsics(String),
+    /// An image whose buffer does not match its declared size.
+    #[error("invalid image: {0}")]
+    InvalidImage(String),
+    /// A pose that is not a rigid transform (NaN, zero quaternion).
+    #[error("invalid pose: {0}")]
+    InvalidPose(String),
+    /// A conversion to or from OpenCV failed.
+    #[error("opencv: {0}")]
+    OpenCv(String),
+}

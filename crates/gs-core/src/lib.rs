@@ -1,0 +1,18 @@
+//! Core types shared by every groundstation crate: frames, the camera model, poses,
+//! detections and ids. Pure data and maths; no I/O.
+
+pub mod camera;
+#[cfg(feature = "opencv")]
+pub mod cv;
+pub mod detection;
+pub mod error;
+pub mod ids;
+pub mod image;
+pub mod pose;
+
+pub use camera::{Distortion, Intrinsics};
+pub use detection::{BBox, Detection2D};
+pub use error::CoreError;
+pub use ids::{KeyFrameId, TrackId};
+pub use image::{ColorImage, DepthImage, RgbdFrame};
+pub use pose::Pose;
