@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Runs every test of groundstation on a fresh Debian 12 machine, as root: installs the
+# packages, starts a throwaway PostgreSQL on loopback, makes the Python venv the
+# interoperability tests use, then runs the whole cargo test suite.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+
+bash scripts/deps.sh postgresql python3-venv python3-pip chromium docker-compose
+
+# Python peers: grpcio (a non-Rust drone client) and py-motmetrics (metrics agreement).
+if [ ! -x .venv/bin/python ]; then
+  python3 -m venv .venv
+fi
+.venv/bin/pip install -q --disable-pip-version-check \
+  "grpcio>=1.60" "grpcio-tools>=1.60" "motmetrics==1.4.0" "numpy<2" "pandas<2.2" scipy
+
+# A real PostgreSQL 15 on loopback for the storage and end-to-end tests.
+GS_TEST_POSTGRES_URL=$(bash scripts/pg.sh start)
+export GS_TEST_POSTGRES_URL
+export GS_TEST_PYTHON="$root/.venv/bin/python"
+export GS_SHARED_DATA="${GS_SHARED_DATA:-$root/../shared/data}"
+export GS_TEST_CHROMIUM="${GS_TEST_CHROMIUM:-/usr/bin/chromium}"
+
+cargo test --workspace --no-fail-fast
