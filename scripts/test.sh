@@ -16,7 +16,7 @@ fi
   "grpcio>=1.60" "grpcio-tools>=1.60" "motmetrics==1.4.0" "numpy<2" "pandas<2.2" scipy
 
 # A real PostgreSQL 15 on loopback for the storage and end-to-end tests.
-GS_TEST_POSTGRES_URL=$(bash scripts/pg.sh start)
+GS_TEST_POSTGRES_URL=$(bash scripts/pg.sh)
 export GS_TEST_POSTGRES_URL
 export GS_TEST_PYTHON="$root/.venv/bin/python"
 export GS_SHARED_DATA="${GS_SHARED_DATA:-$root/../shared/data}"

@@ -1,7 +1,14 @@
 //! The groundstation service: gRPC ingest, per-session pipelines, storage, REST API.
 
+pub mod api;
 pub mod cli;
+pub mod config;
 pub mod error;
+pub mod ingest;
+pub mod metrics;
+pub mod pipeline;
+pub mod service;
+pub mod store;
 
 /// Generated code of the drone API (proto/groundstation/v1).
 pub mod proto {

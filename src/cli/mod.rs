@@ -2,6 +2,17 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod bench;
+pub mod bench_people3d;
+pub mod demo;
+pub mod detect_people;
+pub mod eval;
+pub mod eval_mot;
+pub mod eval_people3d;
+pub mod replay;
+pub mod serve;
+mod serve_http;
+
 /// Ground station for search-and-rescue drones.
 #[derive(Debug, Parser)]
 #[command(name = "groundstation", version, about)]
@@ -16,6 +27,18 @@ pub struct Cli {
 pub enum Command {
     /// Print the version (placeholder until the subcommands land).
     Version,
+    /// Serve gRPC ingest and the HTTP API.
+    Serve(serve::ServeArgs),
+    /// Be a drone: stream a recorded RGB-D folder to a server.
+    Replay(replay::ReplayArgs),
+    /// Start the service and fly the simulated drone into it.
+    Demo(demo::DemoArgs),
+    /// Offline evaluation: trajectory (ATE/RPE), MOT metrics, and the per-stage runs.
+    Eval(eval::EvalArgs),
+    /// Detect 3D people in one RGB-D frame; prints JSON.
+    DetectPeople(detect_people::DetectPeopleArgs),
+    /// Benchmarks (speed targets).
+    Bench(bench_people3d::BenchArgs),
 }
 
 /// Runs one parsed command line.
@@ -25,5 +48,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             println!("groundstation {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Serve(a) => serve::run(a),
+        Command::Replay(a) => replay::run(a),
+        Command::Demo(a) => demo::run(a),
+        Command::Eval(a) => eval::run(a),
+        Command::DetectPeople(a) => detect_people::run(a),
+        Command::Bench(a) => bench_people3d::run(a),
     }
 }

@@ -1,1 +1,18 @@
-//! placeholder
+//! Multi-target detection and tracking of people (thesis Ch. 3-5): motion and person
+//! detectors, constant-velocity Kalman filters, Hungarian assignment and track management.
+//! Pure algorithms: plain data and config in, plain data out.
+
+pub mod assign;
+pub mod error;
+pub mod hog;
+pub mod kalman;
+pub mod motion;
+pub mod mtdt2d;
+pub mod people3d;
+pub mod report;
+pub mod tracker2d;
+
+pub use assign::{assign, Assignment};
+pub use error::{MtdtError, Result};
+pub use mtdt2d::{DetectorKind, FrameResult, Mtdt2d, Mtdt2dConfig};
+pub use tracker2d::{TrackEvent, TrackEventKind, TrackState, Tracker2d, TrackerConfig};

@@ -1,1 +1,25 @@
-//! placeholder
+//! Simulated RGB-D drone flight through a textured indoor room with walking people.
+//!
+//! Ray-cast colour (RGB8) and depth (u16, Kinect-like noise) with exact ground truth:
+//! camera pose, each person's head position and 2D box with visibility, and the floor
+//! plane. World frame: z up, floor z = 0; camera frame: x right, y down, z forward (TUM).
+//! See README.md for the file formats `write_tum` produces.
+
+pub mod config;
+pub mod error;
+pub mod geometry;
+pub mod noise;
+pub mod person;
+pub mod presets;
+pub mod render;
+pub mod scene;
+pub mod simulator;
+pub mod texture;
+pub mod trajectory;
+pub mod tum;
+
+pub use config::{Appearance, DepthNoise, Light, PersonSpec, RoomSpec, SimConfig};
+pub use error::SimError;
+pub use simulator::{PersonTruth, SimFrame, Simulator};
+pub use trajectory::Trajectory;
+pub use tum::write_tum;

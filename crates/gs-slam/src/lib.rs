@@ -1,1 +1,23 @@
-//! placeholder
+//! Keyframe-based RGB-D visual SLAM (thesis Ch. 6): features with depth, RANSAC + Umeyama,
+//! generalised ICP, frame-to-model tracking, loop closure, SE(3) pose-graph optimisation and
+//! map products. Pure: plain data in, plain data out.
+
+pub mod backend;
+pub mod cloud;
+pub mod config;
+pub mod error;
+pub mod features;
+pub mod frontend;
+pub mod icp;
+pub mod keyframes;
+pub mod loop_closure;
+pub mod map;
+pub mod matching;
+pub mod pose_graph;
+pub mod rigid;
+pub mod system;
+
+pub use config::SlamConfig;
+pub use error::{Result, SlamError};
+pub use frontend::{TrackOutput, TrackingState};
+pub use system::Slam;

@@ -1,0 +1,440 @@
+//! Configuration of the 3D people detector and tracker, with the thesis defaults (Ch. 5).
+
+use crate::kalman::KalmanParams;
+use serde::{Deserialize, Serialize};
+
+/// Depth to point cloud.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct CloudConfig {
+    /// Use every `stride`-th pixel in x and y (speed; the 6 cm voxels need no more).
+    pub stride: u32,
+    /// Nearest depth kept, metres.
+    pub min_depth: f32,
+    /// Farthest depth kept, metres: Kinect-class noise grows with z² and passes two voxels
+    /// (sigma ~ 0.12 m) at 6.5 m, where a head can no longer be told from a shelf.
+    pub max_depth: f32,
+}
+
+impl Default for CloudConfig {
+    fn default() -> Self {
+        Self {
+            stride: 2,
+            min_depth: 0.4,
+            max_depth: 6.5,
+        }
+    }
+}
+
+/// Ground plane estimation by RANSAC, tracked frame to frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct GroundConfig {
+    /// RANSAC hypotheses per frame.
+    pub iterations: usize,
+    /// Point-to-plane distance of an inlier, metres.
+    pub inlier_distance: f64,
+    /// Largest angle between the floor normal and the camera's up (-y) axis, degrees.
+    pub max_tilt_deg: f64,
+    /// Largest normal change from the previous frame's plane when tracking, degrees.
+    pub track_max_angle_deg: f64,
+    /// Largest camera-height change from the previous frame's plane when tracking, metres.
+    pub track_max_offset: f64,
+    /// Fewest inliers (voxels) for a floor.
+    pub min_inliers: usize,
+    /// Points scored per hypothesis (a fixed subsample keeps RANSAC cheap).
+    pub score_sample: usize,
+    /// Seed of the deterministic sampler.
+    pub seed: u64,
+}
+
+impl Default for GroundConfig {
+    fn default() -> Self {
+        Self {
+            iterations: 60,
+            inlier_distance: 0.06,
+            max_tilt_deg: 50.0,
+            track_max_angle_deg: 10.0,
+            track_max_offset: 0.25,
+            min_inliers: 40,
+            score_sample: 800,
+            seed: 0x5eed,
+        }
+    }
+}
+
+/// Euclidean clustering of the voxels above the ground.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ClusterConfig {
+    /// Voxels closer to the floor than this are floor, metres.
+    pub min_height: f64,
+    /// Voxels higher than this above the floor are ignored (ceilings, lamps), metres.
+    pub max_height: f64,
+    /// Neighbourhood radius in voxels (1 = 26-connected, a 2-voxel = 0.12 m tolerance).
+    pub neighbour_radius: i32,
+    /// Fewest voxels in a cluster.
+    pub min_voxels: usize,
+}
+
+impl Default for ClusterConfig {
+    fn default() -> Self {
+        Self {
+            min_height: 0.12,
+            max_height: 2.6,
+            neighbour_radius: 1,
+            min_voxels: 12,
+        }
+    }
+}
+
+/// Head-based subclustering of people standing shoulder to shoulder.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SubclusterConfig {
+    /// Grid cell on the ground plane for the height map, metres.
+    pub cell: f64,
+    /// A head is the highest cell within this radius, metres.
+    pub head_radius: f64,
+    /// Two heads closer than this are one person, metres.
+    pub min_head_distance: f64,
+    /// A head's centre is the mean of its points this close to its top, metres.
+    pub head_top: f64,
+    /// A head is this much higher than most of the ring around it, metres.
+    pub min_prominence: f64,
+    /// Fraction of the ring cells that must be that much lower.
+    pub min_lower_fraction: f64,
+}
+
+impl Default for SubclusterConfig {
+    fn default() -> Self {
+        Self {
+            cell: 0.06,
+            head_radius: 0.2,
+            min_head_distance: 0.3,
+            head_top: 0.15,
+            min_prominence: 0.1,
+            min_lower_fraction: 0.6,
+        }
+    }
+}
+
+/// Person proposals: head = highest point, plausible size.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ProposalConfig {
+    /// Shortest person, metres.
+    pub min_height: f64,
+    /// Tallest person, metres.
+    pub max_height: f64,
+    /// Narrowest footprint on the floor, metres.
+    pub min_width: f64,
+    /// Widest footprint on the floor, metres.
+    pub max_width: f64,
+    /// The head is the top this many metres of a person.
+    pub head_size: f64,
+    /// Fewest voxels in a person.
+    pub min_voxels: usize,
+}
+
+impl Default for ProposalConfig {
+    fn default() -> Self {
+        Self {
+            min_height: 1.3,
+            max_height: 2.3,
+            min_width: 0.1,
+            max_width: 1.2,
+            head_size: 0.25,
+            min_voxels: 12,
+        }
+    }
+}
+
+/// HOG full-body cue (OpenCV's Dalal-Triggs people SVM on the proposal's window).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct HogConfig {
+    /// Run this cue.
+    pub enabled: bool,
+    /// Fusion weight.
+    pub weight: f64,
+    /// SVM score at which the cue is neutral (PCL's min confidence).
+    pub min_confidence: f64,
+    /// Largest |likelihood| the cue contributes.
+    pub clamp: f64,
+}
+
+impl Default for HogConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            weight: 0.8,
+            min_confidence: -1.5,
+            clamp: 2.0,
+        }
+    }
+}
+
+/// Frontal face cue (Viola-Jones on the head region).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FaceConfig {
+    /// Run this cue.
+    pub enabled: bool,
+    /// Fusion weight.
+    pub weight: f64,
+    /// The cascade file.
+    pub cascade: String,
+    /// Side of the square head patch the cascade scans, pixels.
+    pub patch: i32,
+    /// Smallest face in the patch, pixels.
+    pub min_face: i32,
+    /// Cascade minNeighbors.
+    pub min_neighbors: i32,
+}
+
+impl Default for FaceConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            weight: 1.0,
+            cascade: "/usr/share/opencv4/haarcascades/haarcascade_frontalface_alt.xml".into(),
+            patch: 48,
+            min_face: 20,
+            min_neighbors: 3,
+        }
+    }
+}
+
+/// Skin cue (HSV range + median filter on the face, else head, region).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SkinConfig {
+    /// Run this cue.
+    pub enabled: bool,
+    /// Fusion weight.
+    pub weight: f64,
+    /// Lower HSV bound (OpenCV scale: H 0-180).
+    pub hsv_low: [f64; 3],
+    /// Upper HSV bound.
+    pub hsv_high: [f64; 3],
+    /// Median filter aperture, pixels (odd).
+    pub median: i32,
+    /// Skin fraction that counts as full evidence.
+    pub full_fraction: f64,
+}
+
+impl Default for SkinConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            weight: 0.5,
+            hsv_low: [2.0, 60.0, 40.0],
+            hsv_high: [15.0, 200.0, 200.0],
+            median: 5,
+            full_fraction: 0.3,
+        }
+    }
+}
+
+/// 3D motion cue (voxel change detection between frames).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct MotionConfig {
+    /// Run this cue.
+    pub enabled: bool,
+    /// Fusion weight.
+    pub weight: f64,
+    /// Change-detection voxel, metres.
+    pub voxel: f64,
+    /// Changed fraction that counts as full evidence.
+    pub full_fraction: f64,
+}
+
+impl Default for MotionConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            weight: 0.5,
+            voxel: 0.03,
+            full_fraction: 0.3,
+        }
+    }
+}
+
+/// Depth head-and-shoulder template cue.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ShapeConfig {
+    /// Run this cue.
+    pub enabled: bool,
+    /// Fusion weight.
+    pub weight: f64,
+    /// Template cell, metres.
+    pub cell: f64,
+    /// Head height in the template, metres.
+    pub head_height: f64,
+    /// Head width, metres.
+    pub head_width: f64,
+    /// Shoulder band height below the head, metres.
+    pub shoulder_height: f64,
+    /// Shoulder width, metres.
+    pub shoulder_width: f64,
+}
+
+impl Default for ShapeConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            weight: 2.0,
+            cell: 0.06,
+            head_height: 0.27,
+            head_width: 0.24,
+            shoulder_height: 0.3,
+            shoulder_width: 0.48,
+        }
+    }
+}
+
+/// All cues.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct CuesConfig {
+    /// HOG full body.
+    pub hog: HogConfig,
+    /// Frontal face.
+    pub face: FaceConfig,
+    /// Skin colour.
+    pub skin: SkinConfig,
+    /// 3D motion.
+    pub motion: MotionConfig,
+    /// Head-and-shoulder shape.
+    pub shape: ShapeConfig,
+}
+
+/// Fusion of the cues: P = sigmoid(bias + sum w_j l_j).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FusionConfig {
+    /// Log-odds before any cue (the geometric proposal alone).
+    pub bias: f64,
+    /// Fused probability a detection needs.
+    pub min_confidence: f64,
+}
+
+impl Default for FusionConfig {
+    fn default() -> Self {
+        Self {
+            bias: 0.0,
+            min_confidence: 0.5,
+        }
+    }
+}
+
+/// 3D tracking and track management (Ch. 5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Tracker3dConfig {
+    /// Constant-velocity model per frame, variances in m² (and (m/frame)²).
+    pub kalman: KalmanParams,
+    /// Squared-Mahalanobis gate (chi² 3 dof, 99.9 %).
+    pub gate_chi2: f64,
+    /// Largest head displacement accepted per association, metres.
+    pub max_distance: f64,
+    /// Weight of the appearance (Bhattacharyya) distance in the association cost.
+    pub appearance_weight: f64,
+    /// Cost of leaving a track and a detection unassigned.
+    pub cost_of_non_assignment: f64,
+    /// Confident detections a new track needs to be validated.
+    pub validate_hits: u32,
+    /// A new track missed this many times before validation is dropped.
+    pub tentative_max_misses: u32,
+    /// A missed track whose head is within this angle behind a nearer person is occluded, degrees.
+    pub occlusion_angle_deg: f64,
+    /// Frames a validated track survives unseen before it is removed.
+    pub remove_after: u32,
+    /// Largest Bhattacharyya distance for recovering a lost track's id.
+    pub recovery_max_appearance: f64,
+    /// Largest distance between a lost track's prediction and a new track for recovery, metres.
+    pub recovery_max_distance: f64,
+    /// Existence prior of a known track (thesis 0.9).
+    pub existence_prior: f64,
+    /// Prior of a person entering (thesis 0.1).
+    pub enter_prior: f64,
+    /// Probability that a present person is detected (for the existence update).
+    pub detection_probability: f64,
+    /// Weight of a new observation in the running appearance.
+    pub appearance_blend: f32,
+    /// Frames per second, to report velocities in m/s (the filter steps once per frame).
+    pub frame_rate: f64,
+}
+
+impl Default for Tracker3dConfig {
+    fn default() -> Self {
+        Self {
+            kalman: KalmanParams {
+                initial_error: [0.01, 0.0025],
+                motion_noise: [0.0004, 0.0001],
+                measurement_noise: 0.0025,
+            },
+            gate_chi2: 16.27,
+            max_distance: 0.8,
+            appearance_weight: 2.0,
+            cost_of_non_assignment: 8.0,
+            validate_hits: 3,
+            tentative_max_misses: 2,
+            occlusion_angle_deg: 8.0,
+            remove_after: 90,
+            recovery_max_appearance: 0.35,
+            recovery_max_distance: 2.5,
+            existence_prior: 0.9,
+            enter_prior: 0.1,
+            detection_probability: 0.8,
+            appearance_blend: 0.1,
+            frame_rate: 30.0,
+        }
+    }
+}
+
+/// The whole 3D people stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct People3dConfig {
+    /// Depth to points.
+    pub cloud: CloudConfig,
+    /// Voxel side, metres (thesis 0.06).
+    pub voxel_size: f64,
+    /// Ground plane.
+    pub ground: GroundConfig,
+    /// Clustering.
+    pub cluster: ClusterConfig,
+    /// Subclustering.
+    pub subcluster: SubclusterConfig,
+    /// Proposals.
+    pub proposal: ProposalConfig,
+    /// Cues.
+    pub cues: CuesConfig,
+    /// Fusion.
+    pub fusion: FusionConfig,
+    /// Tracking.
+    pub tracker: Tracker3dConfig,
+}
+
+/// The thesis voxel side, metres.
+pub const THESIS_VOXEL_SIZE: f64 = 0.06;
+
+impl Default for People3dConfig {
+    fn default() -> Self {
+        Self {
+            cloud: CloudConfig::default(),
+            voxel_size: THESIS_VOXEL_SIZE,
+            ground: GroundConfig::default(),
+            cluster: ClusterConfig::default(),
+            subcluster: SubclusterConfig::default(),
+            proposal: ProposalConfig::default(),
+            cues: CuesConfig::default(),
+            fusion: FusionConfig::default(),
+            tracker: Tracker3dConfig::default(),
+        }
+    }
+}

@@ -1,0 +1,376 @@
+//! 3D multi-person tracking (thesis Ch. 5): a constant-velocity Kalman filter per head,
+//! Hungarian association on the Kalman-gated 3D distance plus appearance, and the track
+//! management new -> validated; visible / occluded / lost; recovery of a recently lost id by
+//! colour-histogram appearance; removal.
+
+use super::appearance::Appearance;
+use super::config::Tracker3dConfig;
+use crate::assign::assign;
+use crate::kalman::ConstantVelocityKalman;
+use gs_core::TrackId;
+use nalgebra::{DMatrix, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// A person measurement handed to the tracker (any fixed frame: camera or map).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measurement3d {
+    /// Head position, metres.
+    pub head: Vector3<f64>,
+    /// Colour histogram.
+    pub appearance: Appearance,
+    /// Fused detection confidence.
+    pub confidence: f64,
+}
+
+/// Whether a track has earned trust.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackStatus {
+    /// Seen fewer than `validate_hits` times.
+    New,
+    /// Confirmed.
+    Validated,
+}
+
+/// Whether a track was seen this frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Visibility {
+    /// Matched a detection this frame.
+    Visible,
+    /// Not matched, and hidden behind a nearer person.
+    Occluded,
+    /// Not matched and nothing explains why.
+    Lost,
+}
+
+impl Visibility {
+    /// The name used in storage and the API.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Visibility::Visible => "visible",
+            Visibility::Occluded => "occluded",
+            Visibility::Lost => "lost",
+        }
+    }
+}
+
+/// One track after an update.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackState3d {
+    /// Stable id.
+    pub id: TrackId,
+    /// Filtered head position, metres.
+    pub head: Vector3<f64>,
+    /// Velocity, m/s.
+    pub velocity: Vector3<f64>,
+    /// New or validated.
+    pub status: TrackStatus,
+    /// Visible, occluded or lost.
+    pub visibility: Visibility,
+    /// The measurement it matched this frame (index into the update's input).
+    pub detection: Option<usize>,
+    /// Existence probability.
+    pub existence: f64,
+    /// Frames since it was created.
+    pub age: u32,
+}
+
+#[derive(Debug, Clone)]
+struct Track {
+    id: TrackId,
+    kf: ConstantVelocityKalman<3>,
+    status: TrackStatus,
+    visibility: Visibility,
+    hits: u32,
+    misses: u32,
+    age: u32,
+    appearance: Appearance,
+    existence: f64,
+}
+
+/// The tracker.
+#[derive(Debug, Clone)]
+pub struct Tracker3d {
+    cfg: Tracker3dConfig,
+    tracks: Vec<Track>,
+    next_id: u64,
+}
+
+impl Tracker3d {
+    /// An empty tracker.
+    pub fn new(cfg: Tracker3dConfig) -> Self {
+        Self {
+            cfg,
+            tracks: Vec::new(),
+            next_id: 1,
+        }
+    }
+
+    /// Advances one frame with this frame's measurements; returns every live track.
+    pub fn update(&mut self, dets: &[Measurement3d]) -> Vec<TrackState3d> {
+        for t in &mut self.tracks {
+            t.kf.predict();
+            t.age += 1;
+            // Markov existence: stay with the prior, enter with the enter prior.
+            t.existence =
+                self.cfg.existence_prior * t.existence + self.cfg.enter_prior * (1.0 - t.existence);
+        }
+        let cost = self.cost_matrix(dets);
+        let a = assign(&cost, self.cfg.cost_of_non_assignment);
+        let mut matched = vec![None; self.tracks.len()];
+        for &(ti, di) in &a.matches {
+            matched[ti] = Some(di);
+            let (cfg, t, d) = (&self.cfg, &mut self.tracks[ti], &dets[di]);
+            t.kf.correct(&d.head);
+            t.hits += 1;
+            t.misses = 0;
+            t.visibility = Visibility::Visible;
+            t.appearance.blend(&d.appearance, cfg.appearance_blend);
+            t.existence = bayes_hit(t.existence, d.confidence, cfg.detection_probability);
+            if t.status == TrackStatus::New && t.hits >= cfg.validate_hits {
+                t.status = TrackStatus::Validated;
+            }
+        }
+        let seen: Vec<Vector3<f64>> = a.matches.iter().map(|&(_, d)| dets[d].head).collect();
+        for &ti in &a.unassigned_tracks {
+            let occluded = self.is_occluded(&self.tracks[ti].kf.position(), &seen);
+            let (cfg, t) = (&self.cfg, &mut self.tracks[ti]);
+            t.misses += 1;
+            t.visibility = if occluded {
+                Visibility::Occluded
+            } else {
+                Visibility::Lost
+            };
+            t.existence = bayes_miss(t.existence, cfg.detection_probability, occluded);
+        }
+        let mut det_of: Vec<Option<usize>> = matched;
+        for &di in &a.unassigned_detections {
+            match self.recoverable(&dets[di], &det_of) {
+                Some(ti) => {
+                    let t = &mut self.tracks[ti];
+                    t.kf = ConstantVelocityKalman::new(dets[di].head, self.cfg.kalman);
+                    t.misses = 0;
+                    t.hits += 1;
+                    t.visibility = Visibility::Visible;
+                    t.appearance
+                        .blend(&dets[di].appearance, self.cfg.appearance_blend);
+                    det_of[ti] = Some(di);
+                }
+                None => {
+                    self.tracks.push(Track {
+                        id: TrackId(self.next_id),
+                        kf: ConstantVelocityKalman::new(dets[di].head, self.cfg.kalman),
+                        status: TrackStatus::New,
+                        visibility: Visibility::Visible,
+                        hits: 1,
+                        misses: 0,
+                        age: 0,
+                        appearance: dets[di].appearance.clone(),
+                        existence: self.cfg.enter_prior.max(dets[di].confidence),
+                    });
+                    det_of.push(Some(di));
+                    self.next_id += 1;
+                }
+            }
+        }
+        let keep: Vec<bool> = self
+            .tracks
+            .iter()
+            .map(|t| match t.status {
+                TrackStatus::New => t.misses <= self.cfg.tentative_max_misses,
+                TrackStatus::Validated => t.misses <= self.cfg.remove_after,
+            })
+            .collect();
+        let fps = self.cfg.frame_rate;
+        let out = self
+            .tracks
+            .iter()
+            .zip(&det_of)
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|((t, d), _)| TrackState3d {
+                id: t.id,
+                head: t.kf.position(),
+                velocity: t.kf.velocity() * fps,
+                status: t.status,
+                visibility: t.visibility,
+                detection: *d,
+                existence: t.existence,
+                age: t.age,
+            })
+            .collect();
+        let mut it = keep.iter();
+        self.tracks.retain(|_| *it.next().unwrap_or(&false));
+        out
+    }
+
+    fn cost_matrix(&self, dets: &[Measurement3d]) -> DMatrix<f64> {
+        let r = self.cfg.kalman.measurement_noise;
+        DMatrix::from_fn(self.tracks.len(), dets.len(), |ti, di| {
+            let t = &self.tracks[ti];
+            let e = dets[di].head - t.kf.position();
+            let var = t.kf.position_variance();
+            let m2: f64 = (0..3).map(|k| e[k] * e[k] / (var[k] + r)).sum();
+            if m2 > self.cfg.gate_chi2 || e.norm() > self.cfg.max_distance {
+                return f64::INFINITY;
+            }
+            m2.sqrt() + self.cfg.appearance_weight * t.appearance.distance(&dets[di].appearance)
+        })
+    }
+
+    /// A head hidden behind a nearer seen head, seen from the camera at the origin.
+    fn is_occluded(&self, p: &Vector3<f64>, seen: &[Vector3<f64>]) -> bool {
+        let cos_max = self.cfg.occlusion_angle_deg.to_radians().cos();
+        let (pn, dir) = (p.norm(), p.normalize());
+        seen.iter()
+            .any(|s| s.norm() < pn && s.normalize().dot(&dir) >= cos_max)
+    }
+
+    /// The unseen validated track this unmatched detection most resembles, if close enough.
+    fn recoverable(&self, d: &Measurement3d, taken: &[Option<usize>]) -> Option<usize> {
+        self.tracks
+            .iter()
+            .enumerate()
+            .filter(|(i, t)| {
+                t.status == TrackStatus::Validated && t.misses > 0 && taken[*i].is_none()
+            })
+            .map(|(i, t)| (i, t.appearance.distance(&d.appearance), t))
+            .filter(|(_, app, t)| {
+                *app <= self.cfg.recovery_max_appearance
+                    && (t.kf.position() - d.head).norm() <= self.cfg.recovery_max_distance
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _, _)| i)
+    }
+}
+
+/// Existence after a detection of confidence `c`.
+fn bayes_hit(e: f64, c: f64, pd: f64) -> f64 {
+    let yes = e * pd * c;
+    let no = (1.0 - e) * (1.0 - c);
+    yes / (yes + no).max(f64::MIN_POSITIVE)
+}
+
+/// Existence after a miss; an occluded person could not be seen, so nothing is learnt.
+fn bayes_miss(e: f64, pd: f64, occluded: bool) -> f64 {
+    if occluded {
+        return e;
+    }
+    let yes = e * (1.0 - pd);
+    yes / (yes + (1.0 - e)).max(f64::MIN_POSITIVE)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn look(rgb: [u8; 3]) -> Appearance {
+        Appearance::from_colours(std::iter::once((&rgb, 1.0)))
+    }
+
+    fn meas(x: f64, z: f64, app: &Appearance) -> Measurement3d {
+        Measurement3d {
+            head: Vector3::new(x, -0.3, z),
+            appearance: app.clone(),
+            confidence: 0.9,
+        }
+    }
+
+    #[test]
+    fn new_tracks_validate_and_follow_a_walker() {
+        let red = look([200, 30, 30]);
+        let mut t = Tracker3d::new(Tracker3dConfig::default());
+        let mut last = Vec::new();
+        for k in 0..30 {
+            // 1.2 m/s across at 30 fps.
+            last = t.update(&[meas(-1.0 + 0.04 * k as f64, 3.0, &red)]);
+            if k == 0 {
+                assert_eq!(last[0].status, TrackStatus::New);
+            }
+        }
+        assert_eq!(last.len(), 1);
+        let s = &last[0];
+        assert_eq!(s.status, TrackStatus::Validated);
+        assert_eq!(s.id, TrackId(1));
+        assert!((s.head.x - (-1.0 + 0.04 * 29.0)).abs() < 0.05);
+        assert!((s.velocity.x - 1.2).abs() < 0.15, "vx {}", s.velocity.x);
+        assert!(s.existence > 0.9);
+    }
+
+    #[test]
+    fn recovers_the_id_after_a_full_occlusion() {
+        let (red, blue) = (look([200, 30, 30]), look([30, 30, 200]));
+        let mut t = Tracker3d::new(Tracker3dConfig::default());
+        // Blue stands at x = 0, z = 2; red walks behind it at z = 4, hidden for 25 frames,
+        // and comes out 0.5 m away from where constant velocity would put it.
+        let mut red_id = None;
+        let mut blue_id = None;
+        for k in 0..80 {
+            let mut dets = vec![meas(0.0, 2.0, &blue)];
+            let x = -1.6 + 0.04 * k as f64;
+            let hidden = (30..55).contains(&k);
+            if !hidden {
+                let detour = if k >= 55 { 0.5 } else { 0.0 };
+                dets.push(meas(x, 4.0 + detour, &red));
+            }
+            let out = t.update(&dets);
+            if k == 20 {
+                red_id = out.iter().find(|s| s.detection == Some(1)).map(|s| s.id);
+                blue_id = out.iter().find(|s| s.detection == Some(0)).map(|s| s.id);
+            }
+            if k == 40 {
+                let red_state = out.iter().find(|s| Some(s.id) == red_id).expect("kept");
+                assert_eq!(red_state.visibility, Visibility::Occluded);
+            }
+            if k > 56 {
+                let red_now = out
+                    .iter()
+                    .find(|s| s.detection == Some(1))
+                    .expect("red seen");
+                assert_eq!(Some(red_now.id), red_id, "frame {k}");
+                let blue_now = out.iter().find(|s| s.detection == Some(0)).expect("blue");
+                assert_eq!(Some(blue_now.id), blue_id);
+            }
+        }
+        assert!(red_id.is_some() && red_id != blue_id);
+    }
+
+    #[test]
+    fn a_different_person_does_not_take_a_lost_id_and_old_tracks_are_removed() {
+        let (red, green) = (look([200, 30, 30]), look([30, 200, 30]));
+        let cfg = Tracker3dConfig {
+            remove_after: 10,
+            ..Tracker3dConfig::default()
+        };
+        let mut t = Tracker3d::new(cfg);
+        for _ in 0..10 {
+            t.update(&[meas(0.0, 3.0, &red)]);
+        }
+        // Red leaves; green appears 1 m away.
+        let out = t.update(&[meas(1.0, 3.0, &green)]);
+        let green_id = out
+            .iter()
+            .find(|s| s.detection == Some(0))
+            .expect("green")
+            .id;
+        assert_ne!(green_id, TrackId(1));
+        for _ in 0..12 {
+            t.update(&[meas(1.0, 3.0, &green)]);
+        }
+        let out = t.update(&[meas(1.0, 3.0, &green)]);
+        assert!(out.iter().all(|s| s.id != TrackId(1)), "red never removed");
+    }
+
+    #[test]
+    fn spurious_single_detections_never_validate() {
+        let red = look([200, 30, 30]);
+        let mut t = Tracker3d::new(Tracker3dConfig::default());
+        t.update(&[meas(0.0, 3.0, &red)]);
+        for _ in 0..5 {
+            let out = t.update(&[]);
+            assert!(out.iter().all(|s| s.status == TrackStatus::New));
+        }
+        assert!(t.update(&[]).is_empty());
+    }
+}

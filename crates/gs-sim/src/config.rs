@@ -1,0 +1,187 @@
+//! Simulation configuration: camera, depth noise, trajectory, room and people.
+//!
+//! World frame: metres, z up, the floor is the plane z = 0 and the room spans
+//! `[-sx/2, sx/2] x [-sy/2, sy/2] x [0, sz]`. Camera frame as TUM: x right, y down, z forward.
+
+use crate::trajectory::Trajectory;
+use gs_core::Intrinsics;
+use serde::{Deserialize, Serialize};
+
+/// Kinect-like depth noise (Nguyen et al. 2012): sigma_z = `sigma_coeff` * z^2.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DepthNoise {
+    /// Axial noise coefficient, metres per square metre (1.425e-3 for the Kinect).
+    pub sigma_coeff: f64,
+    /// Nearest measurable depth, metres (closer is missing).
+    pub min_range: f64,
+    /// Farthest measurable depth, metres (farther is missing).
+    pub max_range: f64,
+    /// Incidence angle (ray to surface normal) beyond which depth is missing, degrees.
+    pub grazing_deg: f64,
+    /// Probability that a valid pixel is dropped at random.
+    pub dropout: f64,
+}
+
+impl Default for DepthNoise {
+    fn default() -> Self {
+        Self {
+            sigma_coeff: 1.425e-3,
+            min_range: 0.4,
+            max_range: 8.0,
+            grazing_deg: 80.0,
+            dropout: 0.005,
+        }
+    }
+}
+
+impl DepthNoise {
+    /// Exact depth: no noise, no dropout, only quantisation and the range limits.
+    pub fn none() -> Self {
+        Self {
+            sigma_coeff: 0.0,
+            grazing_deg: 90.0,
+            dropout: 0.0,
+            ..Self::default()
+        }
+    }
+}
+
+/// Colours of one person (RGB8).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Appearance {
+    /// Face and hands.
+    pub skin: [u8; 3],
+    /// Hair.
+    pub hair: [u8; 3],
+    /// Shirt or jacket (torso and sleeves).
+    pub shirt: [u8; 3],
+    /// Trousers.
+    pub trousers: [u8; 3],
+    /// Shoes.
+    pub shoes: [u8; 3],
+    /// Short sleeves show skin-coloured forearms.
+    pub short_sleeves: bool,
+}
+
+impl Default for Appearance {
+    fn default() -> Self {
+        Self {
+            skin: [224, 172, 140],
+            hair: [60, 40, 25],
+            shirt: [40, 90, 170],
+            trousers: [45, 45, 60],
+            shoes: [30, 25, 25],
+            short_sleeves: false,
+        }
+    }
+}
+
+/// A walking person: size, appearance and a floor path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PersonSpec {
+    /// Ground-truth identity (reported in `PersonTruth::id`).
+    pub id: u64,
+    /// Body height, metres (1.5-1.95 in the presets).
+    pub height: f64,
+    /// Walking speed, metres per second (0.8-1.5 in the presets).
+    pub speed: f64,
+    /// Floor path (world x, y), at least one point; one point means standing still.
+    pub waypoints: Vec<[f64; 2]>,
+    /// Distance already walked along the path at time 0, metres.
+    pub start_offset: f64,
+    /// `true`: the path closes back to its first point; `false`: walk back and forth.
+    pub looped: bool,
+    /// Colours.
+    pub appearance: Appearance,
+}
+
+/// A light source on the ceiling (Lambert shading, no shadows).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Light {
+    /// World position, metres.
+    pub position: [f64; 3],
+    /// Relative intensity.
+    pub intensity: f64,
+}
+
+/// The room: size, texture seed and lights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RoomSpec {
+    /// Size along world x, y, z, metres.
+    pub size: [f64; 3],
+    /// Seed of the procedural textures and decorations (independent of the noise seed).
+    pub texture_seed: u64,
+    /// Light not coming from any lamp (0..1).
+    pub ambient: f64,
+    /// Lamps.
+    pub lights: Vec<Light>,
+    /// Furniture (table, cabinet, bookshelf) in the room.
+    pub furniture: bool,
+}
+
+impl Default for RoomSpec {
+    fn default() -> Self {
+        Self {
+            size: [8.0, 6.0, 3.0],
+            texture_seed: 7,
+            ambient: 0.35,
+            lights: vec![
+                Light {
+                    position: [-1.5, -1.0, 2.6],
+                    intensity: 0.45,
+                },
+                Light {
+                    position: [2.0, 1.2, 2.6],
+                    intensity: 0.35,
+                },
+            ],
+            furniture: true,
+        }
+    }
+}
+
+/// Everything the simulator needs; `Default` is a short people-crossing scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimConfig {
+    /// Camera model; the image size is `intrinsics.width x height`.
+    pub intrinsics: Intrinsics,
+    /// Depth units per metre (5000 like TUM).
+    pub depth_scale: f32,
+    /// Frames per second (timestamps and motion).
+    pub fps: f64,
+    /// Number of frames.
+    pub frames: usize,
+    /// Seed of the sensor noise (depth and colour).
+    pub seed: u64,
+    /// Depth sensor model.
+    pub noise: DepthNoise,
+    /// Colour sensor noise, standard deviation in 8-bit levels (0 = none).
+    pub color_noise: f64,
+    /// Camera motion.
+    pub trajectory: Trajectory,
+    /// Walking people.
+    pub people: Vec<PersonSpec>,
+    /// Room geometry and look.
+    pub room: RoomSpec,
+    /// Timestamp of frame 0, nanoseconds (frame i is at `start_time_ns + i / fps`).
+    pub start_time_ns: i64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self::people_crossing()
+    }
+}
+
+impl SimConfig {
+    /// The same scene at another resolution (e.g. 0.5 for 320x240).
+    pub fn scaled(mut self, s: f64) -> Self {
+        self.intrinsics = self.intrinsics.scaled(s);
+        self
+    }
+
+    /// Duration of the sequence in seconds (time of the last frame).
+    pub fn duration_s(&self) -> f64 {
+        self.frames.saturating_sub(1) as f64 / self.fps
+    }
+}

@@ -1,0 +1,210 @@
+//! The simulator: validates a config once, then renders any frame by index, deterministically.
+
+use crate::config::SimConfig;
+use crate::error::SimError;
+use crate::person::Body;
+use crate::render::{render_view, PersonStats};
+use crate::scene::Scene;
+use gs_core::{BBox, ColorImage, DepthImage, Pose, RgbdFrame};
+use nalgebra::{Point3, Vector3};
+
+/// Ground truth of one person in one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PersonTruth {
+    /// The person's id (`PersonSpec::id`).
+    pub id: u64,
+    /// Centre of the head, world frame, metres.
+    pub head_world: [f64; 3],
+    /// Centre of the head, camera frame (x right, y down, z forward), metres.
+    pub head_cam: [f64; 3],
+    /// Projected extent of the whole body clipped to the image; `None` when no pixel of
+    /// the person is visible.
+    pub bbox: Option<BBox>,
+    /// Visible pixels / pixels of the whole projected body (occlusion by other people,
+    /// furniture and the image border lower it); 0 when out of view.
+    pub visibility: f64,
+}
+
+/// One rendered frame with its exact ground truth.
+#[derive(Debug, Clone)]
+pub struct SimFrame {
+    /// Colour + depth; `seq = index + 1`, `timestamp_ns` from the frame rate, no pose hint.
+    pub frame: RgbdFrame,
+    /// Camera pose `T_world_cam`.
+    pub pose: Pose,
+    /// Every configured person (also those out of view, with `bbox: None`).
+    pub people: Vec<PersonTruth>,
+    /// The floor in the camera frame: `a x + b y + c z + d = 0`, unit normal pointing up.
+    pub ground_plane_cam: [f64; 4],
+}
+
+/// A configured simulation; `render` is pure and may be called from several threads.
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    cfg: SimConfig,
+    scene: Scene,
+}
+
+fn invalid(msg: impl Into<String>) -> SimError {
+    SimError::InvalidConfig(msg.into())
+}
+
+/// Range of plausible body heights, metres.
+const HEIGHT_RANGE: (f64, f64) = (0.5, 2.5);
+
+fn validate(cfg: &SimConfig) -> Result<(), SimError> {
+    cfg.intrinsics.validate()?;
+    if !(cfg.depth_scale.is_finite() && cfg.depth_scale > 0.0) {
+        return Err(invalid(format!(
+            "depth_scale must be > 0, got {}",
+            cfg.depth_scale
+        )));
+    }
+    if !(cfg.fps.is_finite() && cfg.fps > 0.0) {
+        return Err(invalid(format!("fps must be > 0, got {}", cfg.fps)));
+    }
+    if cfg.frames == 0 {
+        return Err(invalid("frames must be at least 1"));
+    }
+    let n = &cfg.noise;
+    let finite = [
+        n.sigma_coeff,
+        n.min_range,
+        n.max_range,
+        n.grazing_deg,
+        n.dropout,
+    ];
+    if finite.iter().any(|v| !v.is_finite() || *v < 0.0) || n.min_range >= n.max_range {
+        return Err(invalid(format!(
+            "depth noise values must be >= 0 and min < max: {n:?}"
+        )));
+    }
+    if n.dropout > 1.0 || !(cfg.color_noise.is_finite() && cfg.color_noise >= 0.0) {
+        return Err(invalid("dropout must be in [0, 1] and color_noise >= 0"));
+    }
+    if cfg.room.size.iter().any(|s| !s.is_finite() || *s <= 0.0) {
+        return Err(invalid(format!(
+            "room size must be positive: {:?}",
+            cfg.room.size
+        )));
+    }
+    for p in &cfg.people {
+        if !(p.height >= HEIGHT_RANGE.0 && p.height <= HEIGHT_RANGE.1) {
+            return Err(invalid(format!("person {}: height {} m", p.id, p.height)));
+        }
+        if !(p.speed.is_finite() && p.speed >= 0.0 && p.start_offset.is_finite()) {
+            return Err(invalid(format!("person {}: speed/start_offset", p.id)));
+        }
+        if p.waypoints.is_empty() || p.waypoints.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(invalid(format!("person {}: needs finite waypoints", p.id)));
+        }
+    }
+    Ok(())
+}
+
+impl Simulator {
+    /// Checks the config and builds the static scene.
+    pub fn new(cfg: SimConfig) -> Result<Self, SimError> {
+        validate(&cfg)?;
+        let scene = Scene::new(&cfg.room);
+        Ok(Self { cfg, scene })
+    }
+
+    /// Number of frames.
+    pub fn len(&self) -> usize {
+        self.cfg.frames
+    }
+
+    /// Always false (a simulator has at least one frame).
+    pub fn is_empty(&self) -> bool {
+        self.cfg.frames == 0
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+
+    /// Time of frame `index` since frame 0, seconds.
+    pub fn time_s(&self, index: usize) -> f64 {
+        index as f64 / self.cfg.fps
+    }
+
+    /// Timestamp of frame `index`, nanoseconds.
+    pub fn timestamp_ns(&self, index: usize) -> i64 {
+        self.cfg.start_time_ns + (self.time_s(index) * 1e9).round() as i64
+    }
+
+    /// Camera pose `T_world_cam` of frame `index` (cheap: no rendering).
+    pub fn pose(&self, index: usize) -> Pose {
+        self.cfg
+            .trajectory
+            .pose(self.time_s(index), self.cfg.duration_s())
+    }
+
+    /// Renders frame `index`: the same index always gives the same bytes.
+    pub fn render(&self, index: usize) -> Result<SimFrame, SimError> {
+        if index >= self.cfg.frames {
+            return Err(SimError::IndexOutOfRange {
+                index,
+                len: self.cfg.frames,
+            });
+        }
+        let t = self.time_s(index);
+        let pose = self.pose(index);
+        let bodies: Vec<Body> = self.cfg.people.iter().map(|p| Body::at(p, t)).collect();
+        let out = render_view(&self.cfg, &self.scene, &bodies, &pose, index);
+        let k = &self.cfg.intrinsics;
+        let color = ColorImage::new(k.width, k.height, out.color)?;
+        let depth = DepthImage::new(k.width, k.height, out.depth, self.cfg.depth_scale)?;
+        let people = bodies
+            .iter()
+            .zip(&out.stats)
+            .map(|(b, s)| truth(b, s, &pose, k.width, k.height))
+            .collect();
+        let frame = RgbdFrame {
+            seq: index as u64 + 1,
+            timestamp_ns: self.timestamp_ns(index),
+            color,
+            depth: Some(depth),
+            pose_hint: None,
+        };
+        Ok(SimFrame {
+            frame,
+            pose,
+            people,
+            ground_plane_cam: ground_plane_cam(&pose),
+        })
+    }
+}
+
+/// The world floor z = 0 expressed in the camera frame, normal up.
+pub fn ground_plane_cam(pose: &Pose) -> [f64; 4] {
+    let n = pose.rotation.inverse() * Vector3::z();
+    // Camera centre is at signed height t.z above the floor.
+    [n.x, n.y, n.z, pose.translation.vector.z]
+}
+
+fn truth(b: &Body, s: &PersonStats, pose: &Pose, w: u32, h: u32) -> PersonTruth {
+    let hw = b.head_world();
+    let hc = pose.inverse_transform_point(&Point3::from(hw));
+    let visibility = if s.total_px > 0 {
+        s.visible_px as f64 / s.total_px as f64
+    } else {
+        0.0
+    };
+    let bbox = (s.visible_px > 0).then(|| {
+        let x0 = s.min_u.max(0) as f64;
+        let y0 = s.min_v.max(0) as f64;
+        let x1 = (s.max_u + 1).min(w as i64) as f64;
+        let y1 = (s.max_v + 1).min(h as i64) as f64;
+        BBox::new(x0, y0, x1 - x0, y1 - y0)
+    });
+    PersonTruth {
+        id: b.id,
+        head_world: [hw.x, hw.y, hw.z],
+        head_cam: [hc.x, hc.y, hc.z],
+        bbox,
+        visibility,
+    }
+}

@@ -1,0 +1,275 @@
+//! Configuration of every SLAM component; `Default` carries the thesis/sensible values.
+
+use serde::{Deserialize, Serialize};
+
+/// Which feature detector/descriptor to use (the thesis used SURF, absent from Debian's OpenCV).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FeatureKind {
+    /// ORB: FAST corners + binary BRIEF descriptors (Hamming distance).
+    Orb,
+    /// SIFT: DoG blobs + float descriptors (L2 distance).
+    Sift,
+}
+
+/// Feature extraction and matching.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FeatureConfig {
+    /// Detector/descriptor.
+    pub kind: FeatureKind,
+    /// Maximum features per frame.
+    pub max_features: i32,
+    /// Lowe ratio test threshold (best / second best distance).
+    pub ratio: f32,
+    /// Keep only matches that are mutual best matches.
+    pub mutual: bool,
+    /// Features without depth in [min_depth, max_depth] metres are dropped.
+    pub min_depth: f64,
+    /// See `min_depth`.
+    pub max_depth: f64,
+}
+
+impl Default for FeatureConfig {
+    fn default() -> Self {
+        Self {
+            kind: FeatureKind::Sift,
+            max_features: 1000,
+            ratio: 0.8,
+            mutual: true,
+            min_depth: 0.3,
+            max_depth: 4.0,
+        }
+    }
+}
+
+/// 3-point RANSAC over 3D-3D matches.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RansacConfig {
+    /// Hypotheses drawn.
+    pub iterations: usize,
+    /// Inlier distance, metres.
+    pub inlier_threshold: f64,
+    /// Fewer inliers than this and the fit is refused.
+    pub min_inliers: usize,
+    /// Seed of the deterministic random generator.
+    pub seed: u64,
+}
+
+impl Default for RansacConfig {
+    fn default() -> Self {
+        Self {
+            iterations: 500,
+            inlier_threshold: 0.03,
+            min_inliers: 12,
+            seed: 7,
+        }
+    }
+}
+
+/// Depth image to point cloud.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CloudConfig {
+    /// Use every `stride`-th pixel in x and y.
+    pub stride: u32,
+    /// Voxel edge for downsampling, metres.
+    pub voxel: f64,
+    /// Depth range kept, metres.
+    pub min_depth: f64,
+    /// See `min_depth`.
+    pub max_depth: f64,
+    /// Neighbours used for the local plane covariance of each point.
+    pub covariance_neighbours: usize,
+    /// GICP plane regulariser: variance along the normal relative to the plane (Segal et al.).
+    pub plane_epsilon: f64,
+}
+
+impl Default for CloudConfig {
+    fn default() -> Self {
+        Self {
+            stride: 4,
+            voxel: 0.04,
+            min_depth: 0.3,
+            max_depth: 4.0,
+            covariance_neighbours: 10,
+            plane_epsilon: 1e-3,
+        }
+    }
+}
+
+/// Generalised ICP.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct IcpConfig {
+    /// Coarse-to-fine correspondence distances, metres; one Gauss-Newton stage each.
+    pub max_distances: Vec<f64>,
+    /// Gauss-Newton iterations per stage.
+    pub iterations: usize,
+    /// Stop a stage when the update is smaller than this (metres / radians).
+    pub convergence: f64,
+    /// Fewer correspondences than this and the alignment is refused.
+    pub min_correspondences: usize,
+    /// Points' correlation: the edge information is scaled to this many independent points.
+    pub effective_points: f64,
+    /// Weight of a RANSAC-inlier feature pair relative to a point's plane term (1 / sigma^2
+    /// in the covariance units, where the in-plane variance is 1).
+    pub feature_weight: f64,
+}
+
+impl Default for IcpConfig {
+    fn default() -> Self {
+        Self {
+            max_distances: vec![0.2, 0.1, 0.05],
+            iterations: 15,
+            convergence: 1e-5,
+            min_correspondences: 200,
+            effective_points: 200.0,
+            feature_weight: 2500.0,
+        }
+    }
+}
+
+/// Frame-to-model tracking and keyframe selection.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FrontendConfig {
+    /// Keyframes fused into the local model the frame is tracked against.
+    pub local_map_keyframes: usize,
+    /// A new keyframe after this much translation from the last one, metres.
+    pub keyframe_translation: f64,
+    /// ... or this much rotation, degrees.
+    pub keyframe_rotation_deg: f64,
+    /// ... or when the overlap (GICP fitness) with the local model drops below this.
+    pub keyframe_min_overlap: f64,
+    /// Tracking is lost when the fitness against the model is below this.
+    pub min_fitness: f64,
+    /// Tracking is lost when the inlier RMSE exceeds this, metres.
+    pub max_rmse: f64,
+    /// Keyframes tried (best descriptor votes first) when relocalising.
+    pub relocalise_candidates: usize,
+}
+
+impl Default for FrontendConfig {
+    fn default() -> Self {
+        Self {
+            local_map_keyframes: 4,
+            keyframe_translation: 0.1,
+            keyframe_rotation_deg: 8.0,
+            keyframe_min_overlap: 0.7,
+            min_fitness: 0.4,
+            max_rmse: 0.03,
+            relocalise_candidates: 5,
+        }
+    }
+}
+
+/// Backend: odometry edges, loop closure.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct BackendConfig {
+    /// Each new keyframe gets an edge to this many previous keyframes.
+    pub odometry_edges: usize,
+    /// Keyframes closer than this many ids are not loop candidates.
+    pub loop_min_separation: usize,
+    /// Geometric loop search: candidates whose estimated position is within this, metres.
+    pub loop_search_radius: f64,
+    /// ... and whose viewing direction differs by less than this, degrees.
+    pub loop_max_angle_deg: f64,
+    /// Candidates verified per keyframe (nearest and best-voted first).
+    pub loop_max_candidates: usize,
+    /// Appearance candidates need at least this many descriptor matches.
+    pub loop_min_votes: usize,
+    /// A loop is accepted at this GICP fitness or higher ...
+    pub loop_min_fitness: f64,
+    /// ... and this inlier RMSE or lower, metres.
+    pub loop_max_rmse: f64,
+}
+
+impl Default for BackendConfig {
+    fn default() -> Self {
+        Self {
+            odometry_edges: 4,
+            loop_min_separation: 10,
+            loop_search_radius: 0.6,
+            loop_max_angle_deg: 40.0,
+            loop_max_candidates: 3,
+            loop_min_votes: 30,
+            loop_min_fitness: 0.6,
+            loop_max_rmse: 0.025,
+        }
+    }
+}
+
+/// SE(3) pose-graph optimisation.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PoseGraphConfig {
+    /// Levenberg-Marquardt iterations.
+    pub iterations: usize,
+    /// Initial damping.
+    pub initial_lambda: f64,
+    /// Huber threshold on the whitened edge error (sigmas).
+    pub huber_delta: f64,
+    /// Stop when the relative cost decrease is below this.
+    pub tolerance: f64,
+    /// Information added to every edge (translation, rotation), so directions a planar scene
+    /// leaves unconstrained cannot drift (1 / sigma^2: 5 cm, 3 deg).
+    pub information_floor: [f64; 2],
+    /// Largest per-node update of one LM step (metres / radians); larger steps are damped.
+    pub max_step: f64,
+}
+
+impl Default for PoseGraphConfig {
+    fn default() -> Self {
+        Self {
+            iterations: 30,
+            initial_lambda: 1e-4,
+            huber_delta: 3.0,
+            tolerance: 1e-9,
+            information_floor: [400.0, 365.0],
+            max_step: 0.5,
+        }
+    }
+}
+
+/// Map products.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct MapConfig {
+    /// Voxel edge of the fused coloured cloud, metres.
+    pub voxel: f64,
+    /// Occupancy grid cell, metres.
+    pub cell: f64,
+    /// World "up" direction (TUM/mocap worlds are z-up).
+    pub up: [f64; 3],
+    /// Obstacles count from this far below the mean camera height, metres.
+    pub band_below: f64,
+    /// ... to this far above it.
+    pub band_above: f64,
+}
+
+impl Default for MapConfig {
+    fn default() -> Self {
+        Self {
+            voxel: 0.02,
+            cell: 0.05,
+            up: [0.0, 0.0, 1.0],
+            band_below: 0.5,
+            band_above: 0.3,
+        }
+    }
+}
+
+/// The whole SLAM configuration.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct SlamConfig {
+    /// Features and matching.
+    pub features: FeatureConfig,
+    /// RANSAC.
+    pub ransac: RansacConfig,
+    /// Depth clouds.
+    pub cloud: CloudConfig,
+    /// GICP.
+    pub icp: IcpConfig,
+    /// Frontend.
+    pub frontend: FrontendConfig,
+    /// Backend.
+    pub backend: BackendConfig,
+    /// Pose graph.
+    pub pose_graph: PoseGraphConfig,
+    /// Map.
+    pub map: MapConfig,
+}

@@ -1,0 +1,107 @@
+//! Loop closure: candidates by appearance (descriptor votes) and by geometry (keyframes whose
+//! estimated pose is near, which finds loops in texture-poor scenes), verified by RANSAC-seeded
+//! and pose-seeded GICP.
+
+use crate::config::SlamConfig;
+use crate::icp::{gicp_anchored, Anchors, IcpResult};
+use crate::keyframes::{KeyFrame, KeyFrames};
+use crate::matching::match_descriptors;
+use crate::rigid::ransac;
+use crate::Result;
+use gs_core::KeyFrameId;
+
+/// A candidate and the descriptor matches it had (empty for geometric candidates).
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    /// The old keyframe.
+    pub id: KeyFrameId,
+    /// Matches (query = new keyframe, train = candidate).
+    pub matches: Vec<(usize, usize)>,
+}
+
+/// Candidates for `kf` among keyframes at least `loop_min_separation` older.
+pub fn candidates(
+    kf: &KeyFrame,
+    keyframes: &KeyFrames,
+    cfg: &SlamConfig,
+) -> Result<Vec<Candidate>> {
+    let b = &cfg.backend;
+    let old: Vec<&KeyFrame> = keyframes
+        .iter()
+        .filter(|o| o.id.0 + (b.loop_min_separation as u64) <= kf.id.0)
+        .collect();
+    let mut near: Vec<(f64, &KeyFrame)> = old
+        .iter()
+        .filter_map(|o| {
+            let rel = o.pose.inverse() * kf.pose;
+            let d = rel.translation.vector.norm();
+            (d <= b.loop_search_radius && rel.rotation.angle().to_degrees() <= b.loop_max_angle_deg)
+                .then_some((d, *o))
+        })
+        .collect();
+    near.sort_by(|a, c| a.0.total_cmp(&c.0));
+    let mut out: Vec<Candidate> = Vec::new();
+    for (_, o) in near.into_iter().take(b.loop_max_candidates) {
+        let matches = match_descriptors(
+            &kf.features.descriptors,
+            &o.features.descriptors,
+            cfg.features.ratio,
+            cfg.features.mutual,
+        )?;
+        out.push(Candidate { id: o.id, matches });
+    }
+    let mut voted = Vec::new();
+    for o in old {
+        if out.iter().any(|c| c.id == o.id) {
+            continue;
+        }
+        let matches = match_descriptors(
+            &kf.features.descriptors,
+            &o.features.descriptors,
+            cfg.features.ratio,
+            cfg.features.mutual,
+        )?;
+        if matches.len() >= b.loop_min_votes {
+            voted.push(Candidate { id: o.id, matches });
+        }
+    }
+    voted.sort_by_key(|c| std::cmp::Reverse(c.matches.len()));
+    out.extend(voted.into_iter().take(b.loop_max_candidates));
+    Ok(out)
+}
+
+/// Verifies a candidate: GICP from the RANSAC pose and from the estimated relative pose;
+/// returns `T_candidate_kf` when the alignment is tight enough.
+pub fn verify(
+    kf: &KeyFrame,
+    cand: &KeyFrame,
+    matches: &[(usize, usize)],
+    cfg: &SlamConfig,
+) -> Option<IcpResult> {
+    let mut seeds = vec![cand.pose.inverse() * kf.pose];
+    let src: Vec<_> = matches
+        .iter()
+        .map(|&(q, _)| kf.features.points[q])
+        .collect();
+    let dst: Vec<_> = matches
+        .iter()
+        .map(|&(_, t)| cand.features.points[t])
+        .collect();
+    let (mut a_src, mut a_dst) = (Vec::new(), Vec::new());
+    if let Ok(fit) = ransac(&src, &dst, &cfg.ransac) {
+        seeds.push(fit.pose);
+        (a_src, a_dst) = fit.inlier_points(&src, &dst);
+    }
+    let anchors = Anchors {
+        source: &a_src,
+        target: &a_dst,
+        weight: cfg.icp.feature_weight,
+    };
+    seeds
+        .into_iter()
+        .filter_map(|s| gicp_anchored(&kf.cloud, &cand.cloud, &s, &anchors, &cfg.icp).ok())
+        .filter(|r| {
+            r.fitness >= cfg.backend.loop_min_fitness && r.rmse <= cfg.backend.loop_max_rmse
+        })
+        .max_by(|a, b| a.fitness.total_cmp(&b.fitness))
+}

@@ -1,0 +1,95 @@
+//! Frontend and backend run in turn on one thread (evaluation, tests); the service runs the
+//! backend on its own worker instead. Keeps each frame's pose relative to its keyframe so the
+//! trajectory follows the optimised map.
+
+use crate::backend::Backend;
+use crate::config::SlamConfig;
+use crate::frontend::{Frontend, TrackOutput, TrackingState};
+use crate::Result;
+use gs_core::{Intrinsics, KeyFrameId, Pose, RgbdFrame};
+
+/// One frame of the trajectory.
+#[derive(Debug, Clone)]
+pub struct FrameRecord {
+    /// Sequence number.
+    pub seq: u64,
+    /// Capture time, nanoseconds.
+    pub timestamp_ns: i64,
+    /// Tracking state.
+    pub state: TrackingState,
+    /// Reference keyframe and `T_kf_cam`, `None` when lost.
+    pub reference: Option<(KeyFrameId, Pose)>,
+}
+
+/// The whole SLAM system, synchronous.
+pub struct Slam {
+    frontend: Frontend,
+    backend: Backend,
+    frames: Vec<FrameRecord>,
+}
+
+impl Slam {
+    /// A system for one camera.
+    pub fn new(cfg: &SlamConfig, intrinsics: &Intrinsics) -> Result<Self> {
+        Ok(Self {
+            frontend: Frontend::new(cfg, intrinsics)?,
+            backend: Backend::new(cfg),
+            frames: Vec::new(),
+        })
+    }
+
+    /// Tracks a frame; runs the backend when it made a keyframe.
+    pub fn process(&mut self, frame: &RgbdFrame) -> Result<TrackOutput> {
+        let out = self.track(frame)?;
+        if let Some(kf) = out.new_keyframe.clone() {
+            self.map_keyframe(kf)?;
+        }
+        Ok(out)
+    }
+
+    /// The frontend half of [`Slam::process`] (time it separately).
+    pub fn track(&mut self, frame: &RgbdFrame) -> Result<TrackOutput> {
+        let out = self.frontend.track(frame)?;
+        self.frames.push(FrameRecord {
+            seq: frame.seq,
+            timestamp_ns: frame.timestamp_ns,
+            state: out.state,
+            reference: out.reference,
+        });
+        Ok(out)
+    }
+
+    /// The backend half of [`Slam::process`].
+    pub fn map_keyframe(&mut self, kf: crate::keyframes::KeyFrame) -> Result<()> {
+        let up = self.backend.add_keyframe(kf)?;
+        if let Some(p) = up.optimised {
+            self.frontend.apply_optimised(&p)?;
+        }
+        Ok(())
+    }
+
+    /// The backend (keyframes at optimised poses, edges, loops).
+    pub fn backend(&self) -> &Backend {
+        &self.backend
+    }
+
+    /// Per frame: timestamp and `T_world_cam` at the optimised keyframe poses (`None` if lost).
+    pub fn trajectory(&self) -> Vec<(i64, Option<Pose>)> {
+        let kfs = self.backend.keyframes();
+        self.frames
+            .iter()
+            .map(|f| {
+                (
+                    f.timestamp_ns,
+                    f.reference
+                        .and_then(|(id, rel)| kfs.get(id).map(|k| k.pose * rel)),
+                )
+            })
+            .collect()
+    }
+
+    /// The per-frame records.
+    pub fn frames(&self) -> &[FrameRecord] {
+        &self.frames
+    }
+}

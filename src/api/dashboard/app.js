@@ -1,0 +1,117 @@
+// groundstation dashboard: plain JS against the REST API (/api/v1) and its SSE events.
+"use strict";
+const api = (p) => fetch(p).then((r) => (r.ok ? r.json() : Promise.reject(r.status)));
+let current = null;
+let source = null;
+// Live events (SSE) can be turned off, e.g. on a poor link: ?live=0 or the checkbox.
+const liveBox = document.getElementById("live");
+liveBox.checked = new URLSearchParams(location.search).get("live") !== "0";
+liveBox.onchange = () => { if (current) connectEvents(current); };
+
+function el(tag, text) { const e = document.createElement(tag); if (text !== undefined) e.textContent = text; return e; }
+
+async function health() {
+  const h = document.getElementById("health");
+  try { await fetch("/readyz").then((r) => { if (!r.ok) throw r.status; }); h.textContent = "ready"; h.className = "pill ok"; }
+  catch (e) { h.textContent = "not ready"; h.className = "pill bad"; }
+}
+
+async function loadSessions() {
+  let body;
+  try { body = await api("/api/v1/sessions?limit=50"); } catch (e) { return; }
+  const list = Array.isArray(body) ? body : (body.sessions || body.items || []);
+  const tbody = document.querySelector("#sessions tbody");
+  tbody.replaceChildren();
+  document.getElementById("sessions-empty").hidden = list.length > 0;
+  for (const s of list) {
+    const tr = el("tr");
+    tr.dataset.id = s.id;
+    if (current === s.id) tr.className = "selected";
+    for (const v of [s.drone_id, new Date(s.started_at).toLocaleString(), s.status, s.frames_stored, s.frames_rejected, s.frames_dropped]) tr.append(el("td", String(v)));
+    tr.onclick = () => select(s.id);
+    tbody.append(tr);
+  }
+  if (!current && list.length) select(list[0].id);
+}
+
+async function select(id) {
+  current = id;
+  document.getElementById("detail").hidden = false;
+  document.getElementById("detail-id").textContent = id;
+  const base = `/api/v1/sessions/${id}`;
+  document.getElementById("csv-link").href = `${base}/tracks.csv`;
+  document.getElementById("tum-link").href = `${base}/trajectory?format=tum`;
+  document.getElementById("ply-link").href = `${base}/map.ply`;
+  document.getElementById("occ-link").href = `${base}/map/occupancy.png`;
+  for (const tr of document.querySelectorAll("#sessions tbody tr")) tr.className = tr.dataset.id === id ? "selected" : "";
+  connectEvents(id);
+  await refreshDetail();
+}
+
+function connectEvents(id) {
+  if (source) { source.close(); source = null; }
+  if (!liveBox.checked) return;
+  source = new EventSource(`/api/v1/sessions/${id}/events`);
+  source.onmessage = (m) => addEvent(m.data);
+  for (const kind of ["track", "frame", "keyframe", "session"]) source.addEventListener(kind, (m) => addEvent(`${kind}: ${m.data}`));
+}
+
+function addEvent(text) {
+  const ol = document.getElementById("events");
+  ol.prepend(el("li", text));
+  while (ol.children.length > 100) ol.lastChild.remove();
+}
+
+async function refreshDetail() {
+  if (!current) return;
+  const base = `/api/v1/sessions/${current}`;
+  try {
+    const s = await api(base);
+    const counts = document.getElementById("counts");
+    counts.replaceChildren();
+    for (const k of ["frames_received", "frames_stored", "frames_duplicate", "frames_dropped", "frames_rejected"]) {
+      const d = el("div"); d.append(el("b", String(s[k] ?? 0)), el("span", k.replace("frames_", ""))); counts.append(d);
+    }
+  } catch (e) { /* session vanished */ }
+  let tracks = [];
+  try { const t = await api(`${base}/tracks`); tracks = Array.isArray(t) ? t : (t.tracks || []); } catch (e) { /* no tracking stage */ }
+  const tbody = document.querySelector("#tracks tbody");
+  tbody.replaceChildren();
+  for (const t of tracks) {
+    const tr = el("tr");
+    for (const v of [t.id ?? t.track_id, t.kind, t.status, t.first_seq, t.last_seq, t.length]) tr.append(el("td", String(v ?? "")));
+    tbody.append(tr);
+  }
+  let traj = [];
+  try { const j = await api(`${base}/trajectory`); traj = Array.isArray(j) ? j : (j.poses || []); } catch (e) { /* no SLAM stage */ }
+  drawMap(traj, tracks);
+  try {
+    const k = await api(`${base}/keyframes`);
+    const kfs = Array.isArray(k) ? k : (k.keyframes || []);
+    if (kfs.length) { const last = kfs[kfs.length - 1]; document.getElementById("frame").src = `${base}/keyframes/${last.id ?? last.kf_id}/color.jpg`; }
+  } catch (e) { /* no keyframes */ }
+}
+
+function drawMap(traj, tracks) {
+  const c = document.getElementById("map");
+  const g = c.getContext("2d");
+  g.clearRect(0, 0, c.width, c.height);
+  // Top-down: x right, z forward of the map frame (camera convention y down).
+  const pts = traj.map((p) => (p.position ? [p.position[0], p.position[2]] : [p.tx, p.tz])).filter((p) => p.every(Number.isFinite));
+  const people = tracks.flatMap((t) => (t.last_head_map ? [[t.last_head_map[0], t.last_head_map[2]]] : []));
+  const all = pts.concat(people);
+  if (!all.length) { g.fillStyle = "#8b98a5"; g.fillText("no map yet", 10, 20); return; }
+  const xs = all.map((p) => p[0]), zs = all.map((p) => p[1]);
+  const [x0, x1, z0, z1] = [Math.min(...xs), Math.max(...xs), Math.min(...zs), Math.max(...zs)];
+  const s = Math.min((c.width - 40) / Math.max(x1 - x0, 0.5), (c.height - 40) / Math.max(z1 - z0, 0.5));
+  const tx = (x) => 20 + (x - x0) * s, tz = (z) => c.height - 20 - (z - z0) * s;
+  g.strokeStyle = "#58a6ff"; g.lineWidth = 2; g.beginPath();
+  pts.forEach((p, i) => (i ? g.lineTo(tx(p[0]), tz(p[1])) : g.moveTo(tx(p[0]), tz(p[1]))));
+  g.stroke();
+  g.fillStyle = "#ff8c1a";
+  for (const p of people) { g.beginPath(); g.arc(tx(p[0]), tz(p[1]), 5, 0, 2 * Math.PI); g.fill(); }
+}
+
+health();
+loadSessions();
+setInterval(() => { health(); loadSessions(); refreshDetail(); }, 3000);

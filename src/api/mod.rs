@@ -1,0 +1,175 @@
+//! The operator REST API (axum, /api/v1), its OpenAPI 3.1 spec (utoipa), Swagger UI at /docs,
+//! health, readiness, metrics and live events.
+//!
+//! Mounting it (the `serve` command): build an [`ApiState`] over the service's `Store` and
+//! `EventBus`, then either `serve_http(addr, state, shutdown)` (binds, spawns, returns the bound
+//! address and a handle to await) or merge `router(state)` into a server of your own.
+
+mod dashboard;
+pub mod events;
+mod health;
+mod query;
+pub mod sessions;
+pub mod tracks;
+
+pub use events::{Event, EventBus};
+pub use query::ApiQuery;
+
+use crate::store::Store;
+use axum::http::Method;
+use axum::Router;
+use serde::Serialize;
+use std::future::Future;
+use std::net::SocketAddr;
+use tower_http::compression::CompressionLayer;
+use tower_http::cors::{Any, CorsLayer};
+use tower_http::trace::TraceLayer;
+use utoipa::{OpenApi, ToSchema};
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+use utoipa_swagger_ui::SwaggerUi;
+
+/// Where the spec is served.
+pub const OPENAPI_PATH: &str = "/api/v1/openapi.json";
+/// Where Swagger UI is served.
+pub const DOCS_PATH: &str = "/docs";
+
+/// What the handlers share. Cheap to clone.
+#[derive(Debug, Clone)]
+pub struct ApiState {
+    /// The database.
+    pub store: Store,
+    /// Live events (frames, tracks, poses) for SSE subscribers.
+    pub events: EventBus,
+}
+
+impl ApiState {
+    /// State over a store with a fresh event bus.
+    pub fn new(store: Store) -> Self {
+        Self {
+            store,
+            events: EventBus::default(),
+        }
+    }
+}
+
+/// The error body every failing endpoint returns.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ErrorBody {
+    /// The error.
+    pub error: ErrorDetail,
+}
+
+/// The error's code and message.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ErrorDetail {
+    /// Stable machine-readable code: invalid_argument, not_found, unavailable, internal, ...
+    pub code: String,
+    /// What went wrong, for people (names the parameter for a malformed query).
+    pub message: String,
+}
+
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "groundstation",
+        description = "Operator API of the groundstation service for search-and-rescue drones: \
+                       sessions, frames, live events, health and metrics."
+    ),
+    tags(
+        (name = "sessions", description = "Drone sessions and what they stored"),
+        (name = "tracks", description = "2D and 3D people tracks of a session"),
+        (name = "health", description = "Liveness, readiness and Prometheus metrics"),
+    ),
+    components(schemas(ErrorBody, ErrorDetail))
+)]
+struct ApiDoc;
+
+/// The documented routes; the spec is collected from them, so code and spec cannot disagree.
+fn api_routes() -> OpenApiRouter<ApiState> {
+    OpenApiRouter::with_openapi(ApiDoc::openapi())
+        .routes(routes!(sessions::list_sessions))
+        .routes(routes!(sessions::get_session))
+        .routes(routes!(sessions::list_frames))
+        .routes(routes!(events::session_events))
+        .routes(routes!(tracks::list_tracks))
+        .routes(routes!(tracks::get_track))
+        .routes(routes!(tracks::tracks_csv))
+        .routes(routes!(health::healthz))
+        .routes(routes!(health::readyz))
+        .routes(routes!(health::metrics))
+}
+
+/// The OpenAPI 3.1 spec of the API, generated from the handlers.
+pub fn openapi() -> utoipa::openapi::OpenApi {
+    api_routes().into_openapi()
+}
+
+/// The spec as the pretty JSON committed in openapi/openapi.json (with a final newline).
+pub fn openapi_json() -> crate::Result<String> {
+    let mut s = openapi()
+        .to_pretty_json()
+        .map_err(|e| crate::Error::Internal(format!("encoding the OpenAPI spec: {e}")))?;
+    s.push('\n');
+    Ok(s)
+}
+
+/// Unknown paths answer the JSON 404 like every other error.
+async fn no_route(uri: axum::http::Uri) -> crate::Error {
+    crate::Error::NotFound(format!("no route {}", uri.path()))
+}
+
+/// The whole HTTP surface: /api/v1, /healthz, /readyz, /metrics, /docs, the spec and `/`.
+pub fn router(state: ApiState) -> Router {
+    let (api, spec) = api_routes().split_for_parts();
+    let cors = CorsLayer::new().allow_origin(Any).allow_methods([
+        Method::GET,
+        Method::HEAD,
+        Method::OPTIONS,
+    ]);
+    api.merge(dashboard::router())
+        .merge(SwaggerUi::new(DOCS_PATH).url(OPENAPI_PATH, spec))
+        .fallback(no_route)
+        // The default predicate leaves text/event-stream uncompressed, so SSE is not buffered.
+        .layer(CompressionLayer::new())
+        .layer(cors)
+        .layer(TraceLayer::new_for_http())
+        .with_state(state)
+}
+
+/// A running HTTP server.
+#[derive(Debug)]
+pub struct HttpServer {
+    /// The bound address (the real port when 0 was asked for).
+    pub addr: SocketAddr,
+    handle: tokio::task::JoinHandle<std::io::Result<()>>,
+}
+
+impl HttpServer {
+    /// Waits until the server stopped (after the shutdown future resolved and connections ended).
+    pub async fn wait(self) -> crate::Result<()> {
+        self.handle
+            .await
+            .map_err(|e| crate::Error::Internal(format!("http server task: {e}")))??;
+        Ok(())
+    }
+}
+
+/// Binds `addr`, serves `router(state)` on a spawned task until `shutdown` resolves, and
+/// returns at once with the bound address.
+pub async fn serve_http(
+    addr: SocketAddr,
+    state: ApiState,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> crate::Result<HttpServer> {
+    let listener = tokio::net::TcpListener::bind(addr).await?;
+    let addr = listener.local_addr()?;
+    let app = router(state);
+    let handle = tokio::spawn(async move {
+        axum::serve(listener, app)
+            .with_graceful_shutdown(shutdown)
+            .await
+    });
+    tracing::info!(%addr, "HTTP API listening");
+    Ok(HttpServer { addr, handle })
+}

@@ -1,0 +1,191 @@
+//! Track endpoints: a session's confirmed tracks, one track with its states, and the 2D
+//! tracks as a MOTChallenge CSV.
+
+use super::{ApiQuery, ApiState, ErrorBody};
+use crate::store::{StoredTrackState, TrackUpsert};
+use axum::extract::{Path, State};
+use axum::http::header;
+use axum::response::IntoResponse;
+use axum::Json;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use utoipa::{IntoParams, ToSchema};
+
+/// The track kinds the pipelines store, in lookup order.
+pub const TRACK_KINDS: [&str; 2] = ["2d", "3d"];
+/// The kind served as tracks.csv.
+const CSV_KIND: &str = "2d";
+/// MOTChallenge's confidence of a reported state (the tracker reports, it does not score).
+const CSV_CONFIDENCE: f64 = 1.0;
+
+/// Which tracks to list.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct TrackKindQuery {
+    /// "2d" or "3d"; both when absent (for one track: the first kind that has the id).
+    pub kind: Option<String>,
+}
+
+/// A session's confirmed tracks.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct TrackList {
+    /// The session.
+    pub session_id: String,
+    /// Track summaries, by kind then id.
+    pub tracks: Vec<TrackUpsert>,
+}
+
+/// One track with its per-frame states.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct TrackDetail {
+    /// The session.
+    pub session_id: String,
+    /// The track's summary.
+    pub track: TrackUpsert,
+    /// Its states by seq (2D: bbox; 3D: head, head_map), predicted ones flagged.
+    pub states: Vec<StoredTrackState>,
+}
+
+fn check_kind(kind: &Option<String>) -> crate::Result<()> {
+    match kind.as_deref() {
+        Some(k) if !TRACK_KINDS.contains(&k) => Err(crate::Error::InvalidArgument(format!(
+            "kind: {k:?} is not one of {TRACK_KINDS:?}"
+        ))),
+        _ => Ok(()),
+    }
+}
+
+async fn require_session(state: &ApiState, id: &str) -> crate::Result<()> {
+    match state.store.get_session(id).await? {
+        Some(_) => Ok(()),
+        None => Err(crate::Error::NotFound(format!("session {id}"))),
+    }
+}
+
+/// The session's confirmed tracks with first/last seq, status and length.
+#[utoipa::path(
+    get,
+    path = "/api/v1/sessions/{id}/tracks",
+    tag = "tracks",
+    params(("id" = String, Path, description = "Session id"), TrackKindQuery),
+    responses(
+        (status = 200, description = "Track summaries", body = TrackList),
+        (status = 400, description = "Unknown kind", body = ErrorBody),
+        (status = 404, description = "Unknown session", body = ErrorBody),
+    )
+)]
+pub async fn list_tracks(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+    ApiQuery(q): ApiQuery<TrackKindQuery>,
+) -> crate::Result<Json<TrackList>> {
+    check_kind(&q.kind)?;
+    require_session(&state, &id).await?;
+    let mut tracks = state.store.list_tracks(&id).await?;
+    if let Some(k) = &q.kind {
+        tracks.retain(|t| &t.kind == k);
+    }
+    Ok(Json(TrackList {
+        session_id: id,
+        tracks,
+    }))
+}
+
+/// One track with its states.
+#[utoipa::path(
+    get,
+    path = "/api/v1/sessions/{id}/tracks/{track_id}",
+    tag = "tracks",
+    params(
+        ("id" = String, Path, description = "Session id"),
+        ("track_id" = String, Path, description = "Track id (unsigned integer)"),
+        TrackKindQuery
+    ),
+    responses(
+        (status = 200, description = "The track and its states by seq", body = TrackDetail),
+        (status = 400, description = "Malformed track id or kind", body = ErrorBody),
+        (status = 404, description = "Unknown session or track", body = ErrorBody),
+    )
+)]
+pub async fn get_track(
+    State(state): State<ApiState>,
+    Path((id, track_id)): Path<(String, String)>,
+    ApiQuery(q): ApiQuery<TrackKindQuery>,
+) -> crate::Result<Json<TrackDetail>> {
+    check_kind(&q.kind)?;
+    let tid: u64 = track_id.parse().map_err(|e| {
+        crate::Error::InvalidArgument(format!("track_id: {track_id:?} is not a track id: {e}"))
+    })?;
+    require_session(&state, &id).await?;
+    let tracks = state.store.list_tracks(&id).await?;
+    let found = TRACK_KINDS
+        .iter()
+        .filter(|k| q.kind.as_deref().is_none_or(|want| want == **k))
+        .find_map(|k| tracks.iter().find(|t| t.track_id == tid && t.kind == *k));
+    let Some(track) = found.cloned() else {
+        return Err(crate::Error::NotFound(format!(
+            "track {tid} of session {id}"
+        )));
+    };
+    let states = state
+        .store
+        .list_track_states(&id, &track.kind, track.track_id)
+        .await?;
+    Ok(Json(TrackDetail {
+        session_id: id,
+        track,
+        states,
+    }))
+}
+
+/// MOTChallenge rows of the 2D states: predicted states after a track's last detection are
+/// left out (only gaps that a re-detection closed count as the person's position).
+pub fn mot_csv(states: &[StoredTrackState]) -> String {
+    let mut last_seen: HashMap<u64, u64> = HashMap::new();
+    for s in states.iter().filter(|s| !s.state.predicted) {
+        let e = last_seen.entry(s.state.track_id).or_insert(s.seq);
+        *e = (*e).max(s.seq);
+    }
+    let mut out = String::new();
+    for s in states {
+        let (Some(b), Some(&last)) = (s.state.bbox, last_seen.get(&s.state.track_id)) else {
+            continue;
+        };
+        if s.seq > last {
+            continue;
+        }
+        // Writing to a String cannot fail.
+        let _ = writeln!(
+            out,
+            "{},{},{:.2},{:.2},{:.2},{:.2},{},-1,-1,-1",
+            s.seq, s.state.track_id, b.x, b.y, b.w, b.h, CSV_CONFIDENCE
+        );
+    }
+    out
+}
+
+/// The session's 2D tracks in MOTChallenge format (frame = seq).
+#[utoipa::path(
+    get,
+    path = "/api/v1/sessions/{id}/tracks.csv",
+    tag = "tracks",
+    params(("id" = String, Path, description = "Session id")),
+    responses(
+        (status = 200, description = "frame,id,left,top,width,height,conf,-1,-1,-1 rows",
+         body = String, content_type = "text/csv"),
+        (status = 404, description = "Unknown session", body = ErrorBody),
+    )
+)]
+pub async fn tracks_csv(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+) -> crate::Result<impl IntoResponse> {
+    require_session(&state, &id).await?;
+    let states = state.store.list_session_track_states(&id, CSV_KIND).await?;
+    Ok((
+        [(header::CONTENT_TYPE, "text/csv; charset=utf-8")],
+        mot_csv(&states),
+    ))
+}

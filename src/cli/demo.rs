@@ -1,0 +1,116 @@
+//! `groundstation demo`: start the service on SQLite, fly the simulated drone (gs-sim) into
+//! it over real gRPC, print what was stored and where to look; keep serving until Ctrl-C
+//! unless `--exit`.
+
+use super::replay::drone::{self, Pacing};
+use super::serve;
+use crate::config::Config;
+use crate::proto;
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// Flags of `demo`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DemoArgs {
+    /// Stop after the flight instead of serving until Ctrl-C.
+    #[arg(long)]
+    pub exit: bool,
+    /// The database (default: the embedded SQLite file).
+    #[arg(long, default_value = crate::config::DEFAULT_DATABASE_URL)]
+    pub database_url: String,
+    /// gRPC address.
+    #[arg(long, default_value = "127.0.0.1:50051")]
+    pub grpc_addr: String,
+    /// HTTP address (REST, dashboard).
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub http_addr: String,
+    /// Frames to fly (default: the demo preset's).
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// Image scale of the simulated camera (1 = VGA; 0.5 renders 4x faster).
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f64,
+}
+
+/// Runs the demo.
+pub fn run(args: DemoArgs) -> anyhow::Result<()> {
+    serve::init_tracing();
+    let mut cfg = Config::load(None)?;
+    cfg.database_url = args.database_url.clone();
+    cfg.grpc_addr = args.grpc_addr.clone();
+    cfg.http_addr = args.http_addr.clone();
+    let mut sim_cfg = gs_sim::SimConfig::demo().scaled(args.scale);
+    if let Some(n) = args.frames {
+        sim_cfg.frames = n;
+    }
+    let sim = gs_sim::Simulator::new(sim_cfg.clone()).context("building the simulated flight")?;
+    let rt = tokio::runtime::Runtime::new()?;
+    rt.block_on(async {
+        let server = serve::start(cfg).await?;
+        serve::print_addresses(&server);
+        let url = format!("http://127.0.0.1:{}", server.grpc_addr.port());
+        let http = format!("http://127.0.0.1:{}", server.http_addr.port());
+        let k = &sim_cfg.intrinsics;
+        let open = proto::OpenSessionRequest {
+            drone_id: "sim-drone".into(),
+            intrinsics: Some(proto::CameraIntrinsics {
+                fx: k.fx,
+                fy: k.fy,
+                cx: k.cx,
+                cy: k.cy,
+                width: k.width,
+                height: k.height,
+                distortion: k.distortion.map(|d| d.to_vec()).unwrap_or_default(),
+            }),
+            depth_scale: sim_cfg.depth_scale,
+            frame_rate: sim_cfg.fps as f32,
+            store_frames: Some(true),
+            ..Default::default()
+        };
+        let pb = ProgressBar::new(sim.len() as u64);
+        pb.set_style(
+            ProgressStyle::with_template("flying {bar:40} {pos}/{len} frames {per_sec}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        let make = |i: u64| -> anyhow::Result<proto::Frame> {
+            let f = sim
+                .render(i as usize)
+                .map_err(|e| anyhow::anyhow!("rendering frame {i}: {e}"))?;
+            Ok(crate::ingest::synth::encode_rgbd(&f.frame))
+        };
+        let flown = drone::fly(&url, open, sim.len() as u64, make, Pacing::Fast, &pb).await;
+        pb.finish_and_clear();
+        let (session, tally) = match flown {
+            Ok(v) => v,
+            Err(e) => {
+                server.shutdown().await;
+                return Err(e);
+            }
+        };
+        let c = drone::close(&url, &session).await?;
+        println!("simulated flight done: session {session}");
+        println!(
+            "stored {} of {} frames (duplicate {}, dropped {}, rejected {})",
+            c.frames_stored,
+            c.frames_received,
+            tally.duplicate,
+            c.frames_dropped,
+            c.frames_rejected
+        );
+        println!("look at:");
+        println!("  dashboard   {http}/");
+        println!("  sessions    {http}/api/v1/sessions");
+        println!("  session     {http}/api/v1/sessions/{session}");
+        println!("  frames      {http}/api/v1/sessions/{session}/frames");
+        println!("  tracks      {http}/api/v1/sessions/{session}/tracks");
+        println!("  trajectory  {http}/api/v1/sessions/{session}/trajectory");
+        println!("  map         {http}/api/v1/sessions/{session}/map.ply");
+        println!("  API docs    {http}/docs");
+        if !args.exit {
+            println!("serving until Ctrl-C");
+            serve::shutdown_signal().await;
+        }
+        server.shutdown().await;
+        anyhow::Ok(())
+    })
+}

@@ -1,0 +1,198 @@
+//! `groundstation replay <DIR> --server URL`: be a drone and stream a recorded folder.
+
+pub mod drone;
+pub mod source;
+pub mod video;
+
+use crate::pipeline::PipelineKind;
+use crate::proto::{self, Encoding};
+use anyhow::{bail, Context};
+use drone::Pacing;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+
+/// Flags of `replay`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ReplayArgs {
+    /// A TUM RGB-D folder (rgb.txt, depth.txt) or a keyframe folder (truth_cam_poses.txt).
+    #[arg(required_unless_present = "video")]
+    pub dir: Option<PathBuf>,
+    /// Stream a video file (colour only, seq 1 = first frame) instead of a folder.
+    #[arg(long, conflicts_with = "dir")]
+    pub video: Option<PathBuf>,
+    /// The groundstation gRPC URL.
+    #[arg(long, default_value = "http://127.0.0.1:50051")]
+    pub server: String,
+    /// Send as fast as the server acks.
+    #[arg(long, conflicts_with = "fps")]
+    pub fast: bool,
+    /// Send at this rate (the keyframe layout has no rate of its own; default 30).
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// fx,fy,cx,cy (default: the data set's, else the Kinect defaults 525,525,319.5,239.5).
+    #[arg(long)]
+    pub intrinsics: Option<String>,
+    /// Depth units per metre (default: the data set's, TUM 5000).
+    #[arg(long)]
+    pub depth_scale: Option<f32>,
+    /// Comma list of mtdt2d, mtdt3d, slam (default: every pipeline the frames allow).
+    #[arg(long)]
+    pub pipelines: Option<String>,
+    /// The drone id to open the session with.
+    #[arg(long, default_value = "replay")]
+    pub drone_id: String,
+    /// Resume this session instead of opening a new one.
+    #[arg(long)]
+    pub resume: Option<String>,
+    /// Ask the server to store every frame's images.
+    #[arg(long)]
+    pub store_frames: bool,
+    /// Leave the session open at the end (another replay may resume it).
+    #[arg(long)]
+    pub no_close: bool,
+}
+
+/// Frame rate of the keyframe layout when neither --fast nor --fps is given.
+const DEFAULT_FPS: f64 = 30.0;
+
+/// The shared data folder: env GS_SHARED_DATA, else ../shared/data from the repository.
+pub fn shared_data() -> PathBuf {
+    std::env::var_os("GS_SHARED_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
+}
+
+/// Parses "fx,fy,cx,cy".
+pub fn parse_intrinsics(s: &str) -> anyhow::Result<[f64; 4]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--intrinsics {s:?}: expected fx,fy,cx,cy"))?;
+    match v.as_slice() {
+        [fx, fy, cx, cy] => Ok([*fx, *fy, *cx, *cy]),
+        _ => bail!("--intrinsics {s:?}: expected 4 numbers fx,fy,cx,cy"),
+    }
+}
+
+fn encoding_of(p: &Path) -> Encoding {
+    match p
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("png") => Encoding::Png,
+        _ => Encoding::Jpeg,
+    }
+}
+
+fn read_image(p: &Path, w: u32, h: u32) -> anyhow::Result<proto::Image> {
+    Ok(proto::Image {
+        encoding: encoding_of(p) as i32,
+        width: w,
+        height: h,
+        data: std::fs::read(p).with_context(|| format!("reading {}", p.display()))?,
+    })
+}
+
+/// Runs `replay`.
+pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
+    if let Some(v) = &args.video {
+        return video::run(&args, v);
+    }
+    let dir = args.dir.clone().context("a folder or --video is needed")?;
+    let src = source::open(&dir)?;
+    let frames = src.frames().to_vec();
+    let Some(first) = frames.first() else {
+        bail!("{} has no frames", dir.display())
+    };
+    let (w, h) = image::image_dimensions(&first.color)
+        .with_context(|| format!("reading {}", first.color.display()))?;
+    let kinect = gs_core::Intrinsics::kinect();
+    let [fx, fy, cx, cy] = match &args.intrinsics {
+        Some(s) => parse_intrinsics(s)?,
+        None => src
+            .intrinsics()
+            .unwrap_or([kinect.fx, kinect.fy, kinect.cx, kinect.cy]),
+    };
+    let pipelines = match &args.pipelines {
+        Some(s) => PipelineKind::parse_list(s).map_err(anyhow::Error::msg)?,
+        None => Vec::new(),
+    };
+    let open = proto::OpenSessionRequest {
+        drone_id: args.drone_id.clone(),
+        intrinsics: Some(proto::CameraIntrinsics {
+            fx,
+            fy,
+            cx,
+            cy,
+            width: w,
+            height: h,
+            distortion: vec![],
+        }),
+        depth_scale: args
+            .depth_scale
+            .or(src.depth_scale())
+            .unwrap_or(source::TUM_DEPTH_SCALE),
+        frame_rate: args
+            .fps
+            .unwrap_or(if src.has_rate() { 0.0 } else { DEFAULT_FPS }) as f32,
+        pipelines: pipelines.iter().map(|p| p.to_proto() as i32).collect(),
+        resume_session_id: args.resume.clone(),
+        store_frames: args.store_frames.then_some(true),
+    };
+    let pacing = if args.fast {
+        Pacing::Fast
+    } else if let Some(f) = args.fps {
+        Pacing::Fps(f)
+    } else if src.has_rate() {
+        Pacing::Recorded
+    } else {
+        Pacing::Fps(DEFAULT_FPS)
+    };
+    let pb = ProgressBar::new(frames.len() as u64);
+    pb.set_style(
+        ProgressStyle::with_template("{spinner} {bar:40} {pos}/{len} frames {per_sec} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let make = |i: u64| -> anyhow::Result<proto::Frame> {
+        let f = frames.get(i as usize).context("frame index out of range")?;
+        Ok(proto::Frame {
+            timestamp_ns: f.timestamp_ns,
+            color: Some(read_image(&f.color, w, h)?),
+            depth: f
+                .depth
+                .as_deref()
+                .map(|d| read_image(d, w, h))
+                .transpose()?,
+            ..Default::default()
+        })
+    };
+    let rt = tokio::runtime::Runtime::new()?;
+    rt.block_on(async {
+        let (session, tally) =
+            drone::fly(&args.server, open, frames.len() as u64, make, pacing, &pb).await?;
+        pb.finish_and_clear();
+        println!("session {session}");
+        println!(
+            "acks: stored {} duplicate {} dropped {} rejected {} (reconnects {})",
+            tally.stored, tally.duplicate, tally.dropped, tally.rejected, tally.reconnects
+        );
+        for r in &tally.reasons {
+            println!("  rejected {r}");
+        }
+        if !args.no_close {
+            let c = drone::close(&args.server, &session).await?;
+            println!(
+                "session counts: received {} stored {} duplicate {} dropped {} rejected {}",
+                c.frames_received,
+                c.frames_stored,
+                c.frames_duplicate,
+                c.frames_dropped,
+                c.frames_rejected
+            );
+        }
+        anyhow::Ok(())
+    })
+}

@@ -1,0 +1,192 @@
+//! `groundstation serve`: gRPC ingest and the HTTP API over one store, with graceful
+//! shutdown on Ctrl-C / SIGTERM that commits every queued frame.
+
+use crate::config::Config;
+use crate::ingest::IngestService;
+use crate::service::Sessions;
+use crate::store::Store;
+use anyhow::Context;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+use tokio::net::TcpListener;
+use tokio::sync::watch;
+
+/// How long open streams get to finish after a shutdown signal before the pipelines drain.
+const SHUTDOWN_GRACE: Duration = Duration::from_secs(5);
+
+/// Flags of `serve` (they override GS_* variables, which override the config file).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct ServeArgs {
+    /// TOML config file.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// gRPC address (drones); port 0 picks a free port. Default 0.0.0.0:50051, env GS_GRPC_ADDR.
+    #[arg(long)]
+    pub grpc_addr: Option<String>,
+    /// HTTP address (REST, dashboard); port 0 picks a free port. Default 0.0.0.0:8080, env GS_HTTP_ADDR.
+    #[arg(long)]
+    pub http_addr: Option<String>,
+    /// sqlite://FILE or postgres://... Default sqlite://./groundstation.db, env GS_DATABASE_URL.
+    #[arg(long)]
+    pub database_url: Option<String>,
+}
+
+impl ServeArgs {
+    /// Defaults < file < env < these flags.
+    pub fn config(&self) -> anyhow::Result<Config> {
+        let mut c = Config::load(self.config.as_deref())?;
+        if let Some(v) = &self.grpc_addr {
+            c.grpc_addr = v.clone();
+        }
+        if let Some(v) = &self.http_addr {
+            c.http_addr = v.clone();
+        }
+        if let Some(v) = &self.database_url {
+            c.database_url = v.clone();
+        }
+        Ok(c)
+    }
+}
+
+/// A running service.
+pub struct Server {
+    /// The bound gRPC address.
+    pub grpc_addr: SocketAddr,
+    /// The bound HTTP address.
+    pub http_addr: SocketAddr,
+    /// The session manager.
+    pub sessions: Sessions,
+    stop: watch::Sender<bool>,
+    grpc: tokio::task::JoinHandle<Result<(), tonic::transport::Error>>,
+    http: tokio::task::JoinHandle<std::io::Result<()>>,
+}
+
+/// Sets up logging once (RUST_LOG, default info).
+pub fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+/// Connects the store, binds both ports and starts serving.
+pub async fn start(cfg: Config) -> anyhow::Result<Server> {
+    let store = Store::connect(&cfg.database_url)
+        .await
+        .with_context(|| format!("opening the database {}", cfg.database_url))?;
+    let grpc_l = TcpListener::bind(&cfg.grpc_addr)
+        .await
+        .with_context(|| format!("binding gRPC {}", cfg.grpc_addr))?;
+    let http_l = TcpListener::bind(&cfg.http_addr)
+        .await
+        .with_context(|| format!("binding HTTP {}", cfg.http_addr))?;
+    let (grpc_addr, http_addr) = (grpc_l.local_addr()?, http_l.local_addr()?);
+    let sessions = Sessions::new(store.clone(), Arc::new(cfg));
+    let (stop, stop_rx) = watch::channel(false);
+
+    let (health, health_svc) = tonic_health::server::health_reporter();
+    health
+        .set_serving::<crate::proto::ingest_server::IngestServer<IngestService>>()
+        .await;
+    let reflection = tonic_reflection::server::Builder::configure()
+        .register_encoded_file_descriptor_set(crate::proto::FILE_DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        .build_v1()
+        .context("building gRPC reflection")?;
+    let ingest = IngestService::new(sessions.clone()).into_server();
+    let mut rx = stop_rx.clone();
+    let grpc = tokio::spawn(
+        tonic::transport::Server::builder()
+            .add_service(health_svc)
+            .add_service(reflection)
+            .add_service(ingest)
+            .serve_with_incoming_shutdown(
+                tonic::transport::server::TcpIncoming::from(grpc_l),
+                async move {
+                    let _ = rx.wait_for(|s| *s).await;
+                },
+            ),
+    );
+    let app = super::serve_http::router(sessions.clone());
+    let mut rx = stop_rx;
+    let http = tokio::spawn(async move {
+        axum::serve(http_l, app)
+            .with_graceful_shutdown(async move {
+                let _ = rx.wait_for(|s| *s).await;
+            })
+            .await
+    });
+    Ok(Server {
+        grpc_addr,
+        http_addr,
+        sessions,
+        stop,
+        grpc,
+        http,
+    })
+}
+
+impl Server {
+    /// Stops accepting, lets streams finish (bounded), commits every queued frame, closes
+    /// the database. Open sessions stay open and are resumable.
+    pub async fn shutdown(self) {
+        let _ = self.stop.send(true);
+        if tokio::time::timeout(SHUTDOWN_GRACE, self.grpc)
+            .await
+            .is_err()
+        {
+            tracing::warn!("gRPC streams still open after {SHUTDOWN_GRACE:?}; draining anyway");
+        }
+        self.sessions.shutdown().await;
+        let _ = tokio::time::timeout(SHUTDOWN_GRACE, self.http).await;
+        self.sessions.store().close().await;
+    }
+}
+
+/// Resolves on Ctrl-C or SIGTERM.
+pub async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = term => {},
+    }
+}
+
+/// Prints the bound addresses in the form tests and scripts parse.
+pub fn print_addresses(s: &Server) {
+    println!("grpc listening on {}", s.grpc_addr);
+    println!("http listening on {}", s.http_addr);
+}
+
+/// Runs `serve` until a signal.
+pub fn run(args: ServeArgs) -> anyhow::Result<()> {
+    init_tracing();
+    let cfg = args.config()?;
+    let rt = tokio::runtime::Runtime::new()?;
+    rt.block_on(async {
+        let server = start(cfg).await?;
+        print_addresses(&server);
+        tracing::info!(backend = server.sessions.store().backend(), "serving");
+        shutdown_signal().await;
+        tracing::info!("shutting down: committing queued frames");
+        server.shutdown().await;
+        anyhow::Ok(())
+    })
+}

@@ -1,0 +1,8 @@
+//! The HTTP side of `serve`: mounts the operator API (src/api) on the HTTP address.
+
+use crate::service::Sessions;
+
+/// The HTTP application for `sessions`.
+pub fn router(sessions: Sessions) -> axum::Router {
+    crate::api::router(crate::api::ApiState::new(sessions.store().clone()))
+}

@@ -1,0 +1,217 @@
+//! The service configuration: one struct with defaults, overridden by a TOML file, then by
+//! `GS_*` environment variables, then by command-line flags (in that order).
+
+use serde::Deserialize;
+use std::path::Path;
+
+/// Default gRPC listen address.
+pub const DEFAULT_GRPC_ADDR: &str = "0.0.0.0:50051";
+/// Default HTTP listen address.
+pub const DEFAULT_HTTP_ADDR: &str = "0.0.0.0:8080";
+/// Default database: the embedded SQLite file next to the working directory.
+pub const DEFAULT_DATABASE_URL: &str = "sqlite://./groundstation.db";
+
+/// Everything `serve` needs.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    /// gRPC listen address (drones).
+    pub grpc_addr: String,
+    /// HTTP listen address (REST, dashboard, metrics).
+    pub http_addr: String,
+    /// `sqlite://...` or `postgres://...`.
+    pub database_url: String,
+    /// Ingest limits and session defaults.
+    pub ingest: IngestConfig,
+    /// Per-session pipeline sizing.
+    pub pipeline: PipelineConfig,
+}
+
+/// Limits checked on every frame and defaults for new sessions.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IngestConfig {
+    /// Largest accepted image, pixels (width * height), colour and depth alike.
+    pub max_pixels: u64,
+    /// Largest accepted frame, bytes of colour + depth data.
+    pub max_frame_bytes: u64,
+    /// Depth units per metre when a session does not say (0 in OpenSession): the TUM RGB-D
+    /// convention, which is what recorded Kinect data in the field mostly uses.
+    pub default_depth_scale: f32,
+    /// Store colour/depth blobs of every frame when OpenSession does not say.
+    pub store_frames: bool,
+}
+
+/// Sizing of the per-session queue and the store writer.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PipelineConfig {
+    /// Frames waiting for the stages; beyond this the oldest queued frame is dropped.
+    pub queue_len: usize,
+    /// Most frames committed in one transaction.
+    pub batch_size: usize,
+    /// How long the writer waits to fill a batch once it holds a frame, milliseconds.
+    pub batch_latency_ms: u64,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            grpc_addr: DEFAULT_GRPC_ADDR.into(),
+            http_addr: DEFAULT_HTTP_ADDR.into(),
+            database_url: DEFAULT_DATABASE_URL.into(),
+            ingest: IngestConfig::default(),
+            pipeline: PipelineConfig::default(),
+        }
+    }
+}
+
+impl Default for IngestConfig {
+    fn default() -> Self {
+        Self {
+            // 4K UHD: far above Kinect-class VGA, small enough to refuse absurd frames.
+            max_pixels: 3840 * 2160,
+            max_frame_bytes: 32 * 1024 * 1024,
+            default_depth_scale: 5000.0,
+            store_frames: false,
+        }
+    }
+}
+
+impl Default for PipelineConfig {
+    fn default() -> Self {
+        Self {
+            // About one second of a 30 Hz camera.
+            queue_len: 32,
+            batch_size: 32,
+            batch_latency_ms: 2,
+        }
+    }
+}
+
+/// A configuration problem, with the setting that caused it.
+#[derive(Debug, thiserror::Error)]
+#[error("config: {0}")]
+pub struct ConfigError(pub String);
+
+impl Config {
+    /// Defaults, then the TOML file (if any), then the process environment.
+    pub fn load(file: Option<&Path>) -> Result<Self, ConfigError> {
+        let mut c = match file {
+            Some(p) => Self::from_toml(
+                &std::fs::read_to_string(p)
+                    .map_err(|e| ConfigError(format!("cannot read {}: {e}", p.display())))?,
+            )?,
+            None => Self::default(),
+        };
+        c.apply_env(|k| std::env::var(k).ok())?;
+        Ok(c)
+    }
+
+    /// Parses a TOML document; missing keys keep their defaults.
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        toml::from_str(text).map_err(|e| ConfigError(e.to_string()))
+    }
+
+    /// Applies `GS_*` variables read through `get` (injectable for tests).
+    pub fn apply_env(&mut self, get: impl Fn(&str) -> Option<String>) -> Result<(), ConfigError> {
+        if let Some(v) = get("GS_GRPC_ADDR") {
+            self.grpc_addr = v;
+        }
+        if let Some(v) = get("GS_HTTP_ADDR") {
+            self.http_addr = v;
+        }
+        if let Some(v) = get("GS_DATABASE_URL") {
+            self.database_url = v;
+        }
+        parse_env(&get, "GS_MAX_PIXELS", &mut self.ingest.max_pixels)?;
+        parse_env(&get, "GS_MAX_FRAME_BYTES", &mut self.ingest.max_frame_bytes)?;
+        parse_env(
+            &get,
+            "GS_DEFAULT_DEPTH_SCALE",
+            &mut self.ingest.default_depth_scale,
+        )?;
+        parse_env(&get, "GS_STORE_FRAMES", &mut self.ingest.store_frames)?;
+        parse_env(&get, "GS_QUEUE_LEN", &mut self.pipeline.queue_len)?;
+        parse_env(&get, "GS_BATCH_SIZE", &mut self.pipeline.batch_size)?;
+        parse_env(
+            &get,
+            "GS_BATCH_LATENCY_MS",
+            &mut self.pipeline.batch_latency_ms,
+        )?;
+        self.validate()
+    }
+
+    /// Refuses values the service cannot run with.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.pipeline.queue_len == 0 || self.pipeline.batch_size == 0 {
+            return Err(ConfigError(
+                "queue_len and batch_size must be at least 1".into(),
+            ));
+        }
+        let s = self.ingest.default_depth_scale;
+        if !(s.is_finite() && s > 0.0) {
+            return Err(ConfigError(format!(
+                "default_depth_scale must be positive, got {s}"
+            )));
+        }
+        Ok(())
+    }
+}
+
+fn parse_env<T: std::str::FromStr>(
+    get: &impl Fn(&str) -> Option<String>,
+    key: &str,
+    slot: &mut T,
+) -> Result<(), ConfigError>
+where
+    T::Err: std::fmt::Display,
+{
+    if let Some(v) = get(key) {
+        *slot = v
+            .trim()
+            .parse()
+            .map_err(|e| ConfigError(format!("{key}={v:?}: {e}")))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn file_overrides_defaults_and_env_overrides_file() {
+        let mut c = Config::from_toml(
+            "grpc_addr = \"127.0.0.1:1\"\n[pipeline]\nqueue_len = 4\n[ingest]\nstore_frames = true\n",
+        )
+        .expect("toml");
+        assert_eq!(c.grpc_addr, "127.0.0.1:1");
+        assert_eq!(c.pipeline.queue_len, 4);
+        assert!(c.ingest.store_frames);
+        assert_eq!(c.http_addr, DEFAULT_HTTP_ADDR);
+        c.apply_env(|k| match k {
+            "GS_GRPC_ADDR" => Some("127.0.0.1:2".into()),
+            "GS_QUEUE_LEN" => Some("9".into()),
+            _ => None,
+        })
+        .expect("env");
+        assert_eq!(c.grpc_addr, "127.0.0.1:2");
+        assert_eq!(c.pipeline.queue_len, 9);
+        assert_eq!(c.pipeline.batch_size, PipelineConfig::default().batch_size);
+    }
+
+    #[test]
+    fn bad_values_are_refused_with_the_setting_named() {
+        let mut c = Config::default();
+        let e = c
+            .apply_env(|k| (k == "GS_QUEUE_LEN").then(|| "lots".into()))
+            .unwrap_err();
+        assert!(e.to_string().contains("GS_QUEUE_LEN"), "{e}");
+        assert!(Config::from_toml("nonsense_key = 1").is_err());
+        let mut c = Config::default();
+        assert!(c
+            .apply_env(|k| (k == "GS_QUEUE_LEN").then(|| "0".into()))
+            .is_err());
+    }
+}

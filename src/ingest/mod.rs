@@ -1,0 +1,106 @@
+//! The drone API: the tonic `Ingest` service (OpenSession, StreamFrames, CloseSession) over
+//! the session manager, plus frame validation/decoding.
+
+pub mod decode;
+mod stream;
+pub mod synth;
+
+use crate::pipeline::PipelineKind;
+use crate::proto::{self, ingest_server::Ingest};
+use crate::service::{OpenRequest, Sessions};
+use crate::Error;
+use tonic::{Request, Response, Status};
+
+/// The tonic service.
+#[derive(Clone)]
+pub struct IngestService {
+    sessions: Sessions,
+}
+
+impl IngestService {
+    /// Serves the drone API over `sessions`.
+    pub fn new(sessions: Sessions) -> Self {
+        Self { sessions }
+    }
+
+    /// The tonic server, with a decoding limit above the frame byte limit so that an
+    /// oversize frame gets its `ACK_REJECTED` instead of a transport error.
+    pub fn into_server(self) -> proto::ingest_server::IngestServer<Self> {
+        let max = self.sessions.config().ingest.max_frame_bytes as usize;
+        proto::ingest_server::IngestServer::new(self)
+            .max_decoding_message_size(max.saturating_mul(2).saturating_add(MESSAGE_HEADROOM))
+    }
+}
+
+/// Room for the non-image fields of a frame message, bytes.
+const MESSAGE_HEADROOM: usize = 1 << 20;
+
+/// Converts the proto request into the service's form.
+pub fn open_request(r: proto::OpenSessionRequest) -> Result<OpenRequest, Error> {
+    let pipelines = r
+        .pipelines
+        .iter()
+        .map(|&p| {
+            PipelineKind::from_proto(p)
+                .ok_or_else(|| Error::InvalidArgument(format!("unknown pipeline value {p}")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(OpenRequest {
+        drone_id: r.drone_id,
+        intrinsics: r.intrinsics,
+        depth_scale: r.depth_scale,
+        frame_rate: r.frame_rate,
+        pipelines,
+        resume_session_id: r.resume_session_id,
+        store_frames: r.store_frames,
+    })
+}
+
+#[tonic::async_trait]
+impl Ingest for IngestService {
+    async fn open_session(
+        &self,
+        request: Request<proto::OpenSessionRequest>,
+    ) -> Result<Response<proto::OpenSessionResponse>, Status> {
+        let opened = self
+            .sessions
+            .open(open_request(request.into_inner())?)
+            .await?;
+        Ok(Response::new(proto::OpenSessionResponse {
+            session_id: opened.session_id,
+            last_stored_seq: opened.last_stored_seq,
+            pipelines: opened
+                .pipelines
+                .iter()
+                .map(|p| p.to_proto() as i32)
+                .collect(),
+        }))
+    }
+
+    type StreamFramesStream = stream::AckStream;
+
+    async fn stream_frames(
+        &self,
+        request: Request<tonic::Streaming<proto::Frame>>,
+    ) -> Result<Response<Self::StreamFramesStream>, Status> {
+        stream::start(self.sessions.clone(), request.into_inner())
+            .await
+            .map(Response::new)
+    }
+
+    async fn close_session(
+        &self,
+        request: Request<proto::CloseSessionRequest>,
+    ) -> Result<Response<proto::CloseSessionResponse>, Status> {
+        let id = request.into_inner().session_id;
+        let r = self.sessions.close(&id).await?;
+        Ok(Response::new(proto::CloseSessionResponse {
+            session_id: r.id,
+            frames_received: r.frames_received,
+            frames_stored: r.frames_stored,
+            frames_duplicate: r.frames_duplicate,
+            frames_dropped: r.frames_dropped,
+            frames_rejected: r.frames_rejected,
+        }))
+    }
+}

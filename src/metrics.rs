@@ -1,0 +1,156 @@
+//! Prometheus metrics of the service, served as text at GET /metrics.
+//!
+//! The drone side calls the small functions here (`frame_status`, `queue_depth`,
+//! `stage_latency`, `commit_latency`); they never fail, so instrumentation cannot break
+//! ingest.
+
+use prometheus::{
+    Encoder, HistogramOpts, HistogramVec, IntCounterVec, IntGaugeVec, Opts, Registry, TextEncoder,
+};
+use std::sync::LazyLock;
+
+/// Histogram buckets for stage and commit latencies, seconds (0.5 ms to 10 s).
+const LATENCY_BUCKETS: &[f64] = &[
+    0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0,
+];
+
+/// Metric name: frames by ack status.
+pub const FRAMES_TOTAL: &str = "groundstation_frames_total";
+/// Metric name: per-session queue depth.
+pub const QUEUE_DEPTH: &str = "groundstation_session_queue_depth";
+/// Metric name: per-stage latency histogram.
+pub const STAGE_LATENCY: &str = "groundstation_stage_latency_seconds";
+/// Metric name: store commit latency histogram.
+pub const COMMIT_LATENCY: &str = "groundstation_store_commit_seconds";
+/// Metric name: open sessions.
+pub const SESSIONS_OPEN: &str = "groundstation_sessions_open";
+
+struct Metrics {
+    registry: Registry,
+    frames: IntCounterVec,
+    queue_depth: IntGaugeVec,
+    stage_latency: HistogramVec,
+    commit_latency: HistogramVec,
+    sessions_open: IntGaugeVec,
+}
+
+static METRICS: LazyLock<Metrics> = LazyLock::new(Metrics::new);
+
+impl Metrics {
+    fn new() -> Self {
+        let registry = Registry::new();
+        let frames = IntCounterVec::new(
+            Opts::new(
+                FRAMES_TOTAL,
+                "Frames by ack status (stored, duplicate, dropped, rejected).",
+            ),
+            &["status"],
+        );
+        let queue_depth = IntGaugeVec::new(
+            Opts::new(QUEUE_DEPTH, "Frames waiting in a session's pipeline queue."),
+            &["session"],
+        );
+        let stage_latency = HistogramVec::new(
+            HistogramOpts::new(STAGE_LATENCY, "Time one pipeline stage spent on one frame.")
+                .buckets(LATENCY_BUCKETS.to_vec()),
+            &["stage"],
+        );
+        let commit_latency = HistogramVec::new(
+            HistogramOpts::new(COMMIT_LATENCY, "Time of one store commit transaction.")
+                .buckets(LATENCY_BUCKETS.to_vec()),
+            &["backend"],
+        );
+        let sessions_open =
+            IntGaugeVec::new(Opts::new(SESSIONS_OPEN, "Sessions streaming now."), &[]);
+        // The options above are constants: a failure here is a programming error caught by tests.
+        let (frames, queue_depth, stage_latency, commit_latency, sessions_open) = match (
+            frames,
+            queue_depth,
+            stage_latency,
+            commit_latency,
+            sessions_open,
+        ) {
+            (Ok(a), Ok(b), Ok(c), Ok(d), Ok(e)) => (a, b, c, d, e),
+            _ => unreachable!("metric options are valid constants"),
+        };
+        for c in [
+            Box::new(frames.clone()) as Box<dyn prometheus::core::Collector>,
+            Box::new(queue_depth.clone()),
+            Box::new(stage_latency.clone()),
+            Box::new(commit_latency.clone()),
+            Box::new(sessions_open.clone()),
+        ] {
+            if let Err(e) = registry.register(c) {
+                tracing::error!(error = %e, "registering a metric failed");
+            }
+        }
+        Self {
+            registry,
+            frames,
+            queue_depth,
+            stage_latency,
+            commit_latency,
+            sessions_open,
+        }
+    }
+}
+
+/// Counts one frame by its ack status ("stored", "duplicate", "dropped", "rejected").
+pub fn frame_status(status: &str) {
+    METRICS.frames.with_label_values(&[status]).inc();
+}
+
+/// Counts `n` frames with the same ack status.
+pub fn frames_status(status: &str, n: u64) {
+    METRICS.frames.with_label_values(&[status]).inc_by(n);
+}
+
+/// Sets the queue depth of a session.
+pub fn queue_depth(session: &str, n: usize) {
+    let n = i64::try_from(n).unwrap_or(i64::MAX);
+    METRICS.queue_depth.with_label_values(&[session]).set(n);
+}
+
+/// Forgets a session's queue gauge (when it ends), so finished sessions do not pile up.
+pub fn forget_session(session: &str) {
+    // An absent label set is not an error worth reporting.
+    let _ = METRICS.queue_depth.remove_label_values(&[session]);
+}
+
+/// Records the time a stage ("decode", "mtdt2d", "mtdt3d", "slam", ...) took on one frame.
+pub fn stage_latency(stage: &str, secs: f64) {
+    METRICS
+        .stage_latency
+        .with_label_values(&[stage])
+        .observe(secs);
+}
+
+/// Records the time of one store commit on `backend` ("sqlite" or "postgres").
+pub fn commit_latency(backend: &str, secs: f64) {
+    METRICS
+        .commit_latency
+        .with_label_values(&[backend])
+        .observe(secs);
+}
+
+/// Sets how many sessions are streaming now.
+pub fn sessions_open(n: usize) {
+    let n = i64::try_from(n).unwrap_or(i64::MAX);
+    METRICS
+        .sessions_open
+        .with_label_values(&[] as &[&str])
+        .set(n);
+}
+
+/// The Prometheus text exposition of every metric.
+pub fn render() -> String {
+    let families = METRICS.registry.gather();
+    let mut buf = Vec::new();
+    if let Err(e) = TextEncoder::new().encode(&families, &mut buf) {
+        tracing::error!(error = %e, "encoding metrics failed");
+    }
+    String::from_utf8(buf).unwrap_or_default()
+}
+
+/// The content type of `render`'s text.
+pub const CONTENT_TYPE: &str = "text/plain; version=0.0.4; charset=utf-8";

@@ -1,0 +1,290 @@
+//! One session = one pipeline: a bounded drop-oldest queue, a worker thread that decodes and
+//! runs the stages, and a store writer task that commits in batches and only then acks.
+//!
+//! Every submitted frame resolves exactly one ack: `ACK_REJECTED` (bad frame),
+//! `ACK_DUPLICATE` (seq already stored, or a resend of a frame in flight once that one is
+//! stored), `ACK_DROPPED` (evicted from a full queue, or the store failed), `ACK_STORED`
+//! (after `Store::commit_frames` returned).
+
+mod kind;
+pub mod queue;
+pub mod stage;
+pub mod stages;
+mod worker;
+mod writer;
+
+pub use kind::PipelineKind;
+pub use stage::{LiveResults, SessionInfo, Stage, StageContext, StageError};
+
+use crate::config::{IngestConfig, PipelineConfig};
+use crate::ingest::decode::{check_frame, FrameSpec};
+use crate::proto::{self, AckStatus, FrameAck};
+use crate::store::{CountDelta, Store};
+use queue::{DropOldestQueue, Push};
+use std::collections::{HashMap, HashSet};
+use std::sync::{Arc, Mutex, MutexGuard};
+use tokio::sync::oneshot;
+
+/// A frame waiting for the worker.
+struct Job {
+    frame: proto::Frame,
+    received_at: chrono::DateTime<chrono::Utc>,
+}
+
+/// Bookkeeping shared by the stream tasks, the worker and the writer.
+#[derive(Default)]
+struct State {
+    /// Frames queued or being processed; the first sender is the original, the others are
+    /// resends waiting for its outcome.
+    in_flight: HashMap<u64, Vec<oneshot::Sender<FrameAck>>>,
+    /// Seqs known to be stored (committed by this process, or found in the store).
+    stored: HashSet<u64>,
+    /// Counter increments not yet written to the store.
+    pending: CountDelta,
+}
+
+/// What the worker, writer and stream tasks share.
+struct Shared {
+    info: Arc<SessionInfo>,
+    spec: FrameSpec,
+    limits: IngestConfig,
+    state: Mutex<State>,
+}
+
+/// An ack with a status and reason and no live results.
+pub fn ack(seq: u64, status: AckStatus, reason: impl Into<String>) -> FrameAck {
+    FrameAck {
+        seq,
+        status: status as i32,
+        reason: reason.into(),
+        ..Default::default()
+    }
+}
+
+impl Shared {
+    fn lock(&self) -> MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Sends the outcome of an in-flight frame to its sender and to resends waiting on it.
+    fn resolve(&self, seq: u64, outcome: FrameAck) {
+        let mut st = self.lock();
+        let waiters = st.in_flight.remove(&seq).unwrap_or_default();
+        let status = AckStatus::try_from(outcome.status).unwrap_or(AckStatus::AckUnspecified);
+        for (i, tx) in waiters.into_iter().enumerate() {
+            let a = match status {
+                AckStatus::AckStored if i > 0 => ack(
+                    seq,
+                    AckStatus::AckDuplicate,
+                    "a resend of a frame that is now stored",
+                ),
+                _ => outcome.clone(),
+            };
+            count(&mut st.pending, a.status);
+            // A closed receiver means the drone's stream went away; the outcome still holds.
+            let _ = tx.send(a);
+        }
+        if status == AckStatus::AckStored {
+            st.stored.insert(seq);
+        }
+    }
+
+    fn take_counts(&self) -> CountDelta {
+        std::mem::take(&mut self.lock().pending)
+    }
+
+    fn restore_counts(&self, d: CountDelta) {
+        let mut st = self.lock();
+        st.pending.received += d.received;
+        st.pending.duplicate += d.duplicate;
+        st.pending.dropped += d.dropped;
+        st.pending.rejected += d.rejected;
+    }
+}
+
+/// Counts a resolved ack (stored frames are counted in the store by `commit_frames`).
+fn count(d: &mut CountDelta, status: i32) {
+    crate::metrics::frame_status(status_name(status));
+    match AckStatus::try_from(status) {
+        Ok(AckStatus::AckDuplicate) => d.duplicate += 1,
+        Ok(AckStatus::AckDropped) => d.dropped += 1,
+        Ok(AckStatus::AckRejected) => d.rejected += 1,
+        _ => {}
+    }
+}
+
+/// The metrics label of an ack status.
+fn status_name(status: i32) -> &'static str {
+    match AckStatus::try_from(status) {
+        Ok(AckStatus::AckStored) => "stored",
+        Ok(AckStatus::AckDuplicate) => "duplicate",
+        Ok(AckStatus::AckDropped) => "dropped",
+        Ok(AckStatus::AckRejected) => "rejected",
+        _ => "unspecified",
+    }
+}
+
+/// A running session pipeline.
+pub struct Pipeline {
+    shared: Arc<Shared>,
+    store: Store,
+    queue: Arc<DropOldestQueue<Job>>,
+    /// Highest seq stored when the pipeline started: resends at or below it ask the store.
+    loaded_max: Option<u64>,
+    worker: Mutex<Option<std::thread::JoinHandle<()>>>,
+    writer: Mutex<Option<tokio::task::JoinHandle<()>>>,
+}
+
+impl Pipeline {
+    /// Starts the worker thread and the writer task of one session, with the registered
+    /// stages of its pipelines.
+    pub async fn start(
+        info: SessionInfo,
+        store: Store,
+        limits: IngestConfig,
+        cfg: &PipelineConfig,
+    ) -> crate::Result<Arc<Pipeline>> {
+        Self::start_with(info, store, limits, cfg, None).await
+    }
+
+    /// Like [`Pipeline::start`], with the given stages instead of the registry's.
+    pub async fn start_with(
+        info: SessionInfo,
+        store: Store,
+        limits: IngestConfig,
+        cfg: &PipelineConfig,
+        stages: Option<Vec<Box<dyn Stage>>>,
+    ) -> crate::Result<Arc<Pipeline>> {
+        let loaded_max = store.max_stored_seq(&info.id).await?;
+        let info = Arc::new(info);
+        let shared = Arc::new(Shared {
+            spec: FrameSpec {
+                intrinsics: info.intrinsics.clone(),
+                depth_scale: info.depth_scale,
+                store_frames: info.store_frames,
+            },
+            info,
+            limits,
+            state: Mutex::new(State::default()),
+        });
+        let queue = Arc::new(DropOldestQueue::new(cfg.queue_len));
+        let (tx, rx) = tokio::sync::mpsc::channel(cfg.batch_size.max(1) * 2);
+        let writer = tokio::spawn(writer::run(
+            Arc::clone(&shared),
+            store.clone(),
+            rx,
+            cfg.clone(),
+        ));
+        let worker = worker::spawn(Arc::clone(&shared), Arc::clone(&queue), tx, stages)?;
+        Ok(Arc::new(Pipeline {
+            shared,
+            store,
+            queue,
+            loaded_max,
+            worker: Mutex::new(Some(worker)),
+            writer: Mutex::new(Some(writer)),
+        }))
+    }
+
+    /// The session this pipeline serves.
+    pub fn info(&self) -> &SessionInfo {
+        &self.shared.info
+    }
+
+    /// Frames waiting in the queue now.
+    pub fn queue_depth(&self) -> usize {
+        self.queue.len()
+    }
+
+    /// Takes one frame from a stream; the receiver yields its single ack. Never blocks on the
+    /// stages: a full queue evicts its oldest frame instead.
+    pub async fn submit(&self, frame: proto::Frame) -> oneshot::Receiver<FrameAck> {
+        let (tx, rx) = oneshot::channel();
+        let seq = frame.seq;
+        self.shared.lock().pending.received += 1;
+        if let Err(reason) = check_frame(&frame, &self.shared.spec, &self.shared.limits) {
+            self.reply(tx, ack(seq, AckStatus::AckRejected, reason));
+            return rx;
+        }
+        if self.shared.lock().stored.contains(&seq) {
+            self.reply(tx, ack(seq, AckStatus::AckDuplicate, "seq already stored"));
+            return rx;
+        }
+        if self.loaded_max.is_some_and(|m| seq <= m) {
+            // Only resends after a restart come here; a failed lookup falls through to
+            // commit_frames, which refuses duplicates itself.
+            if let Ok(true) = self.store.frame_exists(&self.shared.info.id, seq).await {
+                self.shared.lock().stored.insert(seq);
+                self.reply(tx, ack(seq, AckStatus::AckDuplicate, "seq already stored"));
+                return rx;
+            }
+        }
+        {
+            let mut st = self.shared.lock();
+            if st.stored.contains(&seq) {
+                drop(st);
+                self.reply(tx, ack(seq, AckStatus::AckDuplicate, "seq already stored"));
+                return rx;
+            }
+            if let Some(w) = st.in_flight.get_mut(&seq) {
+                // A resend while the original is still in the pipeline: answer with its fate.
+                w.push(tx);
+                return rx;
+            }
+            st.in_flight.insert(seq, vec![tx]);
+        }
+        let job = Job {
+            frame,
+            received_at: chrono::Utc::now(),
+        };
+        let pushed = self.queue.push(job);
+        crate::metrics::queue_depth(&self.shared.info.id, self.queue.len());
+        match pushed {
+            Push::Queued => {}
+            Push::Evicted(old) => self.shared.resolve(
+                old.frame.seq,
+                ack(
+                    old.frame.seq,
+                    AckStatus::AckDropped,
+                    format!(
+                        "session queue full ({} frames): the pipeline is behind, the oldest \
+                         queued frame was dropped",
+                        self.queue_capacity()
+                    ),
+                ),
+            ),
+            Push::Closed(j) => self.shared.resolve(
+                j.frame.seq,
+                ack(j.frame.seq, AckStatus::AckDropped, "session is closing"),
+            ),
+        }
+        rx
+    }
+
+    fn queue_capacity(&self) -> usize {
+        self.queue.capacity()
+    }
+
+    fn reply(&self, tx: oneshot::Sender<FrameAck>, a: FrameAck) {
+        count(&mut self.shared.lock().pending, a.status);
+        let _ = tx.send(a);
+    }
+
+    /// Stops taking frames, processes and commits everything queued, writes the counters.
+    pub async fn shutdown(&self) {
+        self.queue.close();
+        let worker = self.worker.lock().unwrap_or_else(|p| p.into_inner()).take();
+        if let Some(w) = worker {
+            // The worker drops the writer's sender when done, which ends the writer.
+            let _ = tokio::task::spawn_blocking(move || w.join()).await;
+        }
+        let writer = self.writer.lock().unwrap_or_else(|p| p.into_inner()).take();
+        if let Some(w) = writer {
+            let _ = w.await;
+        }
+        crate::metrics::forget_session(&self.shared.info.id);
+    }
+}
+
+#[cfg(test)]
+mod tests;

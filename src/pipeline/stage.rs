@@ -1,0 +1,92 @@
+//! The `Stage` trait the perception pipelines implement, and what a stage sees and fills in
+//! for each frame.
+
+use crate::pipeline::PipelineKind;
+use crate::proto;
+use crate::store::StageOutputs;
+use gs_core::{Intrinsics, RgbdFrame};
+use std::sync::Arc;
+
+/// What a session fixes for its stages.
+#[derive(Debug, Clone)]
+pub struct SessionInfo {
+    /// Session id (uuid text).
+    pub id: String,
+    /// The drone that flies it.
+    pub drone_id: String,
+    /// Camera model of colour and (registered) depth.
+    pub intrinsics: Intrinsics,
+    /// Depth units per metre.
+    pub depth_scale: f32,
+    /// Nominal frame rate, Hz (0 = unknown).
+    pub frame_rate: f32,
+    /// The pipelines chosen for the session, in run order.
+    pub pipelines: Vec<PipelineKind>,
+    /// Store colour/depth blobs of every frame.
+    pub store_frames: bool,
+}
+
+/// Live results sent back in the frame's ack.
+#[derive(Debug, Clone, Default)]
+pub struct LiveResults {
+    /// Confirmed 2D tracks.
+    pub tracks: Vec<proto::Track2D>,
+    /// 3D people.
+    pub people: Vec<proto::Person3D>,
+    /// Current camera pose (T_world_cam).
+    pub pose: Option<proto::Pose>,
+    /// SLAM tracking state.
+    pub tracking: proto::TrackingState,
+    /// The frame became a keyframe.
+    pub keyframe: bool,
+}
+
+/// Per-frame scratch a stage reads and writes; earlier stages' results are visible to later
+/// ones (SLAM runs first, so `live.pose` is there for the 3D people stage).
+#[derive(Debug)]
+pub struct StageContext {
+    /// The session.
+    pub session: Arc<SessionInfo>,
+    /// Stored in the same transaction as the frame.
+    pub outputs: StageOutputs,
+    /// Sent in the ack.
+    pub live: LiveResults,
+    /// Boxes the drone detected itself (proto `Frame.detections`), for the 2D tracker.
+    pub external: Vec<gs_core::Detection2D>,
+}
+
+impl StageContext {
+    /// Empty outputs for one frame of `session`.
+    pub fn new(session: Arc<SessionInfo>) -> Self {
+        Self {
+            session,
+            outputs: StageOutputs::default(),
+            live: LiveResults::default(),
+            external: Vec::new(),
+        }
+    }
+}
+
+/// A stage failure; the frame is still stored (its data is valid), the error is logged and
+/// counted.
+#[derive(Debug, thiserror::Error)]
+#[error("stage {stage}: {message}")]
+pub struct StageError {
+    /// The stage's name.
+    pub stage: &'static str,
+    /// What went wrong.
+    pub message: String,
+}
+
+/// One perception step of a session pipeline. It runs on the session's own thread (CPU work,
+/// never on the async runtime) and keeps its state (trackers, map) between frames.
+pub trait Stage: Send {
+    /// Short name for logs and metrics, e.g. "mtdt2d".
+    fn name(&self) -> &'static str;
+    /// True when the stage cannot use colour-only frames (they are then skipped for it).
+    fn needs_depth(&self) -> bool {
+        false
+    }
+    /// Processes one frame, writing into `ctx.outputs` and `ctx.live`.
+    fn process(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError>;
+}

@@ -1,0 +1,325 @@
+//! The `PIPELINE_MTDT_2D` stage: 2D people detection and tracking on each colour frame
+//! (gs-mtdt's `Mtdt2d`), stored with the frame and sent live in the ack.
+
+use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
+use crate::proto;
+use crate::store::{DetectionRecord, TrackStateRecord, TrackUpsert};
+use gs_core::{BBox, Detection2D, RgbdFrame};
+use gs_mtdt::tracker2d::TrackState;
+use gs_mtdt::{DetectorKind, Mtdt2d, Mtdt2dConfig, TrackEventKind};
+use serde_json::json;
+use std::collections::HashMap;
+
+const STAGE: &str = "mtdt2d";
+/// Track and detection kind stored for this stage.
+const KIND: &str = "2d";
+/// Source label of detections the drone sent with the frame.
+pub const EXTERNAL_SOURCE: &str = "external";
+
+/// Per-track bookkeeping for the stored track summaries.
+#[derive(Debug, Clone, Copy)]
+struct Span {
+    first_seq: u64,
+    last_seen: u64,
+    length: u64,
+}
+
+/// The 2D detection and tracking stage of one session.
+///
+/// It runs the configured built-in detector until a frame arrives with the drone's own
+/// boxes; from then on the session is tracked on the drone's boxes (a fresh tracker, since
+/// mixing two detectors' boxes in one track would break its size model).
+pub struct Mtdt2dStage {
+    cfg: Mtdt2dConfig,
+    mtdt: Mtdt2d,
+    spans: HashMap<u64, Span>,
+}
+
+fn err(e: impl std::fmt::Display) -> StageError {
+    StageError {
+        stage: STAGE,
+        message: e.to_string(),
+    }
+}
+
+/// The drone's boxes as tracker detections (invalid boxes are dropped by the tracker side).
+pub fn external_detections(boxes: &[proto::BoxDetection]) -> Vec<Detection2D> {
+    boxes
+        .iter()
+        .map(|b| Detection2D {
+            bbox: BBox::new(
+                f64::from(b.left),
+                f64::from(b.top),
+                f64::from(b.width),
+                f64::from(b.height),
+            ),
+            score: f64::from(b.confidence),
+            source: EXTERNAL_SOURCE.into(),
+        })
+        .collect()
+}
+
+impl Mtdt2dStage {
+    /// A stage with the default (thesis + person cues) configuration.
+    pub fn new(session: &SessionInfo) -> Result<Self, StageError> {
+        Self::with_config(session, Mtdt2dConfig::default())
+    }
+
+    /// A stage with an explicit configuration.
+    pub fn with_config(_session: &SessionInfo, cfg: Mtdt2dConfig) -> Result<Self, StageError> {
+        Ok(Self {
+            mtdt: Mtdt2d::new(cfg.clone()).map_err(err)?,
+            cfg,
+            spans: HashMap::new(),
+        })
+    }
+
+    /// Switches to tracking on the drone's boxes, once.
+    fn use_external(&mut self) -> Result<(), StageError> {
+        if self.mtdt.config().detector == DetectorKind::External {
+            return Ok(());
+        }
+        let cfg = Mtdt2dConfig {
+            detector: DetectorKind::External,
+            ..self.cfg.clone()
+        };
+        self.mtdt = Mtdt2d::new(cfg).map_err(err)?;
+        self.spans.clear();
+        Ok(())
+    }
+}
+
+fn live_track(t: &TrackState) -> proto::Track2D {
+    proto::Track2D {
+        id: t.id.0,
+        left: t.bbox.x as f32,
+        top: t.bbox.y as f32,
+        width: t.bbox.w as f32,
+        height: t.bbox.h as f32,
+        vx: t.velocity.0 as f32,
+        vy: t.velocity.1 as f32,
+    }
+}
+
+impl Stage for Mtdt2dStage {
+    fn name(&self) -> &'static str {
+        STAGE
+    }
+
+    fn process(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError> {
+        if !ctx.external.is_empty() {
+            self.use_external()?;
+        }
+        let out = self
+            .mtdt
+            .process(&frame.color, &ctx.external)
+            .map_err(err)?;
+        for d in &out.detections {
+            ctx.outputs.detections.push(DetectionRecord {
+                kind: KIND.into(),
+                source: d.source.clone(),
+                bbox: Some(d.bbox),
+                position: None,
+                confidence: d.score,
+                attrs: json!({}),
+            });
+        }
+        let seq = frame.seq;
+        for t in out.confirmed() {
+            let seen = t.is_visible();
+            let span = self.spans.entry(t.id.0).or_insert(Span {
+                first_seq: seq,
+                last_seen: seq,
+                length: 0,
+            });
+            span.length += 1;
+            if seen {
+                span.last_seen = seq;
+            }
+            let state = if seen { "visible" } else { "predicted" };
+            ctx.outputs.tracks.push(TrackUpsert {
+                track_id: t.id.0,
+                kind: KIND.into(),
+                status: if seen { "confirmed" } else { "lost" }.into(),
+                first_seq: span.first_seq,
+                last_seq: span.last_seen,
+                length: span.length,
+            });
+            ctx.outputs.track_states.push(TrackStateRecord {
+                track_id: t.id.0,
+                kind: KIND.into(),
+                bbox: Some(t.bbox),
+                velocity: vec![t.velocity.0, t.velocity.1],
+                head: None,
+                head_map: None,
+                state: state.into(),
+                predicted: !seen,
+            });
+            ctx.live.tracks.push(live_track(t));
+        }
+        for e in out
+            .events
+            .iter()
+            .filter(|e| e.kind == TrackEventKind::Deleted)
+        {
+            if let Some(span) = self.spans.remove(&e.id.0) {
+                ctx.outputs.tracks.push(TrackUpsert {
+                    track_id: e.id.0,
+                    kind: KIND.into(),
+                    status: "deleted".into(),
+                    first_seq: span.first_seq,
+                    last_seq: span.last_seen,
+                    length: span.length,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::PipelineKind;
+    use gs_core::{ColorImage, Intrinsics};
+    use std::sync::Arc;
+
+    const W: u32 = 320;
+    const H: u32 = 240;
+
+    fn session() -> Arc<SessionInfo> {
+        Arc::new(SessionInfo {
+            id: "s".into(),
+            drone_id: "d".into(),
+            intrinsics: Intrinsics::kinect(),
+            depth_scale: 1000.0,
+            frame_rate: 10.0,
+            pipelines: vec![PipelineKind::Mtdt2d],
+            store_frames: false,
+        })
+    }
+
+    fn frame(seq: u64) -> RgbdFrame {
+        RgbdFrame {
+            seq,
+            timestamp_ns: seq as i64 * 100_000_000,
+            color: ColorImage::new(W, H, vec![90; (W * H * 3) as usize]).expect("image"),
+            depth: None,
+            pose_hint: None,
+        }
+    }
+
+    fn boxes(seq: u64) -> Vec<proto::BoxDetection> {
+        let s = seq as f32;
+        vec![
+            proto::BoxDetection {
+                left: 10.0 + 3.0 * s,
+                top: 50.0,
+                width: 30.0,
+                height: 80.0,
+                confidence: 0.9,
+            },
+            proto::BoxDetection {
+                left: 260.0 - 3.0 * s,
+                top: 100.0,
+                width: 30.0,
+                height: 80.0,
+                confidence: 0.8,
+            },
+        ]
+    }
+
+    #[test]
+    fn tracks_drone_boxes_and_stores_confirmed_tracks() {
+        let session = session();
+        let mut stage = Mtdt2dStage::new(&session).expect("stage");
+        assert!(!stage.needs_depth(), "colour-only sessions are tracked");
+        let mut last = StageContext::new(session.clone());
+        let mut first_live = None;
+        for seq in 1..=30 {
+            let mut ctx = StageContext::new(session.clone());
+            ctx.external = external_detections(&boxes(seq));
+            stage.process(&frame(seq), &mut ctx).expect("process");
+            assert_eq!(ctx.outputs.detections.len(), 2);
+            assert!(ctx
+                .outputs
+                .detections
+                .iter()
+                .all(|d| d.kind == "2d" && d.source == EXTERNAL_SOURCE));
+            if first_live.is_none() && !ctx.live.tracks.is_empty() {
+                first_live = Some(seq);
+            }
+            last = ctx;
+        }
+        let min_visible = stage.cfg.tracker.min_visible_count as u64;
+        let confirmed_at = first_live.expect("tracks were confirmed");
+        assert!(confirmed_at > 1 && confirmed_at <= min_visible + 2);
+        assert_eq!(last.live.tracks.len(), 2);
+        let truth = external_detections(&boxes(30));
+        for t in &last.live.tracks {
+            let b = BBox::new(t.left.into(), t.top.into(), t.width.into(), t.height.into());
+            assert!(truth.iter().any(|d| d.bbox.iou(&b) > 0.7), "track {t:?}");
+            assert!((t.vx.abs() - 3.0).abs() < 0.5, "velocity {t:?}");
+        }
+        let ids: Vec<u64> = last.live.tracks.iter().map(|t| t.id).collect();
+        assert_ne!(ids[0], ids[1]);
+        for u in &last.outputs.tracks {
+            assert_eq!(u.kind, "2d");
+            assert_eq!(u.status, "confirmed");
+            assert_eq!(u.last_seq, 30);
+            assert_eq!(u.first_seq, confirmed_at);
+            assert_eq!(u.length, 30 - confirmed_at + 1);
+        }
+        let st = &last.outputs.track_states;
+        assert_eq!(st.len(), 2);
+        assert!(st
+            .iter()
+            .all(|s| !s.predicted && s.velocity.len() == 2 && s.head.is_none()));
+    }
+
+    #[test]
+    fn predicts_through_a_gap_then_deletes_the_track() {
+        let session = session();
+        let mut stage = Mtdt2dStage::new(&session).expect("stage");
+        for seq in 1..=20 {
+            let mut ctx = StageContext::new(session.clone());
+            ctx.external = external_detections(&boxes(seq)[..1]);
+            stage.process(&frame(seq), &mut ctx).expect("process");
+        }
+        // The drone still sends boxes, just none of this person: the stage stays external.
+        let far = proto::BoxDetection {
+            left: 0.0,
+            top: 0.0,
+            width: 5.0,
+            height: 5.0,
+            confidence: 0.1,
+        };
+        let mut ctx = StageContext::new(session.clone());
+        ctx.external = external_detections(&[far]);
+        stage.process(&frame(21), &mut ctx).expect("process");
+        let predicted: Vec<_> = ctx
+            .outputs
+            .track_states
+            .iter()
+            .filter(|s| s.predicted)
+            .collect();
+        assert_eq!(predicted.len(), 1, "{:?}", ctx.outputs.track_states);
+        assert_eq!(predicted[0].state, "predicted");
+        assert!(ctx.outputs.tracks.iter().any(|u| u.status == "lost"));
+        let mut deleted = false;
+        for seq in 22..60 {
+            let mut ctx = StageContext::new(session.clone());
+            ctx.external = external_detections(&[far]);
+            stage.process(&frame(seq), &mut ctx).expect("process");
+            deleted |= ctx
+                .outputs
+                .tracks
+                .iter()
+                .any(|u| u.status == "deleted" && u.last_seq == 20);
+        }
+        assert!(
+            deleted,
+            "a track invisible for too long is stored as deleted"
+        );
+    }
+}

@@ -1,0 +1,227 @@
+//! The `PIPELINE_MTDT_3D` stage: 3D people detection and tracking on each RGB-D frame
+//! (gs-mtdt's people3d), stored with the frame and sent live in the ack.
+
+use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
+use crate::proto;
+use crate::store::{DetectionRecord, TrackStateRecord, TrackUpsert};
+use gs_core::{Intrinsics, RgbdFrame};
+use gs_mtdt::people3d::{
+    Measurement3d, People3dConfig, PeopleDetector, TrackStatus, Tracker3d, Visibility,
+};
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use serde_json::json;
+use std::collections::HashMap;
+
+const STAGE: &str = "mtdt3d";
+
+/// Per-track bookkeeping for the stored track summaries.
+#[derive(Debug, Clone, Copy)]
+struct Span {
+    first_seq: u64,
+    last_seen: u64,
+    length: u64,
+}
+
+/// The 3D people stage of one session.
+pub struct Mtdt3dStage {
+    detector: PeopleDetector,
+    tracker: Tracker3d,
+    intrinsics: Intrinsics,
+    spans: HashMap<u64, Span>,
+}
+
+fn err(e: impl std::fmt::Display) -> StageError {
+    StageError {
+        stage: STAGE,
+        message: e.to_string(),
+    }
+}
+
+impl Mtdt3dStage {
+    /// A stage with the default (thesis) configuration for `session`'s camera.
+    pub fn new(session: &SessionInfo) -> Result<Self, StageError> {
+        Self::with_config(session, People3dConfig::default())
+    }
+
+    /// A stage with an explicit configuration.
+    pub fn with_config(session: &SessionInfo, mut cfg: People3dConfig) -> Result<Self, StageError> {
+        if session.frame_rate > 0.0 {
+            cfg.tracker.frame_rate = session.frame_rate as f64;
+        }
+        let tracker = Tracker3d::new(cfg.tracker.clone());
+        Ok(Self {
+            detector: PeopleDetector::new(cfg).map_err(err)?,
+            tracker,
+            intrinsics: session.intrinsics.clone(),
+            spans: HashMap::new(),
+        })
+    }
+}
+
+/// T_world_cam from the ack's pose, if SLAM gave one.
+fn pose_of(p: &proto::Pose) -> Isometry3<f64> {
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(p.qw, p.qx, p.qy, p.qz));
+    Isometry3::from_parts(Translation3::new(p.tx, p.ty, p.tz), q)
+}
+
+fn arr(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+impl Stage for Mtdt3dStage {
+    fn name(&self) -> &'static str {
+        STAGE
+    }
+
+    fn needs_depth(&self) -> bool {
+        true
+    }
+
+    fn process(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError> {
+        let Some(depth) = frame.depth.as_ref() else {
+            return Ok(());
+        };
+        let out = self
+            .detector
+            .detect(depth, Some(&frame.color), &self.intrinsics)
+            .map_err(err)?;
+        let world = ctx.live.pose.as_ref().map(pose_of);
+        for p in &out.people {
+            let cues: serde_json::Map<String, serde_json::Value> = p
+                .cues
+                .named()
+                .into_iter()
+                .map(|(k, v)| (k.to_string(), json!(v)))
+                .collect();
+            ctx.outputs.detections.push(DetectionRecord {
+                kind: "3d".into(),
+                source: "people3d".into(),
+                bbox: Some(p.bbox),
+                position: Some(arr(&p.head)),
+                confidence: p.confidence,
+                attrs: json!({
+                    "centroid": arr(&p.centroid),
+                    "height": p.height,
+                    "cues": cues,
+                }),
+            });
+        }
+        let meas: Vec<Measurement3d> = out
+            .people
+            .iter()
+            .map(|p| Measurement3d {
+                head: p.head,
+                appearance: p.appearance.clone(),
+                confidence: p.confidence,
+            })
+            .collect();
+        for t in self.tracker.update(&meas) {
+            if t.status != TrackStatus::Validated {
+                continue;
+            }
+            let seen = t.detection.is_some();
+            let span = self.spans.entry(t.id.0).or_insert(Span {
+                first_seq: frame.seq,
+                last_seen: frame.seq,
+                length: 0,
+            });
+            span.length += 1;
+            if seen {
+                span.last_seen = frame.seq;
+            }
+            let head_map = world.map(|w| (w * Point3::from(t.head)).coords);
+            let status = match t.visibility {
+                Visibility::Visible | Visibility::Occluded => "confirmed",
+                Visibility::Lost => "lost",
+            };
+            ctx.outputs.tracks.push(TrackUpsert {
+                track_id: t.id.0,
+                kind: "3d".into(),
+                status: status.into(),
+                first_seq: span.first_seq,
+                last_seq: span.last_seen,
+                length: span.length,
+            });
+            ctx.outputs.track_states.push(TrackStateRecord {
+                track_id: t.id.0,
+                kind: "3d".into(),
+                bbox: t.detection.map(|d| out.people[d].bbox),
+                velocity: arr(&t.velocity).to_vec(),
+                head: Some(arr(&t.head)),
+                head_map: head_map.as_ref().map(arr),
+                state: t.visibility.as_str().into(),
+                predicted: !seen,
+            });
+            if t.visibility != Visibility::Lost {
+                ctx.live.people.push(proto::Person3D {
+                    id: t.id.0,
+                    x: t.head.x,
+                    y: t.head.y,
+                    z: t.head.z,
+                    vx: t.velocity.x,
+                    vy: t.velocity.y,
+                    vz: t.velocity.z,
+                    state: t.visibility.as_str().into(),
+                    head_map: head_map.map(|h| proto::Pose {
+                        tx: h.x,
+                        ty: h.y,
+                        tz: h.z,
+                        qw: 1.0,
+                        ..Default::default()
+                    }),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::PipelineKind;
+    use gs_sim::{SimConfig, Simulator};
+    use std::sync::Arc;
+
+    #[test]
+    fn stores_3d_detections_and_tracks_and_sends_live_people() {
+        let sim = Simulator::new(SimConfig::people_crossing()).expect("sim");
+        let session = Arc::new(SessionInfo {
+            id: "s".into(),
+            drone_id: "d".into(),
+            intrinsics: sim.config().intrinsics.clone(),
+            depth_scale: sim.config().depth_scale,
+            frame_rate: 30.0,
+            pipelines: vec![PipelineKind::Mtdt3d],
+            store_frames: false,
+        });
+        let mut stage = Mtdt3dStage::new(&session).expect("stage");
+        assert!(stage.needs_depth());
+        let mut last = StageContext::new(session.clone());
+        for i in 60..70 {
+            let f = sim.render(i).expect("render");
+            let mut ctx = StageContext::new(session.clone());
+            stage.process(&f.frame, &mut ctx).expect("process");
+            assert!(ctx.outputs.detections.iter().all(|d| d.kind == "3d"));
+            last = ctx;
+        }
+        let truth = sim.render(69).expect("render").people;
+        assert!(!last.outputs.detections.is_empty());
+        assert!(!last.live.people.is_empty());
+        for p in &last.live.people {
+            let head = Vector3::new(p.x, p.y, p.z);
+            let near = truth
+                .iter()
+                .any(|t| (Vector3::from(t.head_cam) - head).norm() < 0.3);
+            assert!(near, "live person {} at {head:?} matches no one", p.id);
+        }
+        let st = &last.outputs.track_states;
+        assert!(st
+            .iter()
+            .all(|s| s.kind == "3d" && s.head.is_some() && s.velocity.len() == 3));
+        assert!(
+            st.iter().all(|s| s.head_map.is_none()),
+            "no SLAM pose, no map frame"
+        );
+    }
+}

@@ -1,0 +1,124 @@
+//! The session's store writer: group commit (everything waiting, up to the batch size, in
+//! one transaction), then the acks, then the counters.
+
+use super::{ack, LiveResults, Shared};
+use crate::config::PipelineConfig;
+use crate::proto::{AckStatus, FrameAck};
+use crate::store::{CommitOutcome, FrameRecord, Store};
+use std::sync::Arc;
+use std::time::Duration;
+use tokio::sync::mpsc;
+
+/// How often counters of rejected/duplicate frames reach the store when no frame is stored.
+const COUNT_FLUSH_EVERY: Duration = Duration::from_millis(250);
+
+/// A frame ready to commit, with its live results for the ack.
+pub(super) struct Processed {
+    pub record: FrameRecord,
+    pub live: LiveResults,
+}
+
+fn stored_ack(seq: u64, live: LiveResults) -> FrameAck {
+    FrameAck {
+        seq,
+        status: AckStatus::AckStored as i32,
+        reason: String::new(),
+        tracks: live.tracks,
+        people: live.people,
+        pose: live.pose,
+        tracking: live.tracking as i32,
+        keyframe: live.keyframe,
+    }
+}
+
+/// Runs until the worker drops its sender, then writes the last counters.
+pub(super) async fn run(
+    shared: Arc<Shared>,
+    store: Store,
+    mut rx: mpsc::Receiver<Processed>,
+    cfg: PipelineConfig,
+) {
+    let latency = Duration::from_millis(cfg.batch_latency_ms);
+    loop {
+        let first = match tokio::time::timeout(COUNT_FLUSH_EVERY, rx.recv()).await {
+            Ok(Some(p)) => p,
+            Ok(None) => break,
+            Err(_) => {
+                flush_counts(&shared, &store).await;
+                continue;
+            }
+        };
+        let mut batch = vec![first];
+        let deadline = tokio::time::Instant::now() + latency;
+        while batch.len() < cfg.batch_size {
+            match rx.try_recv() {
+                Ok(p) => batch.push(p),
+                Err(mpsc::error::TryRecvError::Disconnected) => break,
+                Err(mpsc::error::TryRecvError::Empty) => {
+                    match tokio::time::timeout_at(deadline, rx.recv()).await {
+                        Ok(Some(p)) => batch.push(p),
+                        _ => break,
+                    }
+                }
+            }
+        }
+        commit(&shared, &store, batch).await;
+        flush_counts(&shared, &store).await;
+    }
+    flush_counts(&shared, &store).await;
+}
+
+async fn commit(shared: &Shared, store: &Store, batch: Vec<Processed>) {
+    let (records, lives): (Vec<FrameRecord>, Vec<LiveResults>) =
+        batch.into_iter().map(|p| (p.record, p.live)).unzip();
+    let t = std::time::Instant::now();
+    let res = store.commit_frames(&records).await;
+    crate::metrics::commit_latency(store.backend(), t.elapsed().as_secs_f64());
+    match res {
+        Ok(outcomes) if outcomes.len() == records.len() => {
+            for ((r, live), o) in records.iter().zip(lives).zip(outcomes) {
+                let a = match o {
+                    CommitOutcome::Inserted => stored_ack(r.seq, live),
+                    CommitOutcome::Duplicate => {
+                        ack(r.seq, AckStatus::AckDuplicate, "seq already stored")
+                    }
+                };
+                shared.resolve(r.seq, a);
+            }
+        }
+        Ok(outcomes) => {
+            let e = format!(
+                "store returned {} outcomes for {} frames",
+                outcomes.len(),
+                records.len()
+            );
+            fail_all(shared, &records, &e);
+        }
+        Err(e) => fail_all(shared, &records, &e.to_string()),
+    }
+}
+
+fn fail_all(shared: &Shared, records: &[FrameRecord], e: &str) {
+    tracing::error!(session = %shared.info.id, "commit failed: {e}");
+    for r in records {
+        shared.resolve(
+            r.seq,
+            ack(
+                r.seq,
+                AckStatus::AckDropped,
+                format!("storage failed, resend later: {e}"),
+            ),
+        );
+    }
+}
+
+async fn flush_counts(shared: &Shared, store: &Store) {
+    let d = shared.take_counts();
+    if d == Default::default() {
+        return;
+    }
+    if let Err(e) = store.add_counts(&shared.info.id, &d).await {
+        tracing::warn!(session = %shared.info.id, "writing counters: {e}; retrying later");
+        shared.restore_counts(d);
+    }
+}

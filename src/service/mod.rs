@@ -1,0 +1,178 @@
+//! The session manager shared by ingest (gRPC) and the API: opens, resumes and closes
+//! sessions and owns the running pipeline of each. A session left open by a crash or a
+//! restart is resumable: its pipeline is rebuilt from the store on first use.
+
+mod open;
+
+pub use open::{OpenRequest, Opened};
+
+use crate::config::Config;
+use crate::pipeline::{Pipeline, PipelineKind, SessionInfo};
+use crate::store::{SessionRecord, SessionStatus, Store};
+use crate::{Error, Result};
+use std::collections::{HashMap, HashSet};
+use std::sync::{Arc, Mutex, MutexGuard};
+
+/// Live sessions of this process.
+#[derive(Default)]
+struct Live {
+    pipelines: HashMap<String, Arc<Pipeline>>,
+    closing: HashSet<String>,
+}
+
+/// The shared core of the service.
+#[derive(Clone)]
+pub struct Sessions {
+    store: Store,
+    cfg: Arc<Config>,
+    live: Arc<Mutex<Live>>,
+}
+
+impl Sessions {
+    /// A manager over `store` with the service configuration.
+    pub fn new(store: Store, cfg: Arc<Config>) -> Self {
+        Self {
+            store,
+            cfg,
+            live: Arc::new(Mutex::new(Live::default())),
+        }
+    }
+
+    /// The store behind it.
+    pub fn store(&self) -> &Store {
+        &self.store
+    }
+
+    /// The service configuration.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    fn lock(&self) -> MutexGuard<'_, Live> {
+        self.live.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Queue depth of every live session (for metrics).
+    pub fn queue_depths(&self) -> Vec<(String, usize)> {
+        self.lock()
+            .pipelines
+            .iter()
+            .map(|(id, p)| (id.clone(), p.queue_depth()))
+            .collect()
+    }
+
+    /// Loads a session that may take frames: NOT_FOUND when unknown, FAILED_PRECONDITION
+    /// when closed.
+    pub async fn streamable(&self, id: &str) -> Result<SessionRecord> {
+        let rec = self
+            .store
+            .get_session(id)
+            .await?
+            .ok_or_else(|| Error::NotFound(format!("session {id:?}")))?;
+        if rec.status == SessionStatus::Closed {
+            return Err(Error::FailedPrecondition(format!("session {id} is closed")));
+        }
+        Ok(rec)
+    }
+
+    /// The running pipeline of a session, started (or restarted after a crash) on demand.
+    pub async fn attach(&self, id: &str) -> Result<Arc<Pipeline>> {
+        {
+            let live = self.lock();
+            if live.closing.contains(id) {
+                return Err(Error::FailedPrecondition(format!(
+                    "session {id} is closing"
+                )));
+            }
+            if let Some(p) = live.pipelines.get(id) {
+                return Ok(Arc::clone(p));
+            }
+        }
+        let rec = self.streamable(id).await?;
+        if rec.status == SessionStatus::Interrupted {
+            self.store
+                .set_session_status(id, SessionStatus::Open)
+                .await?;
+        }
+        let p = Pipeline::start(
+            info_from_record(&rec),
+            self.store.clone(),
+            self.cfg.ingest.clone(),
+            &self.cfg.pipeline,
+        )
+        .await?;
+        let (winner, extra) = {
+            let mut live = self.lock();
+            if live.closing.contains(id) {
+                (None, Some(p))
+            } else if let Some(existing) = live.pipelines.get(id) {
+                // Another stream attached at the same time; keep its pipeline.
+                (Some(Arc::clone(existing)), Some(p))
+            } else {
+                live.pipelines.insert(id.to_string(), Arc::clone(&p));
+                crate::metrics::sessions_open(live.pipelines.len());
+                (Some(p), None)
+            }
+        };
+        if let Some(extra) = extra {
+            extra.shutdown().await;
+        }
+        winner.ok_or_else(|| Error::FailedPrecondition(format!("session {id} is closing")))
+    }
+
+    /// Closes a session: drains and commits its queue, writes the counters, marks it closed
+    /// and returns the final record. Closing a closed session returns it again.
+    pub async fn close(&self, id: &str) -> Result<SessionRecord> {
+        let rec = self
+            .store
+            .get_session(id)
+            .await?
+            .ok_or_else(|| Error::NotFound(format!("session {id:?}")))?;
+        if rec.status == SessionStatus::Closed {
+            return Ok(rec);
+        }
+        let pipeline = {
+            let mut live = self.lock();
+            live.closing.insert(id.to_string());
+            let p = live.pipelines.remove(id);
+            crate::metrics::sessions_open(live.pipelines.len());
+            p
+        };
+        if let Some(p) = pipeline {
+            p.shutdown().await;
+        }
+        let res = self.store.close_session(id, chrono::Utc::now()).await;
+        self.lock().closing.remove(id);
+        res?;
+        self.store
+            .get_session(id)
+            .await?
+            .ok_or_else(|| Error::Internal(format!("session {id} vanished while closing")))
+    }
+
+    /// Drains every live pipeline (graceful shutdown); the sessions stay open, so drones
+    /// resume them after the restart.
+    pub async fn shutdown(&self) {
+        let all: Vec<_> = self.lock().pipelines.drain().map(|(_, p)| p).collect();
+        futures::future::join_all(all.iter().map(|p| p.shutdown())).await;
+    }
+}
+
+/// The pipeline view of a stored session.
+pub fn info_from_record(r: &SessionRecord) -> SessionInfo {
+    let mut pipelines: Vec<PipelineKind> = r
+        .pipelines
+        .iter()
+        .filter_map(|p| PipelineKind::parse(p))
+        .collect();
+    pipelines.sort();
+    SessionInfo {
+        id: r.id.clone(),
+        drone_id: r.drone_id.clone(),
+        intrinsics: r.intrinsics.clone(),
+        depth_scale: r.depth_scale,
+        frame_rate: r.frame_rate,
+        pipelines,
+        store_frames: r.store_frames,
+    }
+}

@@ -1,0 +1,26 @@
+//! Track queries for the operator API: every state of one kind in a session (tracks.csv).
+
+use super::rows::TrackStateRow;
+use super::{on_pool, Store, StoredTrackState};
+
+impl Store {
+    /// Every stored state of the session's tracks of `kind`, by seq then track id.
+    pub async fn list_session_track_states(
+        &self,
+        session_id: &str,
+        kind: &str,
+    ) -> crate::Result<Vec<StoredTrackState>> {
+        let rows: Vec<TrackStateRow> = on_pool!(self, |pool| {
+            sqlx::query_as(
+                "SELECT seq, track_id, kind, bbox_x, bbox_y, bbox_w, bbox_h, velocity, head, \
+                 head_map, state, predicted FROM track_states \
+                 WHERE session_id = $1 AND kind = $2 ORDER BY seq, track_id",
+            )
+            .bind(session_id)
+            .bind(kind)
+            .fetch_all(pool)
+            .await?
+        });
+        rows.into_iter().map(TrackStateRow::into_record).collect()
+    }
+}

@@ -1,0 +1,376 @@
+//! The plain records the store reads and writes (the contract with the drone side).
+
+use chrono::{DateTime, Utc};
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+/// What a new session is opened with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NewSession {
+    /// Session id (uuid v4 text).
+    pub id: String,
+    /// The drone that opened it.
+    pub drone_id: String,
+    /// The camera model of the session's frames.
+    pub intrinsics: gs_core::Intrinsics,
+    /// Depth units per metre (5000 TUM, 1000 millimetres).
+    pub depth_scale: f32,
+    /// Nominal frame rate, frames per second.
+    pub frame_rate: f32,
+    /// The pipelines that run: "mtdt2d", "mtdt3d", "slam".
+    pub pipelines: Vec<String>,
+    /// Whether colour and depth blobs of every frame are stored.
+    pub store_frames: bool,
+    /// When it was opened.
+    pub started_at: DateTime<Utc>,
+}
+
+/// The life-cycle state of a session.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum SessionStatus {
+    /// Frames may be streamed.
+    Open,
+    /// Closed by the drone.
+    Closed,
+    /// The stream ended without a close (e.g. lost link or a server restart).
+    Interrupted,
+}
+
+impl SessionStatus {
+    /// The text stored in the database and shown over REST.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SessionStatus::Open => "open",
+            SessionStatus::Closed => "closed",
+            SessionStatus::Interrupted => "interrupted",
+        }
+    }
+
+    /// Parses the stored text.
+    pub fn parse(s: &str) -> crate::Result<Self> {
+        match s {
+            "open" => Ok(SessionStatus::Open),
+            "closed" => Ok(SessionStatus::Closed),
+            "interrupted" => Ok(SessionStatus::Interrupted),
+            other => Err(crate::Error::Internal(format!(
+                "unknown session status {other:?} in the database"
+            ))),
+        }
+    }
+}
+
+/// Lens distortion as shown in the API (thesis order k1..k5).
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct DistortionDoc {
+    /// Radial, r^2.
+    pub k1: f64,
+    /// Radial, r^4.
+    pub k2: f64,
+    /// Tangential (p1).
+    pub k3: f64,
+    /// Tangential (p2).
+    pub k4: f64,
+    /// Radial, r^6.
+    pub k5: f64,
+}
+
+/// Camera intrinsics as shown in the API (the JSON form of `gs_core::Intrinsics`).
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct IntrinsicsDoc {
+    /// Focal length x, pixels.
+    pub fx: f64,
+    /// Focal length y, pixels.
+    pub fy: f64,
+    /// Principal point x, pixels.
+    pub cx: f64,
+    /// Principal point y, pixels.
+    pub cy: f64,
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Distortion; null for an ideal pinhole.
+    pub distortion: Option<DistortionDoc>,
+}
+
+/// A stored session with its frame counters.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct SessionRecord {
+    /// Session id.
+    pub id: String,
+    /// The drone that opened it.
+    pub drone_id: String,
+    /// Life-cycle state.
+    pub status: SessionStatus,
+    /// When it was opened.
+    pub started_at: DateTime<Utc>,
+    /// When it was closed, if it was.
+    pub ended_at: Option<DateTime<Utc>>,
+    /// The camera model.
+    #[schema(value_type = IntrinsicsDoc)]
+    pub intrinsics: gs_core::Intrinsics,
+    /// Depth units per metre.
+    pub depth_scale: f32,
+    /// Nominal frame rate, frames per second.
+    pub frame_rate: f32,
+    /// The pipelines that run.
+    pub pipelines: Vec<String>,
+    /// Whether frame blobs are stored.
+    pub store_frames: bool,
+    /// Frames that arrived on the stream.
+    pub frames_received: u64,
+    /// Frames committed to the database.
+    pub frames_stored: u64,
+    /// Re-sent frames that were already stored.
+    pub frames_duplicate: u64,
+    /// Frames dropped because the pipeline could not keep up.
+    pub frames_dropped: u64,
+    /// Frames rejected as malformed.
+    pub frames_rejected: u64,
+}
+
+/// Increments of a session's counters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CountDelta {
+    /// Frames that arrived.
+    pub received: u64,
+    /// Re-sent frames already stored.
+    pub duplicate: u64,
+    /// Frames dropped.
+    pub dropped: u64,
+    /// Frames rejected.
+    pub rejected: u64,
+}
+
+/// An encoded image blob.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Blob {
+    /// "image/jpeg" or "image/png".
+    pub mime: String,
+    /// The encoded bytes.
+    pub data: Vec<u8>,
+}
+
+/// One accepted frame with everything its stages produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameRecord {
+    /// Session id.
+    pub session_id: String,
+    /// Sequence number, unique per session.
+    pub seq: u64,
+    /// Capture time, nanoseconds.
+    pub timestamp_ns: i64,
+    /// When the server received it.
+    pub received_at: DateTime<Utc>,
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Whether the frame carried depth.
+    pub has_depth: bool,
+    /// Colour blob, stored when the session asks for it.
+    pub color: Option<Blob>,
+    /// Depth blob, stored when the session asks for it.
+    pub depth: Option<Blob>,
+    /// The stage outputs, stored in the same transaction.
+    pub outputs: StageOutputs,
+}
+
+/// What the perception stages produced for one frame; later stages add fields here.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StageOutputs {
+    /// 2D and 3D detections.
+    pub detections: Vec<DetectionRecord>,
+    /// Track summaries to insert or update.
+    pub tracks: Vec<TrackUpsert>,
+    /// Per-frame track states.
+    pub track_states: Vec<TrackStateRecord>,
+    /// A keyframe made from this frame.
+    pub keyframe: Option<KeyframeRecord>,
+    /// New pose-graph edges.
+    pub edges: Vec<EdgeRecord>,
+    /// Camera pose T_world_cam, TUM order tx ty tz qx qy qz qw.
+    pub pose: Option<[f64; 7]>,
+    /// The SLAM tracking state ("ok", "lost", ...).
+    pub tracking_state: Option<String>,
+}
+
+/// One detection of a frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct DetectionRecord {
+    /// "2d" or "3d".
+    pub kind: String,
+    /// The detector that produced it.
+    pub source: String,
+    /// Image box, pixels.
+    #[schema(value_type = Option<BBoxDoc>)]
+    pub bbox: Option<gs_core::BBox>,
+    /// 3D position, metres, camera frame.
+    pub position: Option<[f64; 3]>,
+    /// Detector confidence.
+    pub confidence: f64,
+    /// Detector-specific attributes.
+    #[schema(value_type = Object)]
+    pub attrs: serde_json::Value,
+}
+
+/// An image box as shown in the API: left, top, width, height in pixels.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct BBoxDoc {
+    /// Left edge.
+    pub x: f64,
+    /// Top edge.
+    pub y: f64,
+    /// Width.
+    pub w: f64,
+    /// Height.
+    pub h: f64,
+}
+
+/// A track summary (inserted, or updated when it exists).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+pub struct TrackUpsert {
+    /// Track id, unique per session and kind.
+    pub track_id: u64,
+    /// "2d" or "3d".
+    pub kind: String,
+    /// "tentative", "confirmed", "lost", "deleted" ...
+    pub status: String,
+    /// First frame it was seen in (kept from the first insert).
+    pub first_seq: u64,
+    /// Last frame it was seen in.
+    pub last_seq: u64,
+    /// Frames it has lived.
+    pub length: u64,
+}
+
+/// A track's state in one frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TrackStateRecord {
+    /// Track id.
+    pub track_id: u64,
+    /// "2d" or "3d".
+    pub kind: String,
+    /// Image box, pixels.
+    #[schema(value_type = Option<BBoxDoc>)]
+    pub bbox: Option<gs_core::BBox>,
+    /// Velocity (pixels/frame in 2D, m/s in 3D).
+    pub velocity: Vec<f64>,
+    /// Head position, camera frame, metres.
+    pub head: Option<[f64; 3]>,
+    /// Head position, map frame, metres (when SLAM runs).
+    pub head_map: Option<[f64; 3]>,
+    /// Tracker state text.
+    pub state: String,
+    /// Whether the state is a prediction without a measurement.
+    pub predicted: bool,
+}
+
+/// A SLAM keyframe with its images.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeyframeRecord {
+    /// Keyframe id, unique per session.
+    pub kf_id: u64,
+    /// Pose T_world_cam, TUM order.
+    pub pose: [f64; 7],
+    /// Colour image, JPEG.
+    pub color_jpeg: Vec<u8>,
+    /// Depth image, 16-bit PNG.
+    pub depth_png: Vec<u8>,
+    /// Serialized features (the SLAM crate's format).
+    pub features: Vec<u8>,
+}
+
+/// A pose-graph edge between two keyframes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct EdgeRecord {
+    /// Source keyframe.
+    pub from_kf: u64,
+    /// Target keyframe.
+    pub to_kf: u64,
+    /// "odometry" or "loop".
+    pub kind: String,
+    /// Relative pose from -> to, TUM order.
+    pub relative: [f64; 7],
+    /// 6x6 information matrix, row-major.
+    pub information: Vec<f64>,
+}
+
+/// Whether a committed frame was new.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommitOutcome {
+    /// Stored now.
+    Inserted,
+    /// Already stored; nothing was written.
+    Duplicate,
+}
+
+/// A frame range query; bounds are inclusive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FrameQuery {
+    /// Lowest seq, inclusive.
+    pub from_seq: Option<u64>,
+    /// Highest seq, inclusive.
+    pub to_seq: Option<u64>,
+    /// Most rows returned.
+    pub limit: u32,
+}
+
+/// A stored frame's metadata.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct FrameMeta {
+    /// Sequence number.
+    pub seq: u64,
+    /// Capture time, nanoseconds.
+    pub timestamp_ns: i64,
+    /// When the server received it.
+    pub received_at: DateTime<Utc>,
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Whether the frame carried depth.
+    pub has_depth: bool,
+    /// Whether its colour image is stored.
+    pub has_color_blob: bool,
+    /// Whether its depth image is stored.
+    pub has_depth_blob: bool,
+    /// Camera pose T_world_cam, TUM order, when SLAM ran.
+    pub pose: Option<[f64; 7]>,
+    /// SLAM tracking state.
+    pub tracking_state: Option<String>,
+}
+
+/// A stored detection with its frame.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct StoredDetection {
+    /// The frame's seq.
+    pub seq: u64,
+    /// The detection.
+    #[serde(flatten)]
+    pub detection: DetectionRecord,
+}
+
+/// A stored track state with its frame.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct StoredTrackState {
+    /// The frame's seq.
+    pub seq: u64,
+    /// The state.
+    #[serde(flatten)]
+    pub state: TrackStateRecord,
+}
+
+/// A keyframe without its images.
+#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
+pub struct KeyframeMeta {
+    /// Keyframe id.
+    pub kf_id: u64,
+    /// The frame it was made from.
+    pub seq: u64,
+    /// The map version it belongs to.
+    pub map_version: u64,
+    /// Pose T_world_cam, TUM order.
+    pub pose: [f64; 7],
+}

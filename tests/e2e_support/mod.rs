@@ -1,0 +1,228 @@
+//! Shared harness of the end-to-end tests: the real `groundstation` binary on ephemeral
+//! loopback ports, over SQLite (always) and PostgreSQL (when GS_TEST_POSTGRES_URL is set; a
+//! fresh database per test).
+#![allow(dead_code)]
+
+use groundstation::proto::{self, ingest_client::IngestClient};
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use tonic::transport::Channel;
+
+/// How long the server gets to print its addresses.
+const START_TIMEOUT: Duration = Duration::from_secs(60);
+
+/// A database for one test.
+pub struct Db {
+    /// The URL the server is started with.
+    pub url: String,
+    /// "sqlite" or "postgres".
+    pub backend: &'static str,
+    _dir: Option<tempfile::TempDir>,
+}
+
+/// SQLite always; PostgreSQL too when GS_TEST_POSTGRES_URL is set.
+pub async fn databases(test: &str) -> Vec<Db> {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let url = format!("sqlite://{}/gs.db", dir.path().display());
+    let mut v = vec![Db {
+        url,
+        backend: "sqlite",
+        _dir: Some(dir),
+    }];
+    match std::env::var("GS_TEST_POSTGRES_URL") {
+        Ok(base) if !base.is_empty() => v.push(fresh_postgres(&base, test).await),
+        _ => eprintln!("note: GS_TEST_POSTGRES_URL unset, {test} runs on SQLite only"),
+    }
+    v
+}
+
+async fn fresh_postgres(base: &str, test: &str) -> Db {
+    use sqlx::Connection;
+    let name = format!("gs_{test}_{}", uuid::Uuid::new_v4().simple());
+    let mut c = sqlx::PgConnection::connect(base)
+        .await
+        .expect("connect to GS_TEST_POSTGRES_URL");
+    sqlx::query(sqlx::AssertSqlSafe(format!("CREATE DATABASE {name}")))
+        .execute(&mut c)
+        .await
+        .expect("create database");
+    let (head, _) = base
+        .rsplit_once('/')
+        .expect("postgres URL with a database name");
+    Db {
+        url: format!("{head}/{name}"),
+        backend: "postgres",
+        _dir: None,
+    }
+}
+
+/// A running server process.
+pub struct Server {
+    child: Child,
+    /// http://127.0.0.1:PORT of gRPC.
+    pub grpc: String,
+    /// http://127.0.0.1:PORT of the HTTP API.
+    pub http: String,
+}
+
+impl Server {
+    /// Starts `groundstation serve` on `db` with extra env, on ephemeral ports.
+    pub fn start(db: &str, env: &[(&str, &str)]) -> Server {
+        Self::spawn(
+            &["--grpc-addr", "127.0.0.1:0", "--http-addr", "127.0.0.1:0"],
+            db,
+            env,
+        )
+    }
+
+    /// Starts it with the addresses taken from env (GS_GRPC_ADDR, GS_HTTP_ADDR).
+    pub fn start_with_grpc_env(db: &str, env: &[(&str, &str)]) -> Server {
+        Self::spawn(&[], db, env)
+    }
+
+    fn spawn(addr_flags: &[&str], db: &str, env: &[(&str, &str)]) -> Server {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_groundstation"));
+        cmd.arg("serve")
+            .args(addr_flags)
+            .args(["--database-url", db])
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit());
+        for (k, v) in env {
+            cmd.env(k, v);
+        }
+        let mut child = cmd.spawn().expect("spawn groundstation");
+        let out = child.stdout.take().expect("stdout");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(out).lines().map_while(Result::ok) {
+                let _ = tx.send(line);
+            }
+        });
+        let (mut grpc, mut http) = (None, None);
+        let deadline = Instant::now() + START_TIMEOUT;
+        while grpc.is_none() || http.is_none() {
+            let left = deadline.saturating_duration_since(Instant::now());
+            let line = rx.recv_timeout(left).expect("server printed its addresses");
+            if let Some(a) = line.strip_prefix("grpc listening on ") {
+                grpc = Some(format!("http://{a}"));
+            }
+            if let Some(a) = line.strip_prefix("http listening on ") {
+                http = Some(format!("http://{a}"));
+            }
+        }
+        Server {
+            child,
+            grpc: grpc.expect("grpc"),
+            http: http.expect("http"),
+        }
+    }
+
+    /// SIGKILL: no shutdown, no flushing.
+    pub fn kill(mut self) {
+        self.child.kill().expect("kill");
+        let _ = self.child.wait();
+    }
+
+    /// SIGTERM and wait for a clean exit.
+    pub fn terminate(mut self) -> std::process::ExitStatus {
+        let pid = self.child.id().to_string();
+        Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .expect("kill -TERM");
+        self.child.wait().expect("wait")
+    }
+
+    /// A gRPC client.
+    pub async fn client(&self) -> IngestClient<Channel> {
+        IngestClient::connect(self.grpc.clone())
+            .await
+            .expect("grpc connect")
+    }
+
+    /// GET a JSON document from the HTTP API.
+    pub async fn get_json(&self, path: &str) -> serde_json::Value {
+        let r = reqwest::get(format!("{}{path}", self.http))
+            .await
+            .expect("GET");
+        assert!(r.status().is_success(), "GET {path}: {}", r.status());
+        r.json().await.expect("json")
+    }
+
+    /// The REST view of a session.
+    pub async fn session(&self, id: &str) -> serde_json::Value {
+        self.get_json(&format!("/api/v1/sessions/{id}")).await
+    }
+
+    /// Seqs listed by REST for a session.
+    pub async fn frame_seqs(&self, id: &str) -> Vec<u64> {
+        let v = self
+            .get_json(&format!("/api/v1/sessions/{id}/frames?limit=10000"))
+            .await;
+        v["frames"]
+            .as_array()
+            .expect("frames")
+            .iter()
+            .map(|f| f["seq"].as_u64().expect("seq"))
+            .collect()
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// An OpenSession request for synthetic w x h RGB-D frames.
+pub fn open_req(w: u32, h: u32) -> proto::OpenSessionRequest {
+    proto::OpenSessionRequest {
+        drone_id: "test-drone".into(),
+        intrinsics: Some(groundstation::ingest::synth::intrinsics(w, h)),
+        depth_scale: 5000.0,
+        frame_rate: 30.0,
+        ..Default::default()
+    }
+}
+
+/// Opens a session and returns its id.
+pub async fn open(c: &mut IngestClient<Channel>, w: u32, h: u32) -> String {
+    c.open_session(open_req(w, h))
+        .await
+        .expect("open")
+        .into_inner()
+        .session_id
+}
+
+/// Streams `frames` on one call and collects every ack (the stream ends when all are sent).
+pub async fn stream(
+    c: &mut IngestClient<Channel>,
+    frames: Vec<proto::Frame>,
+) -> Result<Vec<proto::FrameAck>, tonic::Status> {
+    let mut acks = c
+        .stream_frames(tokio_stream::iter(frames))
+        .await?
+        .into_inner();
+    let mut out = vec![];
+    while let Some(a) = acks.message().await? {
+        out.push(a);
+    }
+    Ok(out)
+}
+
+/// The ack status of each ack.
+pub fn statuses(acks: &[proto::FrameAck]) -> Vec<proto::AckStatus> {
+    acks.iter()
+        .map(|a| proto::AckStatus::try_from(a.status).expect("status"))
+        .collect()
+}
+
+/// Synthetic frames seq `from..=to` for `session`.
+pub fn frames(session: &str, from: u64, to: u64, w: u32, h: u32) -> Vec<proto::Frame> {
+    (from..=to)
+        .map(|s| groundstation::ingest::synth::rgbd_frame(session, s, w, h))
+        .collect()
+}

@@ -1,0 +1,179 @@
+//! Stage outputs on both backends: detections, tracks, track states, keyframes, edges round-trip.
+
+mod store_support;
+
+use groundstation::store::{
+    DetectionRecord, EdgeRecord, FrameQuery, KeyframeRecord, StageOutputs, Store, TrackStateRecord,
+    TrackUpsert,
+};
+use store_support::{frame, new_session};
+
+fn outputs(seq: u64) -> StageOutputs {
+    StageOutputs {
+        detections: vec![
+            DetectionRecord {
+                kind: "2d".into(),
+                source: "mog2".into(),
+                bbox: Some(gs_core::BBox::new(10.5, 20.25, 30.0, 60.0)),
+                position: None,
+                confidence: 0.75,
+                attrs: serde_json::json!({"area": 1800, "cues": ["motion"]}),
+            },
+            DetectionRecord {
+                kind: "3d".into(),
+                source: "people3d".into(),
+                bbox: None,
+                position: Some([0.5, -1.25, 3.0]),
+                confidence: -0.5,
+                attrs: serde_json::json!({}),
+            },
+        ],
+        tracks: vec![TrackUpsert {
+            track_id: 7,
+            kind: "2d".into(),
+            status: if seq < 3 {
+                "tentative".into()
+            } else {
+                "confirmed".into()
+            },
+            first_seq: seq,
+            last_seq: seq,
+            length: seq,
+        }],
+        track_states: vec![TrackStateRecord {
+            track_id: 7,
+            kind: "2d".into(),
+            bbox: Some(gs_core::BBox::new(1.0, 2.0, 3.0, 4.0 + seq as f64)),
+            velocity: vec![0.5, -0.25],
+            head: Some([0.1, 0.2, 2.5]),
+            head_map: if seq == 2 {
+                Some([5.0, 6.0, 1.7])
+            } else {
+                None
+            },
+            state: "tracked".into(),
+            predicted: seq == 3,
+        }],
+        keyframe: (seq != 2).then(|| KeyframeRecord {
+            kf_id: seq * 10,
+            pose: [
+                seq as f64,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                std::f64::consts::FRAC_1_SQRT_2,
+                std::f64::consts::FRAC_1_SQRT_2,
+            ],
+            color_jpeg: vec![0xff, 0xd8, seq as u8],
+            depth_png: vec![0x89, b'P', b'N', b'G', seq as u8],
+            features: vec![seq as u8; 16],
+        }),
+        edges: if seq == 3 {
+            vec![EdgeRecord {
+                from_kf: 10,
+                to_kf: 30,
+                kind: "odometry".into(),
+                relative: [1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0],
+                information: (0..36).map(f64::from).collect(),
+            }]
+        } else {
+            Vec::new()
+        },
+        pose: Some([seq as f64, 1.0, 2.0, 0.0, 0.0, 0.0, 1.0]),
+        tracking_state: Some("ok".into()),
+    }
+}
+
+async fn outputs_round_trip(store: Store) {
+    store
+        .create_session(&new_session("s", "d", 0))
+        .await
+        .expect("create");
+    let frames: Vec<_> = (1..=3)
+        .map(|seq| {
+            let mut f = frame("s", seq);
+            f.outputs = outputs(seq);
+            f
+        })
+        .collect();
+    store.commit_frames(&frames).await.expect("commit");
+    // A duplicate's outputs are ignored: nothing below may appear twice.
+    let mut dup = frame("s", 2);
+    dup.outputs = outputs(2);
+    store.commit_frames(&[dup]).await.expect("commit dup");
+
+    let all = FrameQuery {
+        from_seq: None,
+        to_seq: None,
+        limit: 100,
+    };
+    let dets = store.list_detections("s", &all).await.expect("detections");
+    assert_eq!(dets.len(), 6);
+    for (i, d) in dets.iter().enumerate() {
+        assert_eq!(d.seq, 1 + i as u64 / 2);
+        assert_eq!(d.detection, outputs(d.seq).detections[i % 2]);
+    }
+    let some = FrameQuery {
+        from_seq: Some(2),
+        to_seq: Some(2),
+        limit: 100,
+    };
+    assert_eq!(
+        store
+            .list_detections("s", &some)
+            .await
+            .expect("range")
+            .len(),
+        2
+    );
+
+    let tracks = store.list_tracks("s").await.expect("tracks");
+    assert_eq!(
+        tracks,
+        vec![TrackUpsert {
+            track_id: 7,
+            kind: "2d".into(),
+            status: "confirmed".into(),
+            first_seq: 1,
+            last_seq: 3,
+            length: 3
+        }],
+        "upserted: first_seq kept, the rest from the latest frame"
+    );
+
+    let states = store.list_track_states("s", "2d", 7).await.expect("states");
+    assert_eq!(states.iter().map(|s| s.seq).collect::<Vec<_>>(), [1, 2, 3]);
+    for s in &states {
+        assert_eq!(s.state, outputs(s.seq).track_states[0]);
+    }
+    assert!(store
+        .list_track_states("s", "3d", 7)
+        .await
+        .expect("states")
+        .is_empty());
+
+    let kfs = store.list_keyframes("s").await.expect("keyframes");
+    assert_eq!(
+        kfs.iter()
+            .map(|k| (k.kf_id, k.seq, k.map_version))
+            .collect::<Vec<_>>(),
+        [(10, 1, 0), (30, 3, 0)]
+    );
+    assert_eq!(kfs[1].pose, outputs(3).keyframe.expect("kf").pose);
+    let kf = store
+        .get_keyframe("s", 30)
+        .await
+        .expect("kf")
+        .expect("present");
+    assert_eq!(kf, outputs(3).keyframe.expect("kf"));
+    assert!(store.get_keyframe("s", 20).await.expect("kf").is_none());
+
+    assert_eq!(
+        store.list_edges("s").await.expect("edges"),
+        outputs(3).edges
+    );
+    let meta = store.list_frames("s", &all).await.expect("frames");
+    assert_eq!(meta[2].pose, outputs(3).pose);
+}
+on_both!(outputs_round_trip);
