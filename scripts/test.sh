@@ -15,8 +15,15 @@ fi
 .venv/bin/pip install -q --disable-pip-version-check \
   "grpcio>=1.60" "grpcio-tools>=1.60" "motmetrics==1.4.0" "numpy<2" "pandas<2.2" scipy
 
-# A real PostgreSQL 15 on loopback for the storage and end-to-end tests.
-GS_TEST_POSTGRES_URL=$(bash scripts/pg.sh)
+# A real PostgreSQL 15 on loopback for the storage and end-to-end tests: a fresh cluster on a
+# free port, so a server already running on this machine is left alone.
+pg_dir=/tmp/gs-pg-test
+if [ -f "$pg_dir/data/postmaster.pid" ]; then
+  su postgres -s /bin/bash -c "/usr/lib/postgresql/15/bin/pg_ctl -D $pg_dir/data stop -m fast" || true
+fi
+rm -rf "$pg_dir"
+pg_port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+GS_TEST_POSTGRES_URL=$(bash scripts/pg.sh "$pg_port" "$pg_dir")
 export GS_TEST_POSTGRES_URL
 export GS_TEST_PYTHON="$root/.venv/bin/python"
 export GS_SHARED_DATA="${GS_SHARED_DATA:-$root/../shared/data}"

@@ -103,8 +103,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         println!("  session     {http}/api/v1/sessions/{session}");
         println!("  frames      {http}/api/v1/sessions/{session}/frames");
         println!("  tracks      {http}/api/v1/sessions/{session}/tracks");
-        println!("  trajectory  {http}/api/v1/sessions/{session}/trajectory");
-        println!("  map         {http}/api/v1/sessions/{session}/map.ply");
+        println!("  tracks.csv  {http}/api/v1/sessions/{session}/tracks.csv");
+        println!("  events      {http}/api/v1/sessions/{session}/events");
         println!("  API docs    {http}/docs");
         if !args.exit {
             println!("serving until Ctrl-C");

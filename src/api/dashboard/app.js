@@ -88,7 +88,13 @@ async function refreshDetail() {
   try {
     const k = await api(`${base}/keyframes`);
     const kfs = Array.isArray(k) ? k : (k.keyframes || []);
-    if (kfs.length) { const last = kfs[kfs.length - 1]; document.getElementById("frame").src = `${base}/keyframes/${last.id ?? last.kf_id}/color.jpg`; }
+    if (kfs.length) {
+      const last = kfs[kfs.length - 1];
+      const img = document.getElementById("frame");
+      img.src = `${base}/keyframes/${last.id ?? last.kf_id}/color.jpg`;
+      img.hidden = false;
+      document.getElementById("frame-empty").hidden = true;
+    }
   } catch (e) { /* no keyframes */ }
 }
 

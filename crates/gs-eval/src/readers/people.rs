@@ -1,6 +1,7 @@
 //! The simulator's people ground truth, `people.txt`: one line per visible person and frame,
 //! `timestamp frame_index id head_x head_y head_z box_left box_top box_w box_h visibility`
-//! ('#' comments; head in metres in the camera frame, box in pixels, visibility in [0, 1]).
+//! ('#' comments; head centre in metres in the world frame, as crates/gs-sim/README.md
+//! says; box in pixels; visibility in [0, 1]).
 
 use super::text::{data_lines, integral, numbers, read_text};
 use crate::mot3d::Point3Row;
@@ -21,7 +22,7 @@ pub struct PersonRow {
     pub frame: i64,
     /// Person id.
     pub id: i64,
-    /// Head position, metres, camera frame.
+    /// Head centre, metres, world frame (the simulator writes world coordinates).
     pub head: Point3<f64>,
     /// Box in the colour image, pixels.
     pub bbox: BBox,
