@@ -25,8 +25,6 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Print the version (placeholder until the subcommands land).
-    Version,
     /// Serve gRPC ingest and the HTTP API.
     Serve(serve::ServeArgs),
     /// Be a drone: stream a recorded RGB-D folder to a server.
@@ -44,10 +42,6 @@ pub enum Command {
 /// Runs one parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Version => {
-            println!("groundstation {}", env!("CARGO_PKG_VERSION"));
-            Ok(())
-        }
         Command::Serve(a) => serve::run(a),
         Command::Replay(a) => replay::run(a),
         Command::Demo(a) => demo::run(a),
