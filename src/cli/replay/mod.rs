@@ -96,6 +96,39 @@ fn read_image(p: &Path, w: u32, h: u32) -> anyhow::Result<proto::Image> {
     })
 }
 
+/// The OpenSession request of a replay: the camera, rate and scale the source gives, the
+/// pipelines asked for (or `default_pipelines`), resume and blob storage from the flags.
+fn open_request(
+    args: &ReplayArgs,
+    [fx, fy, cx, cy]: [f64; 4],
+    (width, height): (u32, u32),
+    depth_scale: f32,
+    frame_rate: f64,
+    default_pipelines: Vec<PipelineKind>,
+) -> anyhow::Result<proto::OpenSessionRequest> {
+    let pipelines = match &args.pipelines {
+        Some(s) => PipelineKind::parse_list(s).map_err(anyhow::Error::msg)?,
+        None => default_pipelines,
+    };
+    Ok(proto::OpenSessionRequest {
+        drone_id: args.drone_id.clone(),
+        intrinsics: Some(proto::CameraIntrinsics {
+            fx,
+            fy,
+            cx,
+            cy,
+            width,
+            height,
+            distortion: vec![],
+        }),
+        depth_scale,
+        frame_rate: frame_rate as f32,
+        pipelines: pipelines.iter().map(|p| p.to_proto() as i32).collect(),
+        resume_session_id: args.resume.clone(),
+        store_frames: args.store_frames.then_some(true),
+    })
+}
+
 /// Runs `replay`.
 pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     if let Some(v) = &args.video {
@@ -116,32 +149,21 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
             .intrinsics()
             .unwrap_or([kinect.fx, kinect.fy, kinect.cx, kinect.cy]),
     };
-    let pipelines = match &args.pipelines {
-        Some(s) => PipelineKind::parse_list(s).map_err(anyhow::Error::msg)?,
-        None => Vec::new(),
-    };
-    let open = proto::OpenSessionRequest {
-        drone_id: args.drone_id.clone(),
-        intrinsics: Some(proto::CameraIntrinsics {
-            fx,
-            fy,
-            cx,
-            cy,
-            width: w,
-            height: h,
-            distortion: vec![],
-        }),
-        depth_scale: args
-            .depth_scale
-            .or(src.depth_scale())
-            .unwrap_or(source::TUM_DEPTH_SCALE),
-        frame_rate: args
-            .fps
-            .unwrap_or(if src.has_rate() { 0.0 } else { DEFAULT_FPS }) as f32,
-        pipelines: pipelines.iter().map(|p| p.to_proto() as i32).collect(),
-        resume_session_id: args.resume.clone(),
-        store_frames: args.store_frames.then_some(true),
-    };
+    let depth_scale = args
+        .depth_scale
+        .or(src.depth_scale())
+        .unwrap_or(source::TUM_DEPTH_SCALE);
+    let frame_rate = args
+        .fps
+        .unwrap_or(if src.has_rate() { 0.0 } else { DEFAULT_FPS });
+    let open = open_request(
+        &args,
+        [fx, fy, cx, cy],
+        (w, h),
+        depth_scale,
+        frame_rate,
+        Vec::new(),
+    )?;
     let pacing = if args.fast {
         Pacing::Fast
     } else if let Some(f) = args.fps {

@@ -74,28 +74,16 @@ pub fn run(args: &ReplayArgs, video: &Path) -> anyhow::Result<()> {
             [f, f, f64::from(w) / 2.0, f64::from(h) / 2.0]
         }
     };
-    let pipelines = match &args.pipelines {
-        Some(s) => PipelineKind::parse_list(s).map_err(anyhow::Error::msg)?,
-        None => vec![PipelineKind::Mtdt2d],
-    };
     let fps = args.fps.unwrap_or(v.fps);
-    let open = proto::OpenSessionRequest {
-        drone_id: args.drone_id.clone(),
-        intrinsics: Some(proto::CameraIntrinsics {
-            fx,
-            fy,
-            cx,
-            cy,
-            width: w,
-            height: h,
-            distortion: vec![],
-        }),
-        depth_scale: args.depth_scale.unwrap_or(super::source::TUM_DEPTH_SCALE),
-        frame_rate: fps as f32,
-        pipelines: pipelines.iter().map(|p| p.to_proto() as i32).collect(),
-        resume_session_id: args.resume.clone(),
-        store_frames: args.store_frames.then_some(true),
-    };
+    let depth_scale = args.depth_scale.unwrap_or(super::source::TUM_DEPTH_SCALE);
+    let open = super::open_request(
+        args,
+        [fx, fy, cx, cy],
+        (w, h),
+        depth_scale,
+        fps,
+        vec![PipelineKind::Mtdt2d],
+    )?;
     let pacing = if args.fast {
         Pacing::Fast
     } else {
