@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Runs every test of groundstation on a fresh Debian 12 machine, as root: installs the
 # packages, starts a throwaway PostgreSQL on loopback, makes the Python venv the
-# interoperability tests use, then runs the whole cargo test suite.
+# interoperability tests use (and Debian's OpenCV-Python for the classical 2D peer), then runs
+# the whole cargo test suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
 
-bash scripts/deps.sh postgresql python3-venv python3-pip chromium docker-compose
+bash scripts/deps.sh postgresql python3-venv python3-pip chromium docker-compose python3-opencv python3-scipy
 
 # Python peers: grpcio (a non-Rust drone client) and py-motmetrics (metrics agreement).
 if [ ! -x .venv/bin/python ]; then

@@ -92,6 +92,7 @@ async fn record_session(store: &Store) {
                 head_map: Some([1.5, 0.2, 2.0]),
                 state: "visible".into(),
                 predicted: false,
+                backfill_seq: None,
             });
         }
         store.commit_frames(&[rec]).await.expect("commit");
@@ -119,10 +120,8 @@ async fn tracks_endpoints(store: Store) {
     assert_eq!(b["last_seq"], LEAVES_AFTER, "B was last seen when it left");
     assert!(matches!(b["status"].as_str(), Some("lost" | "deleted")));
     let first = a["first_seq"].as_u64().expect("first_seq");
-    assert!(
-        first > 1 && first < 12,
-        "confirmed after a few frames: {first}"
-    );
+    // Confirmed after a few frames, its states from its first frame on are back-filled.
+    assert_eq!(first, 1, "the track starts at its first frame");
     assert_eq!(a["length"].as_u64(), Some(FRAMES - first + 1));
 
     let (_, all) = get_json(&format!("{api}/tracks")).await;

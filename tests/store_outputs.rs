@@ -53,6 +53,7 @@ fn outputs(seq: u64) -> StageOutputs {
             },
             state: "tracked".into(),
             predicted: seq == 3,
+            backfill_seq: None,
         }],
         keyframe: (seq != 2).then(|| KeyframeRecord {
             kf_id: seq * 10,
@@ -82,6 +83,7 @@ fn outputs(seq: u64) -> StageOutputs {
         },
         pose: Some([seq as f64, 1.0, 2.0, 0.0, 0.0, 0.0, 1.0]),
         tracking_state: Some("ok".into()),
+        ..Default::default()
     }
 }
 
@@ -177,3 +179,59 @@ async fn outputs_round_trip(store: Store) {
     assert_eq!(meta[2].pose, outputs(3).pose);
 }
 on_both!(outputs_round_trip);
+
+/// A 2D state of track 9 in `state` (`backfill_seq` set: it belongs to that earlier frame).
+fn state_9(state: &str, predicted: bool, x: f64, backfill_seq: Option<u64>) -> TrackStateRecord {
+    TrackStateRecord {
+        track_id: 9,
+        kind: "2d".into(),
+        bbox: Some(gs_core::BBox::new(x, 5.0, 20.0, 50.0)),
+        velocity: vec![1.0, 0.0],
+        head: None,
+        head_map: None,
+        state: state.into(),
+        predicted,
+        backfill_seq,
+    }
+}
+
+/// States a stage learns late are stored with the earlier frame's seq, and a late state
+/// replaces what that frame stored for the same track (a prediction re-detection confirmed).
+async fn backfilled_states_land_on_their_frames(store: Store) {
+    store
+        .create_session(&new_session("b", "d", 0))
+        .await
+        .expect("create");
+    let mut f1 = frame("b", 1);
+    f1.outputs.detections = outputs(1).detections;
+    let mut f2 = frame("b", 2);
+    f2.outputs.track_states = vec![state_9("predicted", true, 2.0, None)];
+    store.commit_frames(&[f1, f2]).await.expect("commit 1-2");
+    let mut f3 = frame("b", 3);
+    f3.outputs.track_states = vec![
+        state_9("tentative", false, 1.0, Some(1)),
+        state_9("bridged", true, 2.5, Some(2)),
+        state_9("visible", false, 3.0, None),
+    ];
+    store.commit_frames(&[f3]).await.expect("commit 3");
+
+    let states = store.list_track_states("b", "2d", 9).await.expect("states");
+    let got: Vec<(u64, &str, f64)> = states
+        .iter()
+        .map(|s| {
+            let b = s.state.bbox.expect("box");
+            (s.seq, s.state.state.as_str(), b.x)
+        })
+        .collect();
+    assert_eq!(
+        got,
+        [
+            (1, "tentative", 1.0),
+            (2, "bridged", 2.5),
+            (3, "visible", 3.0)
+        ]
+    );
+    assert!(states[1].state.predicted && !states[0].state.predicted);
+    assert!(states.iter().all(|s| s.state.backfill_seq.is_none()));
+}
+on_both!(backfilled_states_land_on_their_frames);

@@ -1,74 +1,16 @@
-//! The live event bus (frames, tracks, poses) and its Server-Sent Events endpoint.
+//! The Server-Sent Events endpoint of the live event bus (the bus itself lives in
+//! `pipeline::events`, where the session writers publish on it after each commit).
+
+pub use crate::pipeline::events::{Event, EventBus, FrameEvent, SessionEvent, EVENT_BUFFER};
+pub use crate::pipeline::track_events::{EventBox, TrackChange, TrackEvent};
 
 use super::ApiState;
 use axum::extract::{Path, State};
 use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
 use futures::{Stream, StreamExt};
-use serde::Serialize;
 use std::convert::Infallible;
-use tokio::sync::broadcast;
 use tokio_stream::wrappers::errors::BroadcastStreamRecvError;
 use tokio_stream::wrappers::BroadcastStream;
-
-/// Events buffered per subscriber before a slow one starts missing events.
-pub const EVENT_BUFFER: usize = 1024;
-
-/// One live event of a session.
-#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
-pub struct Event {
-    /// The session it belongs to.
-    pub session_id: String,
-    /// What happened: "frame", "track", "pose", "session", ...
-    pub kind: String,
-    /// The event's data.
-    #[schema(value_type = Object)]
-    pub payload: serde_json::Value,
-}
-
-/// A broadcast bus of live events; publishers never block, slow subscribers lose old events.
-#[derive(Debug, Clone)]
-pub struct EventBus {
-    tx: broadcast::Sender<Event>,
-}
-
-impl Default for EventBus {
-    fn default() -> Self {
-        Self::new(EVENT_BUFFER)
-    }
-}
-
-impl EventBus {
-    /// A bus keeping `capacity` events per subscriber.
-    pub fn new(capacity: usize) -> Self {
-        let (tx, _) = broadcast::channel(capacity.max(1));
-        Self { tx }
-    }
-
-    /// Publishes an event to every subscriber (none listening is fine).
-    pub fn publish(&self, event: Event) {
-        // An error only means nobody is subscribed right now.
-        let _ = self.tx.send(event);
-    }
-
-    /// Publishes `kind` with `payload` for `session_id`.
-    pub fn emit(&self, session_id: &str, kind: &str, payload: serde_json::Value) {
-        self.publish(Event {
-            session_id: session_id.to_owned(),
-            kind: kind.to_owned(),
-            payload,
-        });
-    }
-
-    /// A new subscription to every event from now on.
-    pub fn subscribe(&self) -> broadcast::Receiver<Event> {
-        self.tx.subscribe()
-    }
-
-    /// How many subscribers listen now.
-    pub fn subscribers(&self) -> usize {
-        self.tx.receiver_count()
-    }
-}
 
 /// The SSE stream of one session: each event's `event:` is its kind, `data:` its JSON; a
 /// subscriber that fell behind gets a "lagged" event with how many it missed.
@@ -96,6 +38,20 @@ pub fn session_stream(
 }
 
 /// Live events of a session as Server-Sent Events.
+///
+/// Each SSE message has `event:` = the Event's `kind` and `data:` = the Event as JSON
+/// (`session_id`, `kind`, `payload`). Events are published only after the frame they describe
+/// is committed to the store. Kinds and payloads:
+///
+/// - `track` (payload TrackEvent): `change` is `created` (a track is confirmed: seen in more
+///   than 8 frames), `updated` (a confirmed track matched a detection again), `lost` (its
+///   first frame without a detection; the box is now predicted) or `deleted` (it ended);
+///   with `kind` ("2d" or "3d"), `track_id`, `seq`, `bbox` {left, top, width, height}
+///   (null when deleted), `velocity`, `head` (3D, metres) and `state`.
+/// - `frame` (payload FrameEvent): a frame was stored; `seq`, `detections`, `tracks`,
+///   `people`, `keyframe`.
+/// - `session` (payload SessionEvent): the session was closed; `status`, `frames_stored`.
+/// - `lagged` (data `{"missed": N}`): this subscriber fell behind and lost N events.
 #[utoipa::path(
     get,
     path = "/api/v1/sessions/{id}/events",

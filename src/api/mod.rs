@@ -10,6 +10,9 @@ pub mod events;
 mod health;
 mod query;
 pub mod sessions;
+pub mod slam;
+pub mod slam_jobs;
+mod slam_map;
 pub mod tracks;
 
 pub use events::{Event, EventBus};
@@ -79,9 +82,16 @@ pub struct ErrorDetail {
     tags(
         (name = "sessions", description = "Drone sessions and what they stored"),
         (name = "tracks", description = "2D and 3D people tracks of a session"),
+        (name = "slam", description = "SLAM trajectory, keyframes, maps and map jobs of a session"),
         (name = "health", description = "Liveness, readiness and Prometheus metrics"),
     ),
-    components(schemas(ErrorBody, ErrorDetail))
+    components(schemas(
+        ErrorBody,
+        ErrorDetail,
+        events::TrackEvent,
+        events::FrameEvent,
+        events::SessionEvent
+    ))
 )]
 struct ApiDoc;
 
@@ -95,6 +105,15 @@ fn api_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(tracks::list_tracks))
         .routes(routes!(tracks::get_track))
         .routes(routes!(tracks::tracks_csv))
+        .routes(routes!(slam::get_trajectory))
+        .routes(routes!(slam::list_keyframes))
+        .routes(routes!(slam::keyframe_color))
+        .routes(routes!(slam::keyframe_depth))
+        .routes(routes!(slam::map_ply))
+        .routes(routes!(slam::map_pcd))
+        .routes(routes!(slam::map_occupancy))
+        .routes(routes!(slam_jobs::create_job))
+        .routes(routes!(slam_jobs::get_job))
         .routes(routes!(health::healthz))
         .routes(routes!(health::readyz))
         .routes(routes!(health::metrics))

@@ -37,6 +37,9 @@ pub enum BenchCommand {
     People3d(BenchPeople3dArgs),
     /// Ingest throughput over real gRPC into SQLite or PostgreSQL (src/cli/bench.rs).
     Ingest(super::bench::IngestBench),
+    /// 2D MTDT speed: motion path vs an OpenCV-Python peer, the whole stage, tracking alone
+    /// (src/cli/bench_mtdt2d.rs).
+    Mtdt2d(super::bench_mtdt2d::BenchMtdt2dArgs),
 }
 
 /// Arguments of `bench people3d`.
@@ -58,6 +61,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     match a.command {
         BenchCommand::People3d(b) => run_people3d(b),
         BenchCommand::Ingest(b) => super::bench::ingest(b),
+        BenchCommand::Mtdt2d(b) => super::bench_mtdt2d::run(b),
     }
 }
 
@@ -94,18 +98,11 @@ fn run_people3d(a: BenchPeople3dArgs) -> anyhow::Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let mut mtdt = People3d::new(People3dConfig::default())?;
-    let mut ms = Vec::new();
-    let mut people = 0usize;
-    for (i, (c, d, _)) in frames.iter().enumerate() {
-        let t0 = Instant::now();
-        let (det, _) = mtdt.process(d, Some(c), &k)?;
-        if i >= WARMUP {
-            ms.push(t0.elapsed().as_secs_f64() * 1e3);
-            people += det.people.len();
-        }
-    }
-    let ours = summary(ms);
+    let (ours, people) = time_chain(People3dConfig::default(), &frames, &k)?;
+    // The same chain evaluating every cue on every proposal (no early decision).
+    let mut all_cues = People3dConfig::default();
+    all_cues.fusion.lazy = false;
+    let (all, all_people) = time_chain(all_cues, &frames, &k)?;
     let timed = &frames[WARMUP..];
     let peer = if a.pcl_peer.is_file() {
         Some(run_peer(&a, timed, &k)?)
@@ -124,11 +121,33 @@ fn run_people3d(a: BenchPeople3dArgs) -> anyhow::Result<()> {
         "resolution": [k.width, k.height],
         "threads": 1,
         "groundstation": { "ms_per_frame": ours, "people_per_frame": people as f64 / timed.len().max(1) as f64 },
+        "groundstation_all_cues": { "ms_per_frame": all, "people_per_frame": all_people as f64 / timed.len().max(1) as f64 },
         "pcl_people": peer,
         "speedup_vs_pcl": speedup,
     });
     println!("{}", serde_json::to_string_pretty(&out)?);
     Ok(())
+}
+
+/// Milliseconds per frame of the whole chain with `cfg` (after the warm-up frames), and
+/// the people it reported.
+fn time_chain(
+    cfg: People3dConfig,
+    frames: &[(ColorImage, DepthImage, [f64; 4])],
+    k: &Intrinsics,
+) -> anyhow::Result<(Value, usize)> {
+    let mut mtdt = People3d::new(cfg)?;
+    let mut ms = Vec::new();
+    let mut people = 0usize;
+    for (i, (c, d, _)) in frames.iter().enumerate() {
+        let t0 = Instant::now();
+        let (det, _) = mtdt.process(d, Some(c), k)?;
+        if i >= WARMUP {
+            ms.push(t0.elapsed().as_secs_f64() * 1e3);
+            people += det.people.len();
+        }
+    }
+    Ok((summary(ms), people))
 }
 
 fn run_peer(

@@ -105,6 +105,10 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         println!("  tracks      {http}/api/v1/sessions/{session}/tracks");
         println!("  tracks.csv  {http}/api/v1/sessions/{session}/tracks.csv");
         println!("  events      {http}/api/v1/sessions/{session}/events");
+        println!("  trajectory  {http}/api/v1/sessions/{session}/trajectory?format=tum");
+        println!("  keyframes   {http}/api/v1/sessions/{session}/keyframes");
+        println!("  map         {http}/api/v1/sessions/{session}/map.ply");
+        println!("  occupancy   {http}/api/v1/sessions/{session}/map/occupancy.png");
         println!("  API docs    {http}/docs");
         if !args.exit {
             println!("serving until Ctrl-C");

@@ -48,7 +48,11 @@ pub fn run(a: DetectPeopleArgs) -> anyhow::Result<()> {
         distortion: None,
     };
     intrinsics.validate()?;
-    let mut det = PeopleDetector::new(People3dConfig::default())?;
+    let mut cfg = People3dConfig::default();
+    // One frame, printed for a person to read: every cue's value, not only those the
+    // decision needed.
+    cfg.fusion.lazy = false;
+    let mut det = PeopleDetector::new(cfg)?;
     if let Some(g) = &a.ground {
         let c = <[f64; 4]>::try_from(g.as_slice())
             .map_err(|_| anyhow::anyhow!("--ground needs a,b,c,d"))?;

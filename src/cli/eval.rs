@@ -32,6 +32,8 @@ pub enum EvalCommand {
     People3d(super::eval_people3d::EvalPeople3dArgs),
     /// 2D MTDT over a video against MOTChallenge gt: metrics.json, tracks.txt, overlays, plot.
     Mot(super::eval_mot::EvalMotArgs),
+    /// RGB-D SLAM over a TUM or keyframe folder: metrics.json, trajectory.tum, plot, map.ply.
+    Slam(super::eval_slam::EvalSlamArgs),
 }
 
 /// Runs one `eval` subcommand.
@@ -41,6 +43,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         EvalCommand::MotMetrics(a) => run_mot_metrics(a),
         EvalCommand::People3d(a) => super::eval_people3d::run(a),
         EvalCommand::Mot(a) => super::eval_mot::run(a),
+        EvalCommand::Slam(a) => super::eval_slam::run(a),
     }
 }
 

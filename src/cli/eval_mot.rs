@@ -111,6 +111,20 @@ fn write_overlay(path: &Path, bgr: &Mat, tracks: &[TrackState]) -> anyhow::Resul
     Ok(())
 }
 
+/// The log's reported states (confirmed tracks, bridged gaps) as MOTChallenge rows.
+pub fn report_rows(log: &TrackLog) -> Vec<MotRow> {
+    log.report(DEFAULT_MAX_BRIDGED_GAP)
+        .into_iter()
+        .map(|s| MotRow {
+            frame: s.seq as i64,
+            id: s.id.0 as i64,
+            bbox: s.bbox,
+            confidence: TRACK_CONFIDENCE,
+            extra: [-1.0; 3],
+        })
+        .collect()
+}
+
 /// Runs `eval mot`.
 pub fn run(a: EvalMotArgs) -> anyhow::Result<()> {
     let cfg = config(&a)?;
@@ -154,17 +168,7 @@ pub fn run(a: EvalMotArgs) -> anyhow::Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let rows: Vec<MotRow> = log
-        .report(DEFAULT_MAX_BRIDGED_GAP)
-        .into_iter()
-        .map(|s| MotRow {
-            frame: s.seq as i64,
-            id: s.id.0 as i64,
-            bbox: s.bbox,
-            confidence: TRACK_CONFIDENCE,
-            extra: [-1.0; 3],
-        })
-        .collect();
+    let rows = report_rows(&log);
     // Score only the frames that ran (a --max-frames run is not charged for the rest).
     let gt: Vec<MotRow> = gt.into_iter().filter(|r| r.frame as u64 <= seq).collect();
     let metrics = evaluate_mot_challenge(&gt, &rows, &Mot2dConfig::default())?;

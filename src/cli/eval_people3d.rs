@@ -35,6 +35,9 @@ pub struct EvalPeople3dArgs {
     /// Only the first N frames.
     #[arg(long)]
     pub max_frames: Option<usize>,
+    /// Use the fusion weights learnt by `fit_fusion` instead of the defaults.
+    #[arg(long)]
+    pub learnt_fusion: bool,
     /// First write this simulator preset into DIR (people-crossing, demo, loop-flight).
     #[arg(long, value_enum)]
     pub simulate: Option<SimPreset>,
@@ -108,7 +111,12 @@ pub fn run(a: EvalPeople3dArgs) -> anyhow::Result<()> {
     let (intrinsics, depth_scale) = read_intrinsics(&a.dataset)?
         .unwrap_or_else(|| (Intrinsics::kinect(), seq.depth_scale as f32));
     let n = a.max_frames.unwrap_or(usize::MAX).min(seq.frames.len());
-    let mut mtdt = People3d::new(People3dConfig::default())?;
+    let cfg = if a.learnt_fusion {
+        People3dConfig::default().with_learnt_fusion()
+    } else {
+        People3dConfig::default()
+    };
+    let mut mtdt = People3d::new(cfg)?;
     let bar = ProgressBar::new(n as u64);
     bar.set_style(ProgressStyle::with_template(
         "{bar:40} {pos}/{len} frames {eta}",
@@ -171,6 +179,10 @@ pub fn run(a: EvalPeople3dArgs) -> anyhow::Result<()> {
             json!(if world { "world" } else { "camera" }),
         );
         o.insert("min_visibility".into(), json!(a.min_visibility));
+        o.insert(
+            "fusion".into(),
+            json!(if a.learnt_fusion { "learnt" } else { "default" }),
+        );
         o.insert(
             "ms_per_frame".into(),
             json!({

@@ -3,12 +3,14 @@
 use clap::{Parser, Subcommand};
 
 pub mod bench;
+pub mod bench_mtdt2d;
 pub mod bench_people3d;
 pub mod demo;
 pub mod detect_people;
 pub mod eval;
 pub mod eval_mot;
 pub mod eval_people3d;
+pub mod eval_slam;
 pub mod replay;
 pub mod serve;
 mod serve_http;

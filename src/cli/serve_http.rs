@@ -4,5 +4,8 @@ use crate::service::Sessions;
 
 /// The HTTP application for `sessions`.
 pub fn router(sessions: Sessions) -> axum::Router {
-    crate::api::router(crate::api::ApiState::new(sessions.store().clone()))
+    crate::api::router(crate::api::ApiState {
+        store: sessions.store().clone(),
+        events: sessions.events().clone(),
+    })
 }

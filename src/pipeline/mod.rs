@@ -6,10 +6,12 @@
 //! stored), `ACK_DROPPED` (evicted from a full queue, or the store failed), `ACK_STORED`
 //! (after `Store::commit_frames` returned).
 
+pub mod events;
 mod kind;
 pub mod queue;
 pub mod stage;
 pub mod stages;
+pub mod track_events;
 mod worker;
 mod writer;
 
@@ -20,6 +22,7 @@ use crate::config::{IngestConfig, PipelineConfig};
 use crate::ingest::decode::{check_frame, FrameSpec};
 use crate::proto::{self, AckStatus, FrameAck};
 use crate::store::{CountDelta, Store};
+use events::EventBus;
 use queue::{DropOldestQueue, Push};
 use std::collections::{HashMap, HashSet};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -49,6 +52,8 @@ struct Shared {
     spec: FrameSpec,
     limits: IngestConfig,
     state: Mutex<State>,
+    /// Where committed frames' events are published.
+    events: EventBus,
 }
 
 /// An ack with a status and reason and no live results.
@@ -137,14 +142,15 @@ pub struct Pipeline {
 
 impl Pipeline {
     /// Starts the worker thread and the writer task of one session, with the registered
-    /// stages of its pipelines.
+    /// stages of its pipelines; committed frames' events go to `events`.
     pub async fn start(
         info: SessionInfo,
         store: Store,
         limits: IngestConfig,
         cfg: &PipelineConfig,
+        events: EventBus,
     ) -> crate::Result<Arc<Pipeline>> {
-        Self::start_with(info, store, limits, cfg, None).await
+        Self::start_with(info, store, limits, cfg, events, None).await
     }
 
     /// Like [`Pipeline::start`], with the given stages instead of the registry's.
@@ -153,6 +159,7 @@ impl Pipeline {
         store: Store,
         limits: IngestConfig,
         cfg: &PipelineConfig,
+        events: EventBus,
         stages: Option<Vec<Box<dyn Stage>>>,
     ) -> crate::Result<Arc<Pipeline>> {
         let loaded_max = store.max_stored_seq(&info.id).await?;
@@ -166,6 +173,7 @@ impl Pipeline {
             info,
             limits,
             state: Mutex::new(State::default()),
+            events,
         });
         let queue = Arc::new(DropOldestQueue::new(cfg.queue_len));
         let (tx, rx) = tokio::sync::mpsc::channel(cfg.batch_size.max(1) * 2);

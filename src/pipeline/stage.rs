@@ -1,6 +1,7 @@
 //! The `Stage` trait the perception pipelines implement, and what a stage sees and fills in
 //! for each frame.
 
+use crate::pipeline::events::StageEvent;
 use crate::pipeline::PipelineKind;
 use crate::proto;
 use crate::store::StageOutputs;
@@ -53,6 +54,8 @@ pub struct StageContext {
     pub live: LiveResults,
     /// Boxes the drone detected itself (proto `Frame.detections`), for the 2D tracker.
     pub external: Vec<gs_core::Detection2D>,
+    /// Live events (track changes); published on the event bus after the frame commits.
+    pub events: Vec<StageEvent>,
 }
 
 impl StageContext {
@@ -63,6 +66,7 @@ impl StageContext {
             outputs: StageOutputs::default(),
             live: LiveResults::default(),
             external: Vec::new(),
+            events: Vec::new(),
         }
     }
 }
@@ -87,6 +91,6 @@ pub trait Stage: Send {
     fn needs_depth(&self) -> bool {
         false
     }
-    /// Processes one frame, writing into `ctx.outputs` and `ctx.live`.
+    /// Processes one frame, writing into `ctx.outputs`, `ctx.live` and `ctx.events`.
     fn process(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError>;
 }

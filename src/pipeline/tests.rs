@@ -68,6 +68,7 @@ async fn full_queue_drops_the_oldest_with_a_reason_and_other_sessions_go_on() {
         store.clone(),
         IngestConfig::default(),
         &cfg,
+        EventBus::default(),
         Some(vec![Box::new(Slow(Duration::from_millis(40)))]),
     )
     .await
@@ -77,6 +78,7 @@ async fn full_queue_drops_the_oldest_with_a_reason_and_other_sessions_go_on() {
         store.clone(),
         IngestConfig::default(),
         &cfg,
+        EventBus::default(),
         Some(vec![]),
     )
     .await
@@ -150,4 +152,85 @@ async fn full_queue_drops_the_oldest_with_a_reason_and_other_sessions_go_on() {
     for m in metas {
         assert_eq!(m.pose.expect("pose")[0], m.seq as f64);
     }
+}
+
+/// A stage that emits one track event per frame, naming the frame.
+struct Emits;
+
+impl Stage for Emits {
+    fn name(&self) -> &'static str {
+        "emits"
+    }
+    fn process(
+        &mut self,
+        f: &gs_core::RgbdFrame,
+        ctx: &mut StageContext,
+    ) -> Result<(), StageError> {
+        ctx.events.push(events::StageEvent {
+            kind: events::KIND_TRACK,
+            payload: serde_json::json!({"seq": f.seq, "track_id": 1}),
+        });
+        Ok(())
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn stage_events_are_published_only_after_their_frame_is_stored() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = Store::connect(&format!("sqlite://{}/p.db", dir.path().display()))
+        .await
+        .expect("store");
+    let info = session(&store).await;
+    let bus = EventBus::default();
+    let mut rx = bus.subscribe();
+    let p = Pipeline::start_with(
+        info.clone(),
+        store.clone(),
+        IngestConfig::default(),
+        &PipelineConfig::default(),
+        bus.clone(),
+        Some(vec![Box::new(Emits)]),
+    )
+    .await
+    .expect("start");
+    const N: u64 = 6;
+    let mut acks = vec![];
+    for seq in 1..=N {
+        acks.push(p.submit(synth::rgbd_frame(&info.id, seq, W, H)).await);
+    }
+    // A resend of a stored frame is a duplicate: no second set of events.
+    let first = acks.remove(0).await.expect("ack");
+    assert_eq!(first.status, AckStatus::AckStored as i32);
+    let dup = p.submit(synth::rgbd_frame(&info.id, 1, W, H)).await;
+    let mut kinds = vec![];
+    while kinds.len() < 2 * N as usize {
+        let e = tokio::time::timeout(Duration::from_secs(20), rx.recv())
+            .await
+            .expect("events arrive")
+            .expect("bus open");
+        assert_eq!(e.session_id, info.id);
+        let seq = e.payload["seq"].as_u64().expect("seq");
+        // The frame is in the store by the time its event is seen.
+        assert!(
+            store.frame_exists(&info.id, seq).await.expect("exists"),
+            "event of frame {seq} before its commit"
+        );
+        kinds.push((seq, e.kind));
+    }
+    let want: Vec<(u64, String)> = (1..=N)
+        .flat_map(|s| [(s, "track".to_string()), (s, "frame".to_string())])
+        .collect();
+    assert_eq!(
+        kinds, want,
+        "stage events first, then the frame, in seq order"
+    );
+    assert_eq!(
+        dup.await.expect("ack").status,
+        AckStatus::AckDuplicate as i32
+    );
+    for a in acks {
+        assert_eq!(a.await.expect("ack").status, AckStatus::AckStored as i32);
+    }
+    p.shutdown().await;
+    assert!(rx.try_recv().is_err(), "nothing for the duplicate");
 }

@@ -80,6 +80,7 @@ fn run(
             .blocking_send(Processed {
                 record,
                 live: ctx.live,
+                events: ctx.events,
             })
             .is_err()
         {

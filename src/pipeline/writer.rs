@@ -1,6 +1,7 @@
 //! The session's store writer: group commit (everything waiting, up to the batch size, in
 //! one transaction), then the acks, then the counters.
 
+use super::events::{payload, FrameEvent, StageEvent, KIND_FRAME};
 use super::{ack, LiveResults, Shared};
 use crate::config::PipelineConfig;
 use crate::proto::{AckStatus, FrameAck};
@@ -12,10 +13,11 @@ use tokio::sync::mpsc;
 /// How often counters of rejected/duplicate frames reach the store when no frame is stored.
 const COUNT_FLUSH_EVERY: Duration = Duration::from_millis(250);
 
-/// A frame ready to commit, with its live results for the ack.
+/// A frame ready to commit, with its live results for the ack and its events.
 pub(super) struct Processed {
     pub record: FrameRecord,
     pub live: LiveResults,
+    pub events: Vec<StageEvent>,
 }
 
 fn stored_ack(seq: u64, live: LiveResults) -> FrameAck {
@@ -69,16 +71,25 @@ pub(super) async fn run(
 }
 
 async fn commit(shared: &Shared, store: &Store, batch: Vec<Processed>) {
-    let (records, lives): (Vec<FrameRecord>, Vec<LiveResults>) =
-        batch.into_iter().map(|p| (p.record, p.live)).unzip();
+    let mut events = Vec::with_capacity(batch.len());
+    let (records, lives): (Vec<FrameRecord>, Vec<LiveResults>) = batch
+        .into_iter()
+        .map(|p| {
+            events.push(p.events);
+            (p.record, p.live)
+        })
+        .unzip();
     let t = std::time::Instant::now();
     let res = store.commit_frames(&records).await;
     crate::metrics::commit_latency(store.backend(), t.elapsed().as_secs_f64());
     match res {
         Ok(outcomes) if outcomes.len() == records.len() => {
-            for ((r, live), o) in records.iter().zip(lives).zip(outcomes) {
+            for (((r, live), o), evs) in records.iter().zip(lives).zip(outcomes).zip(events) {
                 let a = match o {
-                    CommitOutcome::Inserted => stored_ack(r.seq, live),
+                    CommitOutcome::Inserted => {
+                        publish(shared, r, &live, evs);
+                        stored_ack(r.seq, live)
+                    }
                     CommitOutcome::Duplicate => {
                         ack(r.seq, AckStatus::AckDuplicate, "seq already stored")
                     }
@@ -96,6 +107,22 @@ async fn commit(shared: &Shared, store: &Store, batch: Vec<Processed>) {
         }
         Err(e) => fail_all(shared, &records, &e.to_string()),
     }
+}
+
+/// Publishes a committed frame's stage events, then its "frame" event.
+fn publish(shared: &Shared, r: &FrameRecord, live: &LiveResults, events: Vec<StageEvent>) {
+    let id = &shared.info.id;
+    for e in events {
+        shared.events.emit(id, e.kind, e.payload);
+    }
+    let frame = FrameEvent {
+        seq: r.seq,
+        detections: r.outputs.detections.len(),
+        tracks: live.tracks.len(),
+        people: live.people.len(),
+        keyframe: live.keyframe,
+    };
+    shared.events.emit(id, KIND_FRAME, payload(&frame));
 }
 
 fn fail_all(shared: &Shared, records: &[FrameRecord], e: &str) {

@@ -7,6 +7,7 @@ mod open;
 pub use open::{OpenRequest, Opened};
 
 use crate::config::Config;
+use crate::pipeline::events::{payload, EventBus, SessionEvent, KIND_SESSION};
 use crate::pipeline::{Pipeline, PipelineKind, SessionInfo};
 use crate::store::{SessionRecord, SessionStatus, Store};
 use crate::{Error, Result};
@@ -26,16 +27,23 @@ pub struct Sessions {
     store: Store,
     cfg: Arc<Config>,
     live: Arc<Mutex<Live>>,
+    events: EventBus,
 }
 
 impl Sessions {
-    /// A manager over `store` with the service configuration.
+    /// A manager over `store` with the service configuration and a fresh event bus.
     pub fn new(store: Store, cfg: Arc<Config>) -> Self {
         Self {
             store,
             cfg,
             live: Arc::new(Mutex::new(Live::default())),
+            events: EventBus::default(),
         }
+    }
+
+    /// The live event bus every session's pipeline publishes on (the SSE endpoint reads it).
+    pub fn events(&self) -> &EventBus {
+        &self.events
     }
 
     /// The store behind it.
@@ -99,6 +107,7 @@ impl Sessions {
             self.store.clone(),
             self.cfg.ingest.clone(),
             &self.cfg.pipeline,
+            self.events.clone(),
         )
         .await?;
         let (winner, extra) = {
@@ -144,10 +153,17 @@ impl Sessions {
         let res = self.store.close_session(id, chrono::Utc::now()).await;
         self.lock().closing.remove(id);
         res?;
-        self.store
+        let rec = self
+            .store
             .get_session(id)
             .await?
-            .ok_or_else(|| Error::Internal(format!("session {id} vanished while closing")))
+            .ok_or_else(|| Error::Internal(format!("session {id} vanished while closing")))?;
+        let ev = SessionEvent {
+            status: "closed".into(),
+            frames_stored: rec.frames_stored,
+        };
+        self.events.emit(id, KIND_SESSION, payload(&ev));
+        Ok(rec)
     }
 
     /// Drains every live pipeline (graceful shutdown); the sessions stay open, so drones

@@ -7,12 +7,16 @@
 pub mod admin;
 mod connect;
 mod frames;
+mod jobs;
 mod outputs;
 mod rows;
 mod sessions;
+mod slam;
 mod tracks;
 mod types;
 
+pub use jobs::{JobRecord, JobStatus};
+pub use slam::{KeyframeImages, TrajectoryRow};
 pub use types::*;
 
 use sqlx::{PgPool, SqlitePool};

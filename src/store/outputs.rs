@@ -58,13 +58,24 @@ macro_rules! insert_outputs {
             .await?;
         }
         for s in &out.track_states {
+            // A back-filled state belongs to an earlier, already stored frame and replaces
+            // what was stored for it then (e.g. a prediction that re-detection confirmed).
+            let state_seq = match s.backfill_seq {
+                Some(earlier) => $crate::store::to_i64(earlier, "backfill_seq")?,
+                None => seq,
+            };
             sqlx::query(
                 "INSERT INTO track_states (session_id, seq, kind, track_id, bbox_x, bbox_y, \
                  bbox_w, bbox_h, velocity, head, head_map, state, predicted) \
-                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13)",
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13) \
+                 ON CONFLICT (session_id, kind, track_id, seq) DO UPDATE SET \
+                 bbox_x = excluded.bbox_x, bbox_y = excluded.bbox_y, bbox_w = excluded.bbox_w, \
+                 bbox_h = excluded.bbox_h, velocity = excluded.velocity, head = excluded.head, \
+                 head_map = excluded.head_map, state = excluded.state, \
+                 predicted = excluded.predicted",
             )
             .bind(&f.session_id)
-            .bind(seq)
+            .bind(state_seq)
             .bind(&s.kind)
             .bind($crate::store::to_i64(s.track_id, "track_id")?)
             .bind(s.bbox.map(|b| b.x))
@@ -114,6 +125,7 @@ macro_rules! insert_outputs {
             .execute(&mut *$tx)
             .await?;
         }
+        $crate::store::slam::insert_slam_outputs!($tx, f, seq);
     }};
 }
 pub(crate) use insert_outputs;

@@ -192,6 +192,7 @@ impl TrackStateRow {
                 kind: self.kind,
                 state: self.state,
                 predicted: self.predicted,
+                backfill_seq: None,
             },
         })
     }

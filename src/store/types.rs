@@ -194,6 +194,36 @@ pub struct StageOutputs {
     pub pose: Option<[f64; 7]>,
     /// The SLAM tracking state ("ok", "lost", ...).
     pub tracking_state: Option<String>,
+    /// SLAM outputs beyond the pose: the reference keyframe and a new map version.
+    pub slam: SlamOutputs,
+}
+
+/// What the SLAM stage stores with a frame besides its pose, keyframe and edges.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SlamOutputs {
+    /// The keyframe the frame's pose was tracked against, and the pose relative to it.
+    pub reference: Option<KeyframeRef>,
+    /// Keyframe poses the pose-graph optimisation moved since the last frame; stored as a new
+    /// map version when not empty.
+    pub map_update: Vec<KeyframePose>,
+}
+
+/// A frame's reference keyframe.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeyframeRef {
+    /// Keyframe id.
+    pub kf_id: u64,
+    /// T_kf_cam, TUM order.
+    pub relative: [f64; 7],
+}
+
+/// One keyframe's pose in a map version.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct KeyframePose {
+    /// Keyframe id.
+    pub kf_id: u64,
+    /// T_world_cam, TUM order.
+    pub pose: [f64; 7],
 }
 
 /// One detection of a frame.
@@ -265,6 +295,11 @@ pub struct TrackStateRecord {
     pub state: String,
     /// Whether the state is a prediction without a measurement.
     pub predicted: bool,
+    /// The earlier frame this state belongs to, when a stage learns it only later (a track's
+    /// states before its confirmation, a gap closed by re-detection); None: the frame itself.
+    /// Internal to the commit: the stored state's `seq` says the frame.
+    #[serde(skip)]
+    pub backfill_seq: Option<u64>,
 }
 
 /// A SLAM keyframe with its images.

@@ -188,6 +188,46 @@ pub fn open_req(w: u32, h: u32) -> proto::OpenSessionRequest {
     }
 }
 
+/// Opens a session for a simulated camera running `pipeline` and returns its id.
+pub async fn open_sim(
+    c: &mut IngestClient<Channel>,
+    cam: &gs_sim::SimConfig,
+    pipeline: proto::Pipeline,
+) -> String {
+    let k = &cam.intrinsics;
+    c.open_session(proto::OpenSessionRequest {
+        drone_id: "sim-drone".into(),
+        intrinsics: Some(proto::CameraIntrinsics {
+            fx: k.fx,
+            fy: k.fy,
+            cx: k.cx,
+            cy: k.cy,
+            width: k.width,
+            height: k.height,
+            distortion: vec![],
+        }),
+        depth_scale: cam.depth_scale,
+        frame_rate: cam.fps as f32,
+        pipelines: vec![pipeline as i32],
+        ..Default::default()
+    })
+    .await
+    .expect("open")
+    .into_inner()
+    .session_id
+}
+
+/// `frames` addressed to session `id`.
+pub fn for_session(frames: &[proto::Frame], id: &str) -> Vec<proto::Frame> {
+    frames
+        .iter()
+        .map(|f| proto::Frame {
+            session_id: id.to_string(),
+            ..f.clone()
+        })
+        .collect()
+}
+
 /// Opens a session and returns its id.
 pub async fn open(c: &mut IngestClient<Channel>, w: u32, h: u32) -> String {
     c.open_session(open_req(w, h))

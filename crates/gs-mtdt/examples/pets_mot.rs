@@ -1,5 +1,5 @@
 //! Measures the 2D pipeline on PETS09-S2L1: `cargo run --release -p gs-mtdt --example pets_mot
-//! -- [motion_hog|classical|external] [max_frames]`. Prints one JSON line per run.
+//! -- [motion_hog|classical|external|upper_body] [max_frames]`. Prints one JSON line per run.
 
 #[path = "../tests/support/pets.rs"]
 #[allow(dead_code)]
@@ -17,6 +17,7 @@ fn main() {
     let detector = match kind {
         "classical" => DetectorKind::Classical,
         "external" => DetectorKind::External,
+        "upper_body" => DetectorKind::UpperBody,
         _ => DetectorKind::MotionHog,
     };
     // MTDT_CFG: a (partial) Mtdt2dConfig as JSON, for ablations; it names its own detector.
@@ -28,11 +29,26 @@ fn main() {
         },
     };
     let r = pets::run(&dir, cfg, max_frames);
+    // MTDT_OUT: also write the reported tracks (MOTChallenge rows) to this file.
+    if let Ok(path) = std::env::var("MTDT_OUT") {
+        let text: String = r
+            .rows
+            .iter()
+            .map(|w| {
+                format!(
+                    "{},{},{:.2},{:.2},{:.2},{:.2},1,-1,-1,-1\n",
+                    w.frame, w.id, w.bbox.x, w.bbox.y, w.bbox.w, w.bbox.h
+                )
+            })
+            .collect();
+        std::fs::write(&path, text).expect("write MTDT_OUT");
+    }
     let m = &r.metrics;
     println!(
-        "{{\"detector\":\"{kind}\",\"frames\":{},\"fps\":{:.1},\"mota\":{:.4},\"motp\":{:.4},\"idf1\":{:.4},\"idp\":{:.4},\"idr\":{:.4},\"id_switches\":{},\"fp\":{},\"fn\":{},\"mt\":{},\"ml\":{}}}",
+        "{{\"detector\":\"{kind}\",\"frames\":{},\"fps\":{:.1},\"cpu_fps\":{:.1},\"mota\":{:.4},\"motp\":{:.4},\"idf1\":{:.4},\"idp\":{:.4},\"idr\":{:.4},\"id_switches\":{},\"fp\":{},\"fn\":{},\"mt\":{},\"ml\":{}}}",
         r.frames,
         r.frames as f64 / r.seconds.max(1e-9),
+        r.frames as f64 / r.cpu_seconds.max(1e-9),
         m.mota, m.motp, m.idf1, m.idp, m.idr, m.id_switches, m.false_positives, m.misses, m.mostly_tracked, m.mostly_lost
     );
 }

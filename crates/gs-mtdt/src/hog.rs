@@ -39,7 +39,8 @@ pub struct HogConfig {
     pub win_stride: i32,
     /// Pyramid scale step.
     pub scale_step: f64,
-    /// Pyramid levels at most (the scales that matter for the expected person sizes).
+    /// Pyramid levels at most (the scales that matter for the expected person sizes: 7 levels
+    /// of 1.1 from the 1.6 upscale cover people 60-107 px tall).
     pub max_levels: i32,
     /// Minimum neighbours for OpenCV's window grouping.
     pub group_threshold: f64,
@@ -49,6 +50,8 @@ pub struct HogConfig {
     pub nms_iou: f64,
     /// Minimum score of a kept detection (SVM margin).
     pub min_score: f64,
+    /// Merge overlapping regions only where that scans no more pixels than apart.
+    pub cheap_merge: bool,
 }
 
 impl Default for HogConfig {
@@ -60,12 +63,13 @@ impl Default for HogConfig {
             upscale_range: (0.5, 3.0),
             hit_threshold: 0.0,
             win_stride: 8,
-            scale_step: 1.05,
-            max_levels: 13,
+            scale_step: 1.1,
+            max_levels: 7,
             group_threshold: 2.0,
             roi_margin: 0.25,
             nms_iou: 0.4,
             min_score: 0.0,
+            cheap_merge: true,
         }
     }
 }
@@ -115,12 +119,25 @@ fn roi_of(b: &BBox, margin: f64, upscale: f64, img: (i32, i32)) -> Option<Rect> 
 }
 
 /// Merges overlapping regions until none overlap (so no pixel is scanned twice).
-pub fn merge_rois(mut rois: Vec<Roi>) -> Vec<Roi> {
+pub fn merge_rois(rois: Vec<Roi>) -> Vec<Roi> {
+    merge_rois_if(rois, |a, b| (a & b).area() > 0)
+}
+
+/// Merges overlapping regions only where their bounding rectangle is no larger than the two
+/// apart (scanning the union then costs no more than scanning both; diagonal neighbours,
+/// whose union would add empty corners, are scanned separately).
+pub fn merge_rois_cheaply(rois: Vec<Roi>) -> Vec<Roi> {
+    merge_rois_if(rois, |a, b| {
+        (a & b).area() > 0 && (a | b).area() <= a.area() + b.area()
+    })
+}
+
+fn merge_rois_if(mut rois: Vec<Roi>, merge: impl Fn(Rect, Rect) -> bool) -> Vec<Roi> {
     loop {
         let mut merged = false;
         'outer: for i in 0..rois.len() {
             for j in i + 1..rois.len() {
-                if (rois[i].rect & rois[j].rect).area() > 0 {
+                if merge(rois[i].rect, rois[j].rect) {
                     let u = Roi {
                         rect: rois[i].rect | rois[j].rect,
                         min_h: rois[i].min_h.min(rois[j].min_h),
@@ -205,7 +222,11 @@ impl HogPeople {
                 })
             })
             .collect();
-        merge_rois(rois)
+        if self.cfg.cheap_merge {
+            merge_rois_cheaply(rois)
+        } else {
+            merge_rois(rois)
+        }
     }
 
     /// Person boxes (shrunk windows, full-image pixels) found inside `rois` of `bgr`.
@@ -294,6 +315,22 @@ mod tests {
     }
 
     #[test]
+    fn cheap_merge_keeps_diagonal_neighbours_apart() {
+        let roi = |x, y, w, h| Roi {
+            rect: Rect::new(x, y, w, h),
+            min_h: 60.0,
+            max_h: 60.0,
+        };
+        // Side by side with a large overlap: the union (20x10) costs less than both (2x 12x10).
+        let r = merge_rois_cheaply(vec![roi(0, 0, 12, 10), roi(8, 0, 12, 10)]);
+        assert_eq!(r.len(), 1);
+        assert_eq!(r[0].rect, Rect::new(0, 0, 20, 10));
+        // Diagonal with a small overlap: the union (19x19) adds empty corners.
+        let r = merge_rois_cheaply(vec![roi(0, 0, 10, 10), roi(9, 9, 10, 10)]);
+        assert_eq!(r.len(), 2);
+    }
+
+    #[test]
     fn roi_is_clipped_and_fits_a_window() {
         let r = roi_of(&BBox::new(-5.0, 10.0, 20.0, 40.0), 0.25, 1.6, (100, 100)).expect("roi");
         assert_eq!(r.x, 0);
@@ -308,6 +345,7 @@ mod tests {
         let cfg = HogConfig {
             upscale: None,
             max_levels: 64,
+            scale_step: 1.05,
             ..HogConfig::default()
         };
         let hog = HogPeople::new(cfg).expect("hog");

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 /// Noise parameters of the constant-velocity model (variances, per axis).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct KalmanParams {
     /// Initial estimate error of (position, velocity).
     pub initial_error: [f64; 2],

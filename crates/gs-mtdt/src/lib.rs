@@ -2,15 +2,20 @@
 //! detectors, constant-velocity Kalman filters, Hungarian assignment and track management.
 //! Pure algorithms: plain data and config in, plain data out.
 
+pub mod appearance;
 pub mod assign;
+pub mod camshift;
+pub mod cascade;
 pub mod error;
 pub mod hog;
 pub mod kalman;
 pub mod motion;
 pub mod mtdt2d;
 pub mod people3d;
+pub mod reid;
 pub mod report;
 pub mod tracker2d;
+pub mod upper_body;
 
 pub use assign::{assign, Assignment};
 pub use error::{MtdtError, Result};

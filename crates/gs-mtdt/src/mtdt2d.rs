@@ -1,13 +1,23 @@
 //! The 2D pipeline object: a frame in, detections and tracks out, with a selectable detector.
 
+use crate::appearance::{AppearanceConfig, AppearanceExtractor};
+use crate::cascade::SOURCE as CASCADE_SOURCE;
 use crate::hog::{HogConfig, HogPeople};
 use crate::motion::{Blob, MotionConfig, MotionDetector};
 use crate::tracker2d::{TrackEvent, TrackState, Tracker2d, TrackerConfig};
+use crate::upper_body::{UpperBodyConfig, UpperBodyDetector};
 use crate::{MtdtError, Result};
-use gs_core::{BBox, ColorImage, Detection2D};
+use gs_core::{BBox, ColorImage, Detection2D, TrackId};
 use opencv::core::Mat;
 use opencv::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+
+/// Processing scale of the background model in the default pipeline.
+pub const MOTION_SCALE: f64 = 0.5;
+
+/// Box-size smoothing of tracks on external detections in the default pipeline.
+pub const EXTERNAL_SIZE_SMOOTHING: f64 = 0.5;
 
 /// Source label of motion-blob detections.
 pub const MOTION_SOURCE: &str = "motion";
@@ -22,6 +32,8 @@ pub enum DetectorKind {
     Classical,
     /// Detections given with each frame (drone-side detector, det.txt).
     External,
+    /// The thesis's Viola-Jones upper-body cascade in motion regions with hue CAMShift.
+    UpperBody,
 }
 
 /// Configuration of the 2D pipeline.
@@ -38,19 +50,41 @@ pub struct Mtdt2dConfig {
     pub tracker: TrackerConfig,
     /// Also scan around the predicted boxes of live tracks (finds people who stop moving).
     pub hog_around_tracks: bool,
+    /// A track is scanned around only while it overlapped a motion blob within this many
+    /// frames (a person who stops is kept 10 s at 10 fps; a static false positive, which no
+    /// motion ever explains, stops feeding itself).
+    pub track_motion_memory: u32,
     /// Minimum score of external detections.
     pub external_min_score: f64,
+    /// Box-size smoothing of tracks on external detections, replacing
+    /// `tracker.size_smoothing` there (`None`: keep it). An outside detector's box sizes jitter
+    /// from frame to frame (det.txt's matched IoU is 0.67 against HOG's 0.75), and a person's
+    /// size changes slowly, so half of each new size is taken.
+    pub external_size_smoothing: Option<f64>,
+    /// Colour histograms of the detections for association and re-identification.
+    pub appearance: AppearanceConfig,
+    /// Upper-body cascade and CAMShift (the `UpperBody` detector).
+    pub upper_body: UpperBodyConfig,
 }
 
 impl Default for Mtdt2dConfig {
     fn default() -> Self {
         Self {
             detector: DetectorKind::MotionHog,
-            motion: MotionConfig::default(),
+            // Background model at half resolution: a quarter of the MOG2 and morphology cost,
+            // and people (>= 60 px tall) are still far above the minimum blob area.
+            motion: MotionConfig {
+                scale: MOTION_SCALE,
+                ..MotionConfig::default()
+            },
             hog: HogConfig::default(),
             tracker: TrackerConfig::default(),
             hog_around_tracks: true,
+            track_motion_memory: 100,
             external_min_score: 0.0,
+            external_size_smoothing: Some(EXTERNAL_SIZE_SMOOTHING),
+            appearance: AppearanceConfig::default(),
+            upper_body: UpperBodyConfig::default(),
         }
     }
 }
@@ -60,6 +94,14 @@ impl Mtdt2dConfig {
     pub fn classical() -> Self {
         Self {
             detector: DetectorKind::Classical,
+            ..Self::default()
+        }
+    }
+
+    /// The thesis's upper-body cascade with CAMShift.
+    pub fn upper_body() -> Self {
+        Self {
+            detector: DetectorKind::UpperBody,
             ..Self::default()
         }
     }
@@ -98,7 +140,12 @@ pub struct Mtdt2d {
     cfg: Mtdt2dConfig,
     motion: Option<MotionDetector>,
     hog: Option<HogPeople>,
+    appearance: Option<AppearanceExtractor>,
+    upper: Option<UpperBodyDetector>,
     tracker: Tracker2d,
+    frame: u64,
+    /// Last frame each track overlapped a motion blob.
+    motion_seen: HashMap<TrackId, u64>,
 }
 
 impl Mtdt2d {
@@ -112,11 +159,27 @@ impl Mtdt2d {
             DetectorKind::MotionHog => Some(HogPeople::new(cfg.hog.clone())?),
             _ => None,
         };
+        let upper = match cfg.detector {
+            DetectorKind::UpperBody => Some(UpperBodyDetector::new(cfg.upper_body.clone())?),
+            _ => None,
+        };
+        let appearance = cfg
+            .appearance
+            .enabled
+            .then(|| AppearanceExtractor::new(cfg.appearance.clone()));
+        let mut tracker_cfg = cfg.tracker.clone();
+        if let (DetectorKind::External, Some(a)) = (cfg.detector, cfg.external_size_smoothing) {
+            tracker_cfg.size_smoothing = a;
+        }
         Ok(Self {
-            tracker: Tracker2d::new(cfg.tracker.clone()),
+            tracker: Tracker2d::new(tracker_cfg),
             cfg,
             motion,
             hog,
+            appearance,
+            upper,
+            frame: 0,
+            motion_seen: HashMap::new(),
         })
     }
 
@@ -127,15 +190,19 @@ impl Mtdt2d {
 
     /// Processes an RGB frame; `external` detections are used by the external detector.
     pub fn process(&mut self, frame: &ColorImage, external: &[Detection2D]) -> Result<FrameResult> {
-        let bgr = match self.cfg.detector {
-            DetectorKind::External => Mat::default(),
-            _ => gs_core::cv::color_to_bgr_mat(frame)?,
+        // External detections need the pixels only for their colour histograms.
+        let needs_pixels = self.cfg.detector != DetectorKind::External || self.appearance.is_some();
+        let bgr = if needs_pixels && frame.width > 0 && frame.height > 0 {
+            gs_core::cv::color_to_bgr_mat(frame)?
+        } else {
+            Mat::default()
         };
         self.process_bgr(&bgr, external)
     }
 
     /// Processes a BGR `Mat` (OpenCV's order; may be empty for external detections).
     pub fn process_bgr(&mut self, bgr: &Mat, external: &[Detection2D]) -> Result<FrameResult> {
+        self.frame += 1;
         let mut blobs = Vec::new();
         let detections = match self.cfg.detector {
             DetectorKind::External => external
@@ -158,7 +225,7 @@ impl Mtdt2d {
                 blobs = self.motion_blobs(bgr)?;
                 let mut seeds: Vec<BBox> = blobs.iter().map(|b| b.bbox).collect();
                 if self.cfg.hog_around_tracks {
-                    seeds.extend(self.tracker.predicted_boxes());
+                    seeds.extend(self.motion_supported_tracks(&blobs));
                 }
                 match &mut self.hog {
                     Some(h) => {
@@ -168,14 +235,56 @@ impl Mtdt2d {
                     None => Vec::new(),
                 }
             }
+            DetectorKind::UpperBody => {
+                blobs = self.motion_blobs(bgr)?;
+                let motion: Vec<BBox> = blobs.iter().map(|b| b.bbox).collect();
+                let predicted = self.tracker.predicted_tracks();
+                match &mut self.upper {
+                    Some(u) => u.detect(bgr, &motion, &predicted)?,
+                    None => Vec::new(),
+                }
+            }
         };
-        let (tracks, events) = self.tracker.update(&detections);
+        let hists = match &mut self.appearance {
+            Some(a) if !bgr.empty() => {
+                let boxes: Vec<BBox> = detections.iter().map(|d| d.bbox).collect();
+                a.histograms(bgr, &boxes)?
+            }
+            _ => Vec::new(),
+        };
+        let (tracks, events) = self.tracker.update_with_appearance(&detections, &hists);
+        if let Some(u) = &mut self.upper {
+            learn_hues(u, &tracks, &detections, self.cfg.upper_body.covered_iou)?;
+        }
         Ok(FrameResult {
             detections,
             blobs,
             tracks,
             events,
         })
+    }
+
+    /// Predicted boxes of the tracks that motion explained recently.
+    fn motion_supported_tracks(&mut self, blobs: &[Blob]) -> Vec<BBox> {
+        let now = self.frame;
+        let predicted = self.tracker.predicted_tracks();
+        for (id, b) in &predicted {
+            if blobs.iter().any(|bl| bl.bbox.iou(b) > 0.0) {
+                self.motion_seen.insert(*id, now);
+            }
+        }
+        self.motion_seen
+            .retain(|id, _| predicted.iter().any(|(p, _)| p == id));
+        let memory = u64::from(self.cfg.track_motion_memory);
+        predicted
+            .into_iter()
+            .filter(|(id, _)| {
+                self.motion_seen
+                    .get(id)
+                    .is_some_and(|&seen| now - seen <= memory)
+            })
+            .map(|(_, b)| b)
+            .collect()
     }
 
     fn motion_blobs(&mut self, bgr: &Mat) -> Result<Vec<Blob>> {
@@ -187,4 +296,25 @@ impl Mtdt2d {
             None => Ok(Vec::new()),
         }
     }
+}
+
+/// Refreshes the hue models of the tracks that a cascade detection confirmed this frame.
+fn learn_hues(
+    u: &mut UpperBodyDetector,
+    tracks: &[TrackState],
+    detections: &[Detection2D],
+    covered_iou: f64,
+) -> Result<()> {
+    let visible: Vec<(TrackId, BBox)> = tracks
+        .iter()
+        .filter(|t| t.is_visible())
+        .filter(|t| {
+            detections
+                .iter()
+                .any(|d| d.source == CASCADE_SOURCE && d.bbox.iou(&t.bbox) >= covered_iou)
+        })
+        .map(|t| (t.id, t.bbox))
+        .collect();
+    let live: Vec<TrackId> = tracks.iter().map(|t| t.id).collect();
+    u.learn(&visible, &live)
 }

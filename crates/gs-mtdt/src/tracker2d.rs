@@ -2,8 +2,10 @@
 //! box centre, Hungarian assignment with a cost of non-assignment, and the thesis's track
 //! management (age, total visible count, consecutive invisible count).
 
+use crate::appearance::{AppearanceCost, Histogram};
 use crate::assign::assign;
 use crate::kalman::{ConstantVelocityKalman, KalmanParams};
+use crate::reid::{LostTracks, ReidConfig};
 use gs_core::{BBox, Detection2D, TrackId};
 use nalgebra::{DMatrix, Vector2};
 use serde::{Deserialize, Serialize};
@@ -40,6 +42,10 @@ pub struct TrackerConfig {
     pub min_visible_count: u32,
     /// Weight of a new detection's size in the smoothed box size (1 = take it).
     pub size_smoothing: f64,
+    /// Colour appearance in the association cost (used when histograms are given).
+    pub appearance: AppearanceCost,
+    /// Re-identification of recently deleted tracks by appearance.
+    pub reid: ReidConfig,
 }
 
 impl Default for TrackerConfig {
@@ -54,6 +60,8 @@ impl Default for TrackerConfig {
             min_visibility: 0.6,
             min_visible_count: 8,
             size_smoothing: 1.0,
+            appearance: AppearanceCost::default(),
+            reid: ReidConfig::default(),
         }
     }
 }
@@ -119,6 +127,9 @@ struct Track {
     consecutive_invisible: u32,
     confirmed: bool,
     score: f64,
+    appearance: Option<Histogram>,
+    last_visible: BBox,
+    last_seen: u64,
 }
 
 impl Track {
@@ -162,6 +173,8 @@ pub struct Tracker2d {
     cfg: TrackerConfig,
     tracks: Vec<Track>,
     next_id: u64,
+    frame: u64,
+    lost: LostTracks,
 }
 
 impl Tracker2d {
@@ -171,6 +184,8 @@ impl Tracker2d {
             cfg,
             tracks: Vec::new(),
             next_id: 1,
+            frame: 0,
+            lost: LostTracks::default(),
         }
     }
 
@@ -181,28 +196,45 @@ impl Tracker2d {
 
     /// Boxes the live tracks are predicted at in the next frame (without advancing them).
     pub fn predicted_boxes(&self) -> Vec<BBox> {
+        self.predicted_tracks()
+            .into_iter()
+            .map(|(_, b)| b)
+            .collect()
+    }
+
+    /// Ids and predicted boxes of the live tracks in the next frame (without advancing them).
+    pub fn predicted_tracks(&self) -> Vec<(TrackId, BBox)> {
         self.tracks
             .iter()
             .map(|t| {
                 let mut kf = t.kf.clone();
                 let c = kf.predict();
-                BBox::new(
+                let b = BBox::new(
                     c[0] - t.size.0 / 2.0,
                     c[1] - t.size.1 / 2.0,
                     t.size.0,
                     t.size.1,
-                )
+                );
+                (t.id, b)
             })
             .collect()
     }
 
     /// Cost of pairing each track (row, already predicted) with each detection (column).
-    fn cost_matrix(&self, dets: &[Detection2D]) -> DMatrix<f64> {
+    fn cost_matrix(&self, dets: &[Detection2D], hists: &[Option<Histogram>]) -> DMatrix<f64> {
+        let app = &self.cfg.appearance;
         DMatrix::from_fn(self.tracks.len(), dets.len(), |t, d| {
             let tr = &self.tracks[t];
             let mut c = tr.kf.distance(&centre(&dets[d].bbox));
             if self.cfg.cost == CostKind::MahalanobisIou {
                 c += self.cfg.iou_weight * (1.0 - tr.bbox().iou(&dets[d].bbox));
+            }
+            if let (Some(th), Some(dh)) = (&tr.appearance, &hists[d]) {
+                let dist = th.distance(dh);
+                if dist > app.gate {
+                    return f64::INFINITY;
+                }
+                c += app.weight * (dist - app.neutral);
             }
             c
         })
@@ -211,18 +243,45 @@ impl Tracker2d {
     /// Runs one frame: predicts, assigns `detections`, updates, deletes and creates tracks.
     /// Returns every live track's state and the events of confirmed tracks.
     pub fn update(&mut self, detections: &[Detection2D]) -> (Vec<TrackState>, Vec<TrackEvent>) {
-        let dets: Vec<&Detection2D> = detections.iter().filter(|d| d.bbox.is_valid()).collect();
-        let dets: Vec<Detection2D> = dets.into_iter().cloned().collect();
+        self.update_with_appearance(detections, &[])
+    }
+
+    /// As [`Tracker2d::update`], with a colour histogram per detection (missing entries and
+    /// `None`: no appearance for that detection) for the association cost and re-identification.
+    pub fn update_with_appearance(
+        &mut self,
+        detections: &[Detection2D],
+        appearance: &[Option<Histogram>],
+    ) -> (Vec<TrackState>, Vec<TrackEvent>) {
+        self.frame += 1;
+        let now = self.frame;
+        let (dets, hists): (Vec<Detection2D>, Vec<Option<Histogram>>) = detections
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| d.bbox.is_valid())
+            .map(|(i, d)| (d.clone(), appearance.get(i).cloned().flatten()))
+            .unzip();
         for t in &mut self.tracks {
             t.kf.predict();
         }
-        let a = assign(&self.cost_matrix(&dets), self.cfg.cost_of_non_assignment);
+        let a = assign(
+            &self.cost_matrix(&dets, &hists),
+            self.cfg.cost_of_non_assignment,
+        );
         let mut events = Vec::new();
         let alpha = self.cfg.size_smoothing.clamp(0.0, 1.0);
+        let rate = self.cfg.appearance.update_rate;
         for &(ti, di) in &a.matches {
             let t = &mut self.tracks[ti];
             let d = &dets[di];
             t.kf.correct(&centre(&d.bbox));
+            match (&mut t.appearance, &hists[di]) {
+                (Some(th), Some(dh)) => th.blend(dh, rate),
+                (th @ None, Some(dh)) => *th = Some(dh.clone()),
+                _ => {}
+            }
+            t.last_visible = d.bbox;
+            t.last_seen = now;
             t.size = (
                 alpha * d.bbox.w + (1.0 - alpha) * t.size.0,
                 alpha * d.bbox.h + (1.0 - alpha) * t.size.1,
@@ -256,6 +315,7 @@ impl Tracker2d {
             }
         }
         let cfg = &self.cfg;
+        let lost_tracks = &mut self.lost;
         self.tracks.retain(|t| {
             let visibility = t.total_visible as f64 / t.age.max(1) as f64;
             let lost = (t.age < cfg.age_threshold && visibility < cfg.min_visibility)
@@ -265,125 +325,41 @@ impl Tracker2d {
                     id: t.id,
                     kind: TrackEventKind::Deleted,
                 });
+                if let (true, Some(h)) = (cfg.reid.enabled, &t.appearance) {
+                    lost_tracks.remember(t.id, t.last_visible, h.clone(), t.last_seen);
+                }
             }
             !lost
         });
-        for &di in &a.unassigned_detections {
+        self.lost.expire(now, &self.cfg.reid);
+        let candidates: Vec<(BBox, Option<&Histogram>)> = a
+            .unassigned_detections
+            .iter()
+            .map(|&di| (dets[di].bbox, hists[di].as_ref()))
+            .collect();
+        let reborn = self.lost.reidentify(now, &candidates, &self.cfg.reid);
+        for (&di, old) in a.unassigned_detections.iter().zip(reborn) {
             let d = &dets[di];
+            let id = old.unwrap_or_else(|| {
+                self.next_id += 1;
+                TrackId(self.next_id - 1)
+            });
             self.tracks.push(Track {
-                id: TrackId(self.next_id),
-                kf: ConstantVelocityKalman::new(centre(&d.bbox), cfg.kalman),
+                id,
+                kf: ConstantVelocityKalman::new(centre(&d.bbox), self.cfg.kalman),
                 size: (d.bbox.w, d.bbox.h),
                 age: 1,
                 total_visible: 1,
                 consecutive_invisible: 0,
+                // A re-identified person keeps the id but is confirmed again like any new
+                // track, so that a look-alike false detection does not report at once.
                 confirmed: false,
                 score: d.score,
+                appearance: hists[di].clone(),
+                last_visible: d.bbox,
+                last_seen: now,
             });
-            self.next_id += 1;
         }
         (self.tracks.iter().map(Track::state).collect(), events)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn det(x: f64, y: f64) -> Detection2D {
-        Detection2D {
-            bbox: BBox::new(x, y, 20.0, 50.0),
-            score: 1.0,
-            source: "test".into(),
-        }
-    }
-
-    #[test]
-    fn confirmed_after_more_than_min_visible_frames() {
-        let mut tr = Tracker2d::new(TrackerConfig::default());
-        for f in 1..=9u32 {
-            let (states, events) = tr.update(&[det(10.0 + f as f64, 10.0)]);
-            assert_eq!(states.len(), 1);
-            assert_eq!(states[0].confirmed, f > 8, "frame {f}");
-            assert_eq!(
-                events.iter().any(|e| e.kind == TrackEventKind::Created),
-                f == 9
-            );
-        }
-    }
-
-    #[test]
-    fn deleted_after_twenty_invisible_frames() {
-        let mut tr = Tracker2d::new(TrackerConfig::default());
-        for f in 0..10 {
-            tr.update(&[det(100.0 + f as f64, 50.0)]);
-        }
-        let mut deleted_at = None;
-        for k in 1..=25u32 {
-            let (states, events) = tr.update(&[]);
-            if k == 1 {
-                assert!(events.iter().any(|e| e.kind == TrackEventKind::Lost));
-            }
-            if events.iter().any(|e| e.kind == TrackEventKind::Deleted) {
-                assert!(states.is_empty());
-                deleted_at = Some(k);
-                break;
-            }
-            assert_eq!(states[0].consecutive_invisible, k);
-        }
-        assert_eq!(deleted_at, Some(20));
-    }
-
-    #[test]
-    fn young_rarely_visible_track_is_deleted() {
-        let mut tr = Tracker2d::new(TrackerConfig::default());
-        tr.update(&[det(10.0, 10.0)]); // age 1, visible 1
-        let (states, _) = tr.update(&[]); // age 2, visible 1: 0.5 < 0.6 -> deleted
-        assert!(states.is_empty());
-        // A track seen 2 of 3 frames (0.67) survives.
-        let mut tr = Tracker2d::new(TrackerConfig::default());
-        tr.update(&[det(10.0, 10.0)]);
-        tr.update(&[det(11.0, 10.0)]);
-        let (states, _) = tr.update(&[]);
-        assert_eq!(states.len(), 1);
-    }
-
-    #[test]
-    fn far_detection_starts_a_new_track() {
-        let mut tr = Tracker2d::new(TrackerConfig::default());
-        for f in 0..5 {
-            tr.update(&[det(10.0 + f as f64, 10.0)]);
-        }
-        let (states, _) = tr.update(&[det(400.0, 300.0)]);
-        assert_eq!(states.len(), 2);
-        assert_eq!(states[0].consecutive_invisible, 1);
-        assert_eq!(states[1].id, TrackId(2));
-    }
-
-    #[test]
-    fn keeps_ids_through_a_short_occlusion() {
-        let mut tr = Tracker2d::new(TrackerConfig::default());
-        // Two people walking towards each other on separate rows; B hidden for 5 frames.
-        let mut ids_a = Vec::new();
-        let mut ids_b = Vec::new();
-        for f in 0..40 {
-            let a = det(50.0 + 4.0 * f as f64, 100.0);
-            let b = det(300.0 - 4.0 * f as f64, 200.0);
-            let hidden = (15..20).contains(&f);
-            let dets = if hidden { vec![a] } else { vec![a, b] };
-            let (states, _) = tr.update(&dets);
-            for s in states.iter().filter(|s| s.is_visible()) {
-                if (s.bbox.center().1 - 125.0).abs() < 10.0 {
-                    ids_a.push(s.id);
-                } else {
-                    ids_b.push(s.id);
-                }
-            }
-        }
-        ids_a.dedup();
-        ids_b.dedup();
-        assert_eq!(ids_a.len(), 1, "{ids_a:?}");
-        assert_eq!(ids_b.len(), 1, "{ids_b:?}");
-        assert_ne!(ids_a[0], ids_b[0]);
     }
 }

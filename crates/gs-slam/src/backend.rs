@@ -1,8 +1,11 @@
 //! The backend, fed keyframe by keyframe (off the frame path): multi-edge odometry to several
-//! previous keyframes, loop closure, pose-graph optimisation.
+//! previous keyframes (dense RGB-D alignment, GICP for keyframes without images), loop closure,
+//! pose-graph optimisation.
 
 use crate::config::SlamConfig;
-use crate::icp::{gicp_anchored, Anchors};
+use crate::dense::align;
+use crate::frontend::dense_ok;
+use crate::icp::{gicp_anchored, renormalise, Anchors};
 use crate::keyframes::{KeyFrame, KeyFrames};
 use crate::loop_closure::{candidates, verify};
 use crate::matching::matched_points;
@@ -67,12 +70,33 @@ impl Backend {
         // the previous keyframe's optimised pose.
         if let Some(prev) = self.keyframes.last() {
             if let Some(prev_front) = kf.anchor.take() {
-                kf.pose = prev.pose * prev_front.inverse() * kf.pose;
+                kf.pose = renormalise(&(prev.pose * prev_front.inverse() * kf.pose));
             }
         }
         let idx = self.keyframes.len();
         let mut update = BackendUpdate::default();
         for prev in self.keyframes.recent(self.cfg.backend.odometry_edges) {
+            if let (Some(a), Some(b)) = (&kf.dense, &prev.dense) {
+                let init = prev.pose.inverse() * kf.pose;
+                if let Ok(r) = align(a, b, &init, &self.cfg.dense) {
+                    let d = init.inverse() * r.pose;
+                    // The frontend's estimate is good to centimetres: an edge far from it
+                    // fell into a symmetric false minimum.
+                    let near = d.translation.vector.norm() <= self.cfg.backend.edge_max_translation
+                        && d.rotation.angle().to_degrees()
+                            <= self.cfg.backend.edge_max_rotation_deg;
+                    if dense_ok(&r, &self.cfg.dense) && near {
+                        update.edges.push(Edge {
+                            from: prev.id.0 as usize,
+                            to: idx,
+                            measurement: r.pose,
+                            information: r.information,
+                            kind: EdgeKind::Odometry,
+                        });
+                    }
+                }
+                continue;
+            }
             let mut init = prev.pose.inverse() * kf.pose;
             let (src, dst) = matched_points(&kf.features, &prev.features, &self.cfg.features)?;
             let (mut a_src, mut a_dst) = (Vec::new(), Vec::new());
@@ -115,7 +139,12 @@ impl Backend {
                 });
             }
         }
-        for c in candidates(&kf, &self.keyframes, &self.cfg)? {
+        let cands = if self.cfg.backend.loop_closure {
+            candidates(&kf, &self.keyframes, &self.cfg)?
+        } else {
+            Vec::new()
+        };
+        for c in cands {
             let Some(old) = self.keyframes.get(c.id) else {
                 continue;
             };

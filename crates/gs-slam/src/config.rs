@@ -126,6 +126,89 @@ impl Default for IcpConfig {
     }
 }
 
+/// Dense photometric + geometric alignment (frame-to-keyframe tracking and keyframe edges).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DenseConfig {
+    /// Pyramid levels (each halves the resolution).
+    pub levels: usize,
+    /// Finest level aligned (0 = full resolution; 1 = half, for speed).
+    pub finest_level: usize,
+    /// Use every n-th source pixel in x and y at the finest level (coarser levels use all).
+    pub finest_stride: usize,
+    /// Gauss-Newton iterations per level.
+    pub iterations: usize,
+    /// Stop a level when the update is smaller than this (metres / radians).
+    pub convergence: f64,
+    /// Depth range used, metres.
+    pub min_depth: f64,
+    /// See `min_depth`.
+    pub max_depth: f64,
+    /// Neighbouring depths differing by more than this are a discontinuity, metres.
+    pub max_depth_jump: f64,
+    /// Correspondences whose depth residual exceeds this are occlusions/outliers (Open3D's
+    /// `max_depth_diff`), metres.
+    pub max_depth_residual: f64,
+    /// Intensity noise (intensity in [0, 1]).
+    pub intensity_sigma: f64,
+    /// Depth noise at 1 m, growing with z^2 (metres).
+    pub depth_sigma: f64,
+    /// Relative weight of the photometric term.
+    pub intensity_weight: f64,
+    /// Huber threshold on whitened residuals (sigmas).
+    pub huber: f64,
+    /// Fewer correspondences than this and the alignment is refused.
+    pub min_correspondences: usize,
+    /// Pixels' correlation: the information is scaled to this many independent pixels.
+    pub effective_points: f64,
+    /// Every level needs at least this fraction of its source pixels to correspond.
+    pub min_level_fraction: f64,
+    /// Largest translation of one Gauss-Newton step, metres.
+    pub max_step_translation: f64,
+    /// Largest rotation of one Gauss-Newton step, radians.
+    pub max_step_rotation: f64,
+    /// Tracking/edges need at least this fraction of source pixels to correspond.
+    pub min_inlier_ratio: f64,
+    /// ... and an intensity RMSE at most this.
+    pub max_intensity_rmse: f64,
+    /// ... and a depth RMSE at most this, metres.
+    pub max_depth_rmse: f64,
+}
+
+impl Default for DenseConfig {
+    fn default() -> Self {
+        Self {
+            levels: 4,
+            finest_level: 1,
+            finest_stride: 2,
+            iterations: 20,
+            convergence: 1e-5,
+            min_depth: 0.3,
+            max_depth: 4.0,
+            max_depth_jump: 0.07,
+            max_depth_residual: 0.07,
+            intensity_sigma: 0.03,
+            depth_sigma: 0.01,
+            intensity_weight: 0.2,
+            huber: 2.0,
+            min_correspondences: 200,
+            effective_points: 200.0,
+            min_level_fraction: 0.1,
+            max_step_translation: 0.03,
+            max_step_rotation: 0.03,
+            min_inlier_ratio: 0.4,
+            max_intensity_rmse: 0.15,
+            max_depth_rmse: 0.03,
+        }
+    }
+}
+
+impl DenseConfig {
+    /// `min_level_fraction` of `n` source pixels.
+    pub fn min_level_fraction_points(&self, n: usize) -> usize {
+        (self.min_level_fraction * n as f64) as usize
+    }
+}
+
 /// Frame-to-model tracking and keyframe selection.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FrontendConfig {
@@ -143,6 +226,13 @@ pub struct FrontendConfig {
     pub max_rmse: f64,
     /// Keyframes tried (best descriptor votes first) when relocalising.
     pub relocalise_candidates: usize,
+    /// A tracking seed whose dense overlap reaches this is taken without trying the others.
+    pub confident_overlap: f64,
+    /// Tracked motion relative to the reference keyframe (or away from a RANSAC seed) beyond
+    /// this is refused as a symmetric false minimum, metres.
+    pub max_keyframe_translation: f64,
+    /// ... or beyond this rotation, degrees.
+    pub max_keyframe_rotation_deg: f64,
 }
 
 impl Default for FrontendConfig {
@@ -155,6 +245,9 @@ impl Default for FrontendConfig {
             min_fitness: 0.4,
             max_rmse: 0.03,
             relocalise_candidates: 5,
+            confident_overlap: 0.88,
+            max_keyframe_translation: 0.4,
+            max_keyframe_rotation_deg: 25.0,
         }
     }
 }
@@ -178,6 +271,12 @@ pub struct BackendConfig {
     pub loop_min_fitness: f64,
     /// ... and this inlier RMSE or lower, metres.
     pub loop_max_rmse: f64,
+    /// Odometry edges further than this from the current estimate are refused, metres.
+    pub edge_max_translation: f64,
+    /// ... or further than this, degrees.
+    pub edge_max_rotation_deg: f64,
+    /// Switch loop closure off (to measure what it brings).
+    pub loop_closure: bool,
 }
 
 impl Default for BackendConfig {
@@ -191,6 +290,9 @@ impl Default for BackendConfig {
             loop_min_votes: 30,
             loop_min_fitness: 0.6,
             loop_max_rmse: 0.025,
+            edge_max_translation: 0.15,
+            edge_max_rotation_deg: 10.0,
+            loop_closure: true,
         }
     }
 }
@@ -264,6 +366,8 @@ pub struct SlamConfig {
     pub cloud: CloudConfig,
     /// GICP.
     pub icp: IcpConfig,
+    /// Dense RGB-D alignment.
+    pub dense: DenseConfig,
     /// Frontend.
     pub frontend: FrontendConfig,
     /// Backend.

@@ -1,16 +1,20 @@
-//! Tracking on the frame path: frame-to-model GICP against the fused local map of recent
-//! keyframes, seeded by the motion model and by feature RANSAC; keyframe selection by motion
-//! and overlap; tracking loss detected by fitness and recovered by relocalising.
+//! Tracking on the frame path: dense photometric + geometric alignment of each frame against
+//! the newest keyframe, seeded by the motion model and, when that fails, by feature RANSAC;
+//! keyframe selection by motion and overlap; tracking loss detected by the alignment's quality
+//! and recovered by relocalising against the keyframes. Features and the GICP cloud are only
+//! computed for keyframes and recovery, which keeps the frame path fast.
 
-use crate::cloud::{fuse, Cloud};
+use crate::cloud::Cloud;
 use crate::config::SlamConfig;
+use crate::dense::{align, DenseResult};
 use crate::features::{FeatureExtractor, Features};
-use crate::icp::{gicp_anchored, Anchors, IcpResult};
+use crate::icp::renormalise;
 use crate::keyframes::{KeyFrame, KeyFrames};
-use crate::matching::{match_descriptors, matched_points};
+use crate::matching::match_descriptors;
+use crate::pyramid::Pyramid;
 use crate::rigid::ransac;
 use crate::{Result, SlamError};
-use gs_core::{Intrinsics, KeyFrameId, Pose, RgbdFrame};
+use gs_core::{DepthImage, Intrinsics, KeyFrameId, Pose, RgbdFrame};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -48,9 +52,15 @@ pub struct Frontend {
     intrinsics: Intrinsics,
     extractor: FeatureExtractor,
     keyframes: KeyFrames,
-    model: Option<Cloud>,
     last_pose: Option<Pose>,
     velocity: Pose,
+}
+
+/// Whether a dense alignment is trustworthy enough to track on.
+pub fn dense_ok(r: &DenseResult, cfg: &crate::config::DenseConfig) -> bool {
+    r.inlier_ratio >= cfg.min_inlier_ratio
+        && r.intensity_rmse <= cfg.max_intensity_rmse
+        && r.depth_rmse <= cfg.max_depth_rmse
 }
 
 impl Frontend {
@@ -62,7 +72,6 @@ impl Frontend {
             intrinsics: intrinsics.clone(),
             extractor: FeatureExtractor::new(&cfg.features)?,
             keyframes: KeyFrames::default(),
-            model: None,
             last_pose: None,
             velocity: Pose::identity(),
         })
@@ -79,14 +88,10 @@ impl Frontend {
             .depth
             .as_ref()
             .ok_or_else(|| SlamError::InvalidInput("frame without depth".into()))?;
-        let cloud =
-            Cloud::from_frame(Some(&frame.color), depth, &self.intrinsics, &self.cfg.cloud)?;
-        let features = self
-            .extractor
-            .extract(&frame.color, depth, &self.intrinsics)?;
+        let pyr = Pyramid::new(&frame.color, depth, &self.intrinsics, &self.cfg.dense)?;
         if self.keyframes.is_empty() {
             let pose = frame.pose_hint.unwrap_or_else(Pose::identity);
-            let kf = self.add_keyframe(frame, pose, cloud, features)?;
+            let kf = self.add_keyframe(frame, depth, pose, pyr, None)?;
             self.last_pose = Some(pose);
             return Ok(TrackOutput {
                 pose: Some(pose),
@@ -96,14 +101,21 @@ impl Frontend {
                 fitness: 1.0,
             });
         }
+        let mut features = None;
         let tracked = match self.last_pose {
-            Some(last) => self.track_model(&cloud, &features, &[last * self.velocity, last])?,
+            Some(last) => self.track_keyframe(
+                frame,
+                depth,
+                &pyr,
+                &mut features,
+                &[last * self.velocity, last],
+            )?,
             None => None,
         };
-        let (res, state) = match tracked {
-            Some(r) => (r, TrackingState::Tracking),
-            None => match self.relocalise(&cloud, &features)? {
-                Some(r) => (r, TrackingState::Relocalised),
+        let (pose, fitness, state) = match tracked.map(|(p, r)| (renormalise(&p), r)) {
+            Some((p, r)) => (p, r.inlier_ratio, TrackingState::Tracking),
+            None => match self.relocalise(frame, depth, &pyr, &mut features)? {
+                Some((p, r)) => (renormalise(&p), r.inlier_ratio, TrackingState::Relocalised),
                 None => {
                     self.last_pose = None;
                     return Ok(TrackOutput {
@@ -116,12 +128,10 @@ impl Frontend {
                 }
             },
         };
-        let pose = res.pose;
-        if let Some(last) = self.last_pose {
-            self.velocity = last.inverse() * pose;
-        } else {
-            self.velocity = Pose::identity();
-        }
+        self.velocity = match self.last_pose {
+            Some(last) => renormalise(&(last.inverse() * pose)),
+            None => Pose::identity(),
+        };
         self.last_pose = Some(pose);
         let last_kf = self
             .keyframes
@@ -130,16 +140,16 @@ impl Frontend {
         let rel = last_kf.pose.inverse() * pose;
         let moved = rel.translation.vector.norm() > self.cfg.frontend.keyframe_translation
             || rel.rotation.angle().to_degrees() > self.cfg.frontend.keyframe_rotation_deg
-            || res.fitness < self.cfg.frontend.keyframe_min_overlap;
+            || fitness < self.cfg.frontend.keyframe_min_overlap;
         let last_id = last_kf.id;
         if moved || state == TrackingState::Relocalised {
-            let kf = self.add_keyframe(frame, pose, cloud, features)?;
+            let kf = self.add_keyframe(frame, depth, pose, pyr, features)?;
             return Ok(TrackOutput {
                 pose: Some(pose),
                 state,
                 reference: Some((kf.id, Pose::identity())),
                 new_keyframe: Some(kf),
-                fitness: res.fitness,
+                fitness,
             });
         }
         Ok(TrackOutput {
@@ -147,7 +157,7 @@ impl Frontend {
             state,
             reference: Some((last_id, rel)),
             new_keyframe: None,
-            fitness: res.fitness,
+            fitness,
         })
     }
 
@@ -161,107 +171,158 @@ impl Frontend {
         }
         if let (Some(live), Some(now)) = (self.last_pose, self.keyframes.get(last.0)) {
             // Keep the live pose rigidly attached to the newest keyframe.
-            self.last_pose = Some(now.pose * last.1.inverse() * live);
+            self.last_pose = Some(renormalise(&(now.pose * last.1.inverse() * live)));
         }
-        self.rebuild_model()
+        Ok(())
     }
 
-    fn accept(&self, r: &IcpResult) -> bool {
-        r.fitness >= self.cfg.frontend.min_fitness && r.rmse <= self.cfg.frontend.max_rmse
+    /// Scenes of boxes and planes have symmetric minima (a cabinet turned by 90 degrees fits
+    /// well): a motion relative to the keyframe beyond what the camera can do is refused.
+    fn plausible(&self, rel: &Pose) -> bool {
+        rel.translation.vector.norm() <= self.cfg.frontend.max_keyframe_translation
+            && rel.rotation.angle().to_degrees() <= self.cfg.frontend.max_keyframe_rotation_deg
     }
 
-    fn better(a: Option<IcpResult>, b: IcpResult) -> Option<IcpResult> {
-        match a {
-            Some(a) if a.fitness >= b.fitness => Some(a),
-            _ => Some(b),
+    fn features<'a>(
+        &mut self,
+        frame: &RgbdFrame,
+        depth: &DepthImage,
+        slot: &'a mut Option<Features>,
+    ) -> Result<&'a Features> {
+        if slot.is_none() {
+            *slot = Some(
+                self.extractor
+                    .extract(&frame.color, depth, &self.intrinsics)?,
+            );
         }
+        slot.as_ref()
+            .ok_or_else(|| SlamError::NotEnough("features".into()))
     }
 
-    /// Frame-to-model GICP from the motion-model prediction and from feature RANSAC.
-    fn track_model(
-        &self,
-        cloud: &Cloud,
-        features: &Features,
+    /// Dense alignment against the newest keyframe from the predicted poses, then from a
+    /// feature RANSAC seed; returns `T_world_cam`.
+    fn track_keyframe(
+        &mut self,
+        frame: &RgbdFrame,
+        depth: &DepthImage,
+        pyr: &Pyramid,
+        features: &mut Option<Features>,
         predicted: &[Pose],
-    ) -> Result<Option<IcpResult>> {
-        let Some(model) = &self.model else {
+    ) -> Result<Option<(Pose, DenseResult)>> {
+        let Some(kf) = self.keyframes.last().cloned() else {
             return Ok(None);
         };
-        let mut seeds = predicted.to_vec();
-        // Match each local keyframe on its own: the same landmark in several keyframes would
-        // fail the ratio test against a concatenated map.
-        let (mut src, mut dst) = (Vec::new(), Vec::new());
-        for k in self.keyframes.recent(self.cfg.frontend.local_map_keyframes) {
-            let (s, d) = matched_points(features, &k.features, &self.cfg.features)?;
-            src.extend(s);
-            dst.extend(d.iter().map(|p| k.pose * p));
-        }
-        let (mut a_src, mut a_dst) = (Vec::new(), Vec::new());
-        if let Ok(fit) = ransac(&src, &dst, &self.cfg.ransac) {
-            seeds.push(fit.pose);
-            (a_src, a_dst) = fit.inlier_points(&src, &dst);
-        }
-        let anchors = Anchors {
-            source: &a_src,
-            target: &a_dst,
-            weight: self.cfg.icp.feature_weight,
+        let Some(target) = kf.dense.clone() else {
+            return Ok(None);
         };
-        let mut best = None;
+        // Seeds: the predictions, then the keyframe's own pose. Dense alignment has local
+        // minima, so a seed is only taken at once when it is clearly good; otherwise the best
+        // overlap over all seeds wins.
+        let mut seeds: Vec<Pose> = predicted.iter().map(|p| kf.pose.inverse() * p).collect();
+        seeds.push(Pose::identity());
+        let mut best: Option<DenseResult> = None;
         for seed in seeds {
-            if let Ok(r) = gicp_anchored(cloud, model, &seed, &anchors, &self.cfg.icp) {
-                if self.accept(&r) {
-                    best = Self::better(best, r);
-                }
+            let Ok(r) = align(pyr, &target, &seed, &self.cfg.dense) else {
+                continue;
+            };
+            if !dense_ok(&r, &self.cfg.dense) || !self.plausible(&r.pose) {
+                continue;
+            }
+            let sure = r.inlier_ratio >= self.cfg.frontend.confident_overlap;
+            if best
+                .as_ref()
+                .is_none_or(|b| r.inlier_ratio > b.inlier_ratio)
+            {
+                best = Some(r);
+            }
+            if sure {
+                break;
             }
         }
-        Ok(best)
+        if let Some(r) = best {
+            return Ok(Some((kf.pose * r.pose, r)));
+        }
+        self.align_by_features(frame, depth, pyr, features, &kf)
     }
 
-    /// Tries the keyframes with the most descriptor matches: RANSAC seed, then GICP.
-    fn relocalise(&self, cloud: &Cloud, features: &Features) -> Result<Option<IcpResult>> {
-        let mut votes = Vec::new();
-        for kf in self.keyframes.iter() {
-            let m = match_descriptors(
-                &features.descriptors,
-                &kf.features.descriptors,
-                self.cfg.features.ratio,
-                self.cfg.features.mutual,
-            )?;
-            votes.push((m, kf));
-        }
-        votes.sort_by_key(|(m, _)| std::cmp::Reverse(m.len()));
-        // Texture-poor views: also try the model from the recent keyframes' own poses.
-        let recent: Vec<Pose> = self
+    /// RANSAC over descriptor matches with `kf` seeds a dense alignment.
+    fn align_by_features(
+        &mut self,
+        frame: &RgbdFrame,
+        depth: &DepthImage,
+        pyr: &Pyramid,
+        features: &mut Option<Features>,
+        kf: &KeyFrame,
+    ) -> Result<Option<(Pose, DenseResult)>> {
+        let Some(target) = kf.dense.as_ref() else {
+            return Ok(None);
+        };
+        let f = self.features(frame, depth, features)?;
+        let m = match_descriptors(
+            &f.descriptors,
+            &kf.features.descriptors,
+            self.cfg.features.ratio,
+            self.cfg.features.mutual,
+        )?;
+        let src: Vec<_> = m.iter().map(|&(q, _)| f.points[q]).collect();
+        let dst: Vec<_> = m.iter().map(|&(_, t)| kf.features.points[t]).collect();
+        let Ok(fit) = ransac(&src, &dst, &self.cfg.ransac) else {
+            return Ok(None);
+        };
+        let plausible = |r: &DenseResult| -> bool {
+            let d = fit.pose.inverse() * r.pose;
+            d.translation.vector.norm() <= self.cfg.frontend.max_keyframe_translation
+                && d.rotation.angle().to_degrees() <= self.cfg.frontend.max_keyframe_rotation_deg
+        };
+        Ok(align(pyr, target, &fit.pose, &self.cfg.dense)
+            .ok()
+            .filter(|r| dense_ok(r, &self.cfg.dense) && plausible(r))
+            .map(|r| (kf.pose * r.pose, r)))
+    }
+
+    /// Tries the recent keyframes at their own poses, then the keyframes with the most
+    /// descriptor matches (RANSAC-seeded).
+    fn relocalise(
+        &mut self,
+        frame: &RgbdFrame,
+        depth: &DepthImage,
+        pyr: &Pyramid,
+        features: &mut Option<Features>,
+    ) -> Result<Option<(Pose, DenseResult)>> {
+        let recent: Vec<KeyFrame> = self
             .keyframes
             .recent(self.cfg.frontend.local_map_keyframes)
             .iter()
             .rev()
-            .map(|k| k.pose)
+            .cloned()
             .collect();
-        if let Some(r) = self.track_model(cloud, features, &recent)? {
-            return Ok(Some(r));
+        for kf in &recent {
+            let Some(target) = kf.dense.as_ref() else {
+                continue;
+            };
+            if let Ok(r) = align(pyr, target, &Pose::identity(), &self.cfg.dense) {
+                if dense_ok(&r, &self.cfg.dense) && self.plausible(&r.pose) {
+                    return Ok(Some((kf.pose * r.pose, r)));
+                }
+            }
         }
-        for (m, kf) in votes
+        let f = self.features(frame, depth, features)?.clone();
+        let mut votes = Vec::new();
+        for kf in self.keyframes.iter() {
+            let m = match_descriptors(
+                &f.descriptors,
+                &kf.features.descriptors,
+                self.cfg.features.ratio,
+                self.cfg.features.mutual,
+            )?;
+            votes.push((m.len(), kf.clone()));
+        }
+        votes.sort_by_key(|(m, _)| std::cmp::Reverse(*m));
+        for (_, kf) in votes
             .into_iter()
             .take(self.cfg.frontend.relocalise_candidates)
         {
-            let src: Vec<_> = m.iter().map(|&(q, _)| features.points[q]).collect();
-            let dst: Vec<_> = m.iter().map(|&(_, t)| kf.features.points[t]).collect();
-            let Ok(fit) = ransac(&src, &dst, &self.cfg.ransac) else {
-                continue;
-            };
-            let (a_src, a_dst) = fit.inlier_points(&src, &dst);
-            let anchors = Anchors {
-                source: &a_src,
-                target: &a_dst,
-                weight: self.cfg.icp.feature_weight,
-            };
-            let Ok(mut r) = gicp_anchored(cloud, &kf.cloud, &fit.pose, &anchors, &self.cfg.icp)
-            else {
-                continue;
-            };
-            if self.accept(&r) {
-                r.pose = kf.pose * r.pose;
+            if let Some(r) = self.align_by_features(frame, depth, pyr, features, &kf)? {
                 return Ok(Some(r));
             }
         }
@@ -271,10 +332,19 @@ impl Frontend {
     fn add_keyframe(
         &mut self,
         frame: &RgbdFrame,
+        depth: &DepthImage,
         pose: Pose,
-        cloud: Cloud,
-        features: Features,
+        pyr: Pyramid,
+        features: Option<Features>,
     ) -> Result<KeyFrame> {
+        let features = match features {
+            Some(f) => f,
+            None => self
+                .extractor
+                .extract(&frame.color, depth, &self.intrinsics)?,
+        };
+        let cloud =
+            Cloud::from_frame(Some(&frame.color), depth, &self.intrinsics, &self.cfg.cloud)?;
         let anchor = self.keyframes.last().map(|k| k.pose);
         let kf = KeyFrame {
             anchor,
@@ -284,18 +354,9 @@ impl Frontend {
             pose,
             cloud: Arc::new(cloud),
             features: Arc::new(features),
+            dense: Some(Arc::new(pyr)),
         };
         self.keyframes.push(kf.clone());
-        self.rebuild_model()?;
         Ok(kf)
-    }
-
-    /// Fuses the recent keyframes into the world-frame model the next frames track against.
-    fn rebuild_model(&mut self) -> Result<()> {
-        let recent = self.keyframes.recent(self.cfg.frontend.local_map_keyframes);
-        let parts: Vec<(&Cloud, Pose)> =
-            recent.iter().map(|k| (k.cloud.as_ref(), k.pose)).collect();
-        self.model = Some(fuse(&parts, self.cfg.cloud.voxel, &self.cfg.cloud)?);
-        Ok(())
     }
 }

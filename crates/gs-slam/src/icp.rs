@@ -35,6 +35,16 @@ pub fn exp_left(delta: &Vector6<f64>) -> Pose {
     )
 }
 
+/// `pose` with its quaternion renormalised. nalgebra's products of unit quaternions do not
+/// renormalise and inverses are conjugates, so the norm error of poses chained frame after
+/// frame (and through the keyframe hand-off) grows geometrically until poses explode.
+pub fn renormalise(pose: &Pose) -> Pose {
+    Pose::from_parts(
+        pose.translation,
+        nalgebra::UnitQuaternion::new_normalize(pose.rotation.into_inner()),
+    )
+}
+
 /// The inverse of [`exp_left`] (to first order): [translation, rotation vector].
 pub fn log_pose(p: &Pose) -> Vector6<f64> {
     let t = p.translation.vector;
@@ -141,7 +151,7 @@ pub fn gicp_anchored(
                     "GICP normal equations singular".into(),
                 ));
             };
-            pose = exp_left(&delta) * pose;
+            pose = renormalise(&(exp_left(&delta) * pose));
             let small = delta.norm() < cfg.convergence;
             if small {
                 break;

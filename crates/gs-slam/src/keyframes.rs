@@ -2,6 +2,7 @@
 
 use crate::cloud::Cloud;
 use crate::features::Features;
+use crate::pyramid::Pyramid;
 use gs_core::{KeyFrameId, Pose};
 use std::sync::Arc;
 
@@ -22,6 +23,9 @@ pub struct KeyFrame {
     pub features: Arc<Features>,
     /// The frontend's pose of the previous keyframe when this one was made (re-anchoring).
     pub anchor: Option<Pose>,
+    /// Intensity/depth pyramid for dense alignment; `None` for keyframes restored without
+    /// images (they fall back to GICP).
+    pub dense: Option<Arc<Pyramid>>,
 }
 
 /// Keyframes in creation order.

@@ -5,6 +5,7 @@
 pub mod backend;
 pub mod cloud;
 pub mod config;
+pub mod dense;
 pub mod error;
 pub mod features;
 pub mod frontend;
@@ -14,6 +15,7 @@ pub mod loop_closure;
 pub mod map;
 pub mod matching;
 pub mod pose_graph;
+pub mod pyramid;
 pub mod rigid;
 pub mod system;
 

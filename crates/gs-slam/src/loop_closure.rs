@@ -3,6 +3,7 @@
 //! and pose-seeded GICP.
 
 use crate::config::SlamConfig;
+use crate::dense::align;
 use crate::icp::{gicp_anchored, Anchors, IcpResult};
 use crate::keyframes::{KeyFrame, KeyFrames};
 use crate::matching::match_descriptors;
@@ -70,7 +71,8 @@ pub fn candidates(
     Ok(out)
 }
 
-/// Verifies a candidate: GICP from the RANSAC pose and from the estimated relative pose;
+/// Verifies a candidate: dense alignment (GICP for keyframes without images) from the RANSAC
+/// pose and from the estimated relative pose;
 /// returns `T_candidate_kf` when the alignment is tight enough.
 pub fn verify(
     kf: &KeyFrame,
@@ -91,6 +93,24 @@ pub fn verify(
     if let Ok(fit) = ransac(&src, &dst, &cfg.ransac) {
         seeds.push(fit.pose);
         (a_src, a_dst) = fit.inlier_points(&src, &dst);
+    }
+    if let (Some(a), Some(b)) = (&kf.dense, &cand.dense) {
+        let best = seeds
+            .iter()
+            .filter_map(|s| align(a, b, s, &cfg.dense).ok())
+            .filter(|r| {
+                r.inlier_ratio >= cfg.backend.loop_min_fitness
+                    && r.depth_rmse <= cfg.backend.loop_max_rmse
+                    && r.intensity_rmse <= cfg.dense.max_intensity_rmse
+            })
+            .max_by(|x, y| x.inlier_ratio.total_cmp(&y.inlier_ratio))?;
+        return Some(IcpResult {
+            pose: best.pose,
+            fitness: best.inlier_ratio,
+            rmse: best.depth_rmse,
+            correspondences: best.correspondences,
+            information: best.information,
+        });
     }
     let anchors = Anchors {
         source: &a_src,

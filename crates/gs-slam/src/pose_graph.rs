@@ -8,7 +8,7 @@
 //! factrs and tiny-solver pull nalgebra 0.34 next to our 0.35.
 
 use crate::config::PoseGraphConfig;
-use crate::icp::{exp_left, log_pose};
+use crate::icp::{exp_left, log_pose, renormalise};
 use crate::{Result, SlamError};
 use gs_core::Pose;
 use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
@@ -184,7 +184,7 @@ pub fn optimise(
             let mut trial = nodes.to_vec();
             for i in 1..n {
                 let d = Vector6::from_iterator(delta.rows(6 * (i - 1), 6).iter().copied());
-                trial[i] = exp_left(&d) * nodes[i];
+                trial[i] = renormalise(&(exp_left(&d) * nodes[i]));
             }
             let c = robust_cost(&trial, edges, cfg.huber_delta);
             if c < cost {

@@ -28,7 +28,6 @@ fn fr3() -> Intrinsics {
 }
 
 #[test]
-#[ignore = "target not met yet: tracking diverges from frame ~32 (ATE far above 0.15 m); run with --ignored"]
 fn cabinet_keyframes_ate_below_target() {
     let dir = data_dir();
     if !dir.is_dir() {
@@ -54,6 +53,7 @@ fn cabinet_keyframes_ate_below_target() {
             pose_hint: None,
         };
         let out = slam.process(&frame).expect("process");
+
         if out.state == TrackingState::Lost {
             lost.push(i);
         }

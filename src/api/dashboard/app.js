@@ -103,7 +103,7 @@ function drawMap(traj, tracks) {
   const g = c.getContext("2d");
   g.clearRect(0, 0, c.width, c.height);
   // Top-down: x right, z forward of the map frame (camera convention y down).
-  const pts = traj.map((p) => (p.position ? [p.position[0], p.position[2]] : [p.tx, p.tz])).filter((p) => p.every(Number.isFinite));
+  const pts = traj.map((p) => (p.pose ? [p.pose[0], p.pose[2]] : p.position ? [p.position[0], p.position[2]] : [p.tx, p.tz])).filter((p) => p.every(Number.isFinite));
   const people = tracks.flatMap((t) => (t.last_head_map ? [[t.last_head_map[0], t.last_head_map[2]]] : []));
   const all = pts.concat(people);
   if (!all.length) { g.fillStyle = "#8b98a5"; g.fillText("no map yet", 10, 20); return; }

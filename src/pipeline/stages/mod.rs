@@ -6,6 +6,8 @@
 
 pub mod mtdt2d;
 pub mod mtdt3d;
+pub mod slam;
+pub mod slam_codec;
 
 use crate::pipeline::stage::{SessionInfo, Stage, StageError};
 use crate::pipeline::PipelineKind;
@@ -22,7 +24,7 @@ pub fn build_stage(
         // mtdt3d: Some(Box::new(mtdt3d::Mtdt3dStage::new(session)?))
         PipelineKind::Mtdt3d => Some(Box::new(mtdt3d::Mtdt3dStage::new(session)?)),
         // slam: Some(Box::new(slam::SlamStage::new(session)?))
-        PipelineKind::Slam => None,
+        PipelineKind::Slam => Some(Box::new(slam::SlamStage::new(session)?)),
     })
 }
 

@@ -1,10 +1,15 @@
 //! The `PIPELINE_MTDT_2D` stage: 2D people detection and tracking on each colour frame
 //! (gs-mtdt's `Mtdt2d`), stored with the frame and sent live in the ack.
 
+mod backfill;
+
 use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
+use crate::pipeline::track_events::track_events_2d;
 use crate::proto;
 use crate::store::{DetectionRecord, TrackStateRecord, TrackUpsert};
+use backfill::{Backfill, BackfillKind, BackfillLog};
 use gs_core::{BBox, Detection2D, RgbdFrame};
+use gs_mtdt::report::DEFAULT_MAX_BRIDGED_GAP;
 use gs_mtdt::tracker2d::TrackState;
 use gs_mtdt::{DetectorKind, Mtdt2d, Mtdt2dConfig, TrackEventKind};
 use serde_json::json;
@@ -33,6 +38,7 @@ pub struct Mtdt2dStage {
     cfg: Mtdt2dConfig,
     mtdt: Mtdt2d,
     spans: HashMap<u64, Span>,
+    backfill: BackfillLog,
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -71,6 +77,7 @@ impl Mtdt2dStage {
             mtdt: Mtdt2d::new(cfg.clone()).map_err(err)?,
             cfg,
             spans: HashMap::new(),
+            backfill: BackfillLog::new(DEFAULT_MAX_BRIDGED_GAP),
         })
     }
 
@@ -85,7 +92,27 @@ impl Mtdt2dStage {
         };
         self.mtdt = Mtdt2d::new(cfg).map_err(err)?;
         self.spans.clear();
+        self.backfill = BackfillLog::new(DEFAULT_MAX_BRIDGED_GAP);
         Ok(())
+    }
+}
+
+/// The record of an earlier frame's state (stored with that frame's seq).
+fn backfill_record(b: &Backfill) -> TrackStateRecord {
+    let (state, predicted) = match b.kind {
+        BackfillKind::Tentative => ("tentative", false),
+        BackfillKind::Bridged => ("bridged", true),
+    };
+    TrackStateRecord {
+        track_id: b.state.id.0,
+        kind: KIND.into(),
+        bbox: Some(b.state.bbox),
+        velocity: vec![b.state.velocity.0, b.state.velocity.1],
+        head: None,
+        head_map: None,
+        state: state.into(),
+        predicted,
+        backfill_seq: Some(b.seq),
     }
 }
 
@@ -114,6 +141,8 @@ impl Stage for Mtdt2dStage {
             .mtdt
             .process(&frame.color, &ctx.external)
             .map_err(err)?;
+        // Track changes for the event bus (published once the frame is stored).
+        ctx.events.extend(track_events_2d(frame.seq, &out));
         for d in &out.detections {
             ctx.outputs.detections.push(DetectionRecord {
                 kind: KIND.into(),
@@ -125,12 +154,18 @@ impl Stage for Mtdt2dStage {
             });
         }
         let seq = frame.seq;
+        let earlier = self.backfill.push(seq, &out.tracks);
+        ctx.outputs
+            .track_states
+            .extend(earlier.iter().map(backfill_record));
         for t in out.confirmed() {
             let seen = t.is_visible();
+            // A new track's span starts at its first frame, whose states were just back-filled.
+            let first_seq = self.backfill.first_seq(t.id.0).unwrap_or(seq);
             let span = self.spans.entry(t.id.0).or_insert(Span {
-                first_seq: seq,
+                first_seq,
                 last_seen: seq,
-                length: 0,
+                length: seq.saturating_sub(first_seq),
             });
             span.length += 1;
             if seen {
@@ -154,6 +189,7 @@ impl Stage for Mtdt2dStage {
                 head_map: None,
                 state: state.into(),
                 predicted: !seen,
+                backfill_seq: None,
             });
             ctx.live.tracks.push(live_track(t));
         }
@@ -162,7 +198,9 @@ impl Stage for Mtdt2dStage {
             .iter()
             .filter(|e| e.kind == TrackEventKind::Deleted)
         {
-            if let Some(span) = self.spans.remove(&e.id.0) {
+            // The span is kept: re-identification may give this id back to the same person,
+            // whose track then continues with its first frame and length.
+            if let Some(span) = self.spans.get(&e.id.0) {
                 ctx.outputs.tracks.push(TrackUpsert {
                     track_id: e.id.0,
                     kind: KIND.into(),
@@ -236,6 +274,8 @@ mod tests {
         assert!(!stage.needs_depth(), "colour-only sessions are tracked");
         let mut last = StageContext::new(session.clone());
         let mut first_live = None;
+        // Every stored state by (track, the seq of the frame it belongs to).
+        let mut stored: HashMap<(u64, u64), TrackStateRecord> = HashMap::new();
         for seq in 1..=30 {
             let mut ctx = StageContext::new(session.clone());
             ctx.external = external_detections(&boxes(seq));
@@ -248,6 +288,12 @@ mod tests {
                 .all(|d| d.kind == "2d" && d.source == EXTERNAL_SOURCE));
             if first_live.is_none() && !ctx.live.tracks.is_empty() {
                 first_live = Some(seq);
+            }
+            for s in &ctx.outputs.track_states {
+                let at = s.backfill_seq.unwrap_or(seq);
+                assert!(at <= seq, "a state is stored for this or an earlier frame");
+                let again = stored.insert((s.track_id, at), s.clone());
+                assert!(again.is_none(), "one state per track and frame: {s:?}");
             }
             last = ctx;
         }
@@ -267,11 +313,28 @@ mod tests {
             assert_eq!(u.kind, "2d");
             assert_eq!(u.status, "confirmed");
             assert_eq!(u.last_seq, 30);
-            assert_eq!(u.first_seq, confirmed_at);
-            assert_eq!(u.length, 30 - confirmed_at + 1);
+            // The track's frames before its confirmation are part of it.
+            assert_eq!(u.first_seq, 1);
+            assert_eq!(u.length, 30);
+        }
+        // The frames before confirmation were stored late, each with its own seq and box.
+        for id in &ids {
+            for seq in 1..=30 {
+                let s = stored.get(&(*id, seq)).expect("a state in every frame");
+                let late = seq < confirmed_at;
+                assert_eq!(s.backfill_seq.is_some(), late, "{s:?}");
+                assert_eq!(s.state, if late { "tentative" } else { "visible" });
+                assert!(!s.predicted);
+                let b = s.bbox.expect("box");
+                let truth = external_detections(&boxes(seq));
+                assert!(
+                    truth.iter().any(|d| d.bbox.iou(&b) > 0.6),
+                    "seq {seq}: {b:?}"
+                );
+            }
         }
         let st = &last.outputs.track_states;
-        assert_eq!(st.len(), 2);
+        assert_eq!(st.len(), 2, "no late states once the tracks are confirmed");
         assert!(st
             .iter()
             .all(|s| !s.predicted && s.velocity.len() == 2 && s.head.is_none()));

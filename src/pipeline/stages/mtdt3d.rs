@@ -2,6 +2,7 @@
 //! (gs-mtdt's people3d), stored with the frame and sent live in the ack.
 
 use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
+use crate::pipeline::track_events::{Observed, TrackChanges};
 use crate::proto;
 use crate::store::{DetectionRecord, TrackStateRecord, TrackUpsert};
 use gs_core::{Intrinsics, RgbdFrame};
@@ -28,6 +29,8 @@ pub struct Mtdt3dStage {
     tracker: Tracker3d,
     intrinsics: Intrinsics,
     spans: HashMap<u64, Span>,
+    /// Track changes for the event bus.
+    changes: TrackChanges,
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -54,6 +57,7 @@ impl Mtdt3dStage {
             tracker,
             intrinsics: session.intrinsics.clone(),
             spans: HashMap::new(),
+            changes: TrackChanges::new("3d"),
         })
     }
 }
@@ -151,7 +155,17 @@ impl Stage for Mtdt3dStage {
                 head_map: head_map.as_ref().map(arr),
                 state: t.visibility.as_str().into(),
                 predicted: !seen,
+                backfill_seq: None,
             });
+            let o = Observed {
+                track_id: t.id.0,
+                visible: seen,
+                bbox: t.detection.map(|d| out.people[d].bbox),
+                velocity: arr(&t.velocity).to_vec(),
+                head: Some(arr(&t.head)),
+                state: t.visibility.as_str().into(),
+            };
+            ctx.events.extend(self.changes.observe(frame.seq, o));
             if t.visibility != Visibility::Lost {
                 ctx.live.people.push(proto::Person3D {
                     id: t.id.0,
@@ -172,6 +186,7 @@ impl Stage for Mtdt3dStage {
                 });
             }
         }
+        ctx.events.extend(self.changes.finish(frame.seq));
         Ok(())
     }
 }
@@ -223,5 +238,66 @@ mod tests {
             st.iter().all(|s| s.head_map.is_none()),
             "no SLAM pose, no map frame"
         );
+    }
+    /// T_world_cam as the SLAM stage leaves it in `live.pose`.
+    fn proto_pose(p: &gs_core::Pose) -> proto::Pose {
+        let (t, q) = (p.translation.vector, p.rotation.quaternion());
+        proto::Pose {
+            tx: t.x,
+            ty: t.y,
+            tz: t.z,
+            qx: q.i,
+            qy: q.j,
+            qz: q.k,
+            qw: q.w,
+        }
+    }
+
+    #[test]
+    fn heads_are_given_in_the_map_frame_when_slam_set_the_pose() {
+        let sim = Simulator::new(SimConfig::people_crossing()).expect("sim");
+        let session = Arc::new(SessionInfo {
+            id: "s".into(),
+            drone_id: "d".into(),
+            intrinsics: sim.config().intrinsics.clone(),
+            depth_scale: sim.config().depth_scale,
+            frame_rate: 30.0,
+            pipelines: vec![PipelineKind::Slam, PipelineKind::Mtdt3d],
+            store_frames: false,
+        });
+        let mut stage = Mtdt3dStage::new(&session).expect("stage");
+        let mut last = None;
+        for i in 60..70 {
+            let f = sim.render(i).expect("render");
+            let mut ctx = StageContext::new(session.clone());
+            // A map whose origin is not the camera's: the simulator's exact pose, then
+            // shifted and turned, so an identity mistake cannot pass.
+            let shift = Isometry3::from_parts(
+                Translation3::new(4.0, -2.0, 0.5),
+                UnitQuaternion::from_euler_angles(0.0, 0.0, 1.2),
+            );
+            let pose = shift * f.pose;
+            ctx.live.pose = Some(proto_pose(&pose));
+            stage.process(&f.frame, &mut ctx).expect("process");
+            for s in &ctx.outputs.track_states {
+                let head = Vector3::from(s.head.expect("head"));
+                let map = Vector3::from(s.head_map.expect("head_map with a pose"));
+                let want = (pose * Point3::from(head)).coords;
+                assert!((map - want).norm() < 1e-9, "{map:?} vs {want:?}");
+            }
+            last = Some((ctx, shift, f.people));
+        }
+        let (ctx, shift, truth) = last.expect("frames");
+        assert!(!ctx.live.people.is_empty());
+        for p in &ctx.live.people {
+            let h = p.head_map.as_ref().expect("live head_map");
+            let map = Vector3::new(h.tx, h.ty, h.tz);
+            // Each live person sits on a true person's head in the (shifted) world frame.
+            let near = truth.iter().any(|t| {
+                let world = (shift * Point3::from(Vector3::from(t.head_world))).coords;
+                (world - map).norm() < 0.3
+            });
+            assert!(near, "live person {} at {map:?} is on no one", p.id);
+        }
     }
 }

@@ -150,13 +150,32 @@ impl Default for ProposalConfig {
     }
 }
 
+/// Fusion weights learnt by logistic regression on the simulator's `demo` and
+/// `loop_flight` sequences (348 proposals labelled by the true heads, 0.3 m; never the
+/// `people_crossing` evaluation sequence): `cargo run -p gs-mtdt --example fit_fusion -- 2
+/// --bias` printed bias -5.06, HOG 2.45, shape 4.97, skin 5.13 (motion and face held out:
+/// every simulated person walks; the simulator draws no faces). Opt in with
+/// [`People3dConfig::with_learnt_fusion`]: on the held-out crossing sequence they lost
+/// recall (3D MOTA 0.884 against 0.91 with the hand-set defaults, docs/BENCHMARKS.md), so the
+/// defaults stay hand-set until the training scenes are richer.
+pub mod learnt {
+    /// Log-odds of a proposal without evidence.
+    pub const BIAS: f64 = -5.06;
+    /// HOG full body.
+    pub const HOG: f64 = 2.45;
+    /// Head-and-shoulder shape.
+    pub const SHAPE: f64 = 4.97;
+    /// Skin colour.
+    pub const SKIN: f64 = 5.13;
+}
+
 /// HOG full-body cue (OpenCV's Dalal-Triggs people SVM on the proposal's window).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct HogConfig {
     /// Run this cue.
     pub enabled: bool,
-    /// Fusion weight.
+    /// Fusion weight (hand-set; a learnt one in [`learnt`]).
     pub weight: f64,
     /// SVM score at which the cue is neutral (PCL's min confidence).
     pub min_confidence: f64,
@@ -191,6 +210,9 @@ pub struct FaceConfig {
     pub min_face: i32,
     /// Cascade minNeighbors.
     pub min_neighbors: i32,
+    /// Heads smaller than this in the image (box side, pixels) are not searched: their
+    /// face is below the cascade's 20 px training window, so only upsampled blur is left.
+    pub min_head_px: f64,
 }
 
 impl Default for FaceConfig {
@@ -202,6 +224,7 @@ impl Default for FaceConfig {
             patch: 48,
             min_face: 20,
             min_neighbors: 3,
+            min_head_px: 30.0,
         }
     }
 }
@@ -212,7 +235,7 @@ impl Default for FaceConfig {
 pub struct SkinConfig {
     /// Run this cue.
     pub enabled: bool,
-    /// Fusion weight.
+    /// Fusion weight (hand-set; a learnt one in [`learnt`]).
     pub weight: f64,
     /// Lower HSV bound (OpenCV scale: H 0-180).
     pub hsv_low: [f64; 3],
@@ -268,7 +291,7 @@ impl Default for MotionConfig {
 pub struct ShapeConfig {
     /// Run this cue.
     pub enabled: bool,
-    /// Fusion weight.
+    /// Fusion weight (hand-set; a learnt one in [`learnt`]).
     pub weight: f64,
     /// Template cell, metres.
     pub cell: f64,
@@ -316,10 +339,15 @@ pub struct CuesConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct FusionConfig {
-    /// Log-odds before any cue (the geometric proposal alone).
+    /// Log-odds before any cue (the geometric proposal alone; a learnt one in [`learnt`]).
     pub bias: f64,
     /// Fused probability a detection needs.
     pub min_confidence: f64,
+    /// Evaluate the colour cues (HOG, then face and skin) only while their values could
+    /// still move the fused probability across `min_confidence`, as a cascade does; the
+    /// confidence then comes from the cues evaluated. `false` evaluates every cue (for
+    /// complete cue values, e.g. when fitting the weights).
+    pub lazy: bool,
 }
 
 impl Default for FusionConfig {
@@ -327,6 +355,7 @@ impl Default for FusionConfig {
         Self {
             bias: 0.0,
             min_confidence: 0.5,
+            lazy: true,
         }
     }
 }
@@ -422,6 +451,17 @@ pub struct People3dConfig {
 
 /// The thesis voxel side, metres.
 pub const THESIS_VOXEL_SIZE: f64 = 0.06;
+
+impl People3dConfig {
+    /// This configuration with the fusion weights and bias of [`learnt`].
+    pub fn with_learnt_fusion(mut self) -> Self {
+        self.fusion.bias = learnt::BIAS;
+        self.cues.hog.weight = learnt::HOG;
+        self.cues.shape.weight = learnt::SHAPE;
+        self.cues.skin.weight = learnt::SKIN;
+        self
+    }
+}
 
 impl Default for People3dConfig {
     fn default() -> Self {

@@ -11,7 +11,7 @@ use super::cues::motion::MotionCue;
 use super::cues::shape::head_shoulder_score;
 use super::cues::skin;
 use super::cues::{Cue, CueValues, CUE_COUNT};
-use super::fusion::{fuse, weights};
+use super::fusion::{self, fuse, weights};
 use super::ground::{GroundTracker, Plane};
 use super::proposal::{make_proposal, Proposal};
 use super::subcluster::split_by_heads;
@@ -255,15 +255,28 @@ impl PeopleDetector {
         head_shoulder_score(&pts, &self.cfg.cues.shape)
     }
 
+    /// True when the fusion is lazy and the cues still to run cannot change the decision.
+    fn decided(&self, cues: &CueValues, pending: &[Cue]) -> bool {
+        let f = &self.cfg.fusion;
+        f.lazy && fusion::decided(cues, &self.weights, pending, &self.cfg.cues, f)
+    }
+
     fn colour_cues(
         &mut self,
         img: &ColorImage,
         prop: &Proposal,
         cues: &mut CueValues,
     ) -> Result<()> {
+        // HOG first (it alone can reject); stop once the rest cannot change the decision.
+        if self.decided(cues, &[Cue::Hog, Cue::Face, Cue::Skin]) {
+            return Ok(());
+        }
         if let Some(hog) = &self.hog {
             let s = hog.score(img, &prop.bbox)?;
             cues.set(Cue::Hog, Some(hog.likelihood(s)));
+        }
+        if self.decided(cues, &[Cue::Face, Cue::Skin]) {
+            return Ok(());
         }
         let mut face_box = None;
         if let Some(face) = &mut self.face {

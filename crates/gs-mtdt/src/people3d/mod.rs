@@ -8,12 +8,14 @@ pub mod cluster;
 pub mod config;
 pub mod cues;
 pub mod detector;
+pub mod fit;
 pub mod fusion;
 pub mod ground;
 pub mod proposal;
 pub mod subcluster;
 pub mod tracker3d;
 pub mod voxel;
+pub mod voxel_index;
 
 pub use chain::People3d;
 pub use config::People3dConfig;

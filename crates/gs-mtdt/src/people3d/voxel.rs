@@ -1,6 +1,7 @@
 //! Voxel grid downsampling (thesis 0.06 m): one point per occupied voxel, at the centroid.
 
 use super::cloud::CloudPoint;
+use super::voxel_index::VoxelIndex;
 use nalgebra::Vector3;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
@@ -15,11 +16,26 @@ pub struct KeyHasher(u64);
 
 impl Hasher for KeyHasher {
     fn finish(&self) -> u64 {
-        self.0
+        // The multiply-rotate rounds leave the low bits (hashbrown's bucket index) depending
+        // on few input bits; one murmur3 fmix step spreads the high bits down.
+        const M: u64 = 0xff51_afd7_ed55_8ccd;
+        let h = (self.0 ^ (self.0 >> 33)).wrapping_mul(M);
+        h ^ (h >> 33)
     }
     fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(b as u64);
+        // A key's three i32 arrive here as 12 bytes: mix them 8 and 4 at a time, not byte by
+        // byte (that was a tenth of the whole chain's time).
+        let mut words = bytes.chunks_exact(8);
+        for w in &mut words {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(w);
+            self.write_u64(u64::from_le_bytes(b));
+        }
+        let rest = words.remainder();
+        if !rest.is_empty() {
+            let mut b = [0u8; 8];
+            b[..rest.len()].copy_from_slice(rest);
+            self.write_u64(u64::from_le_bytes(b));
         }
     }
     fn write_i32(&mut self, i: i32) {
@@ -40,10 +56,18 @@ pub type KeyMap<V> = HashMap<VoxelKey, V, BuildHasherDefault<KeyHasher>>;
 /// The voxel of a point for a cell of `inv_size` = 1 / side.
 pub fn key_of(p: &Vector3<f32>, inv_size: f32) -> VoxelKey {
     [
-        (p.x * inv_size).floor() as i32,
-        (p.y * inv_size).floor() as i32,
-        (p.z * inv_size).floor() as i32,
+        floor_i32(p.x * inv_size),
+        floor_i32(p.y * inv_size),
+        floor_i32(p.z * inv_size),
     ]
+}
+
+/// `v.floor() as i32` without the libm call `f32::floor` becomes on baseline x86-64 (it
+/// was a sixth of the voxel grid's time): truncate, then step down for negative fractions.
+#[inline]
+fn floor_i32(v: f32) -> i32 {
+    let t = v as i32;
+    t - i32::from((t as f32) > v)
 }
 
 /// One occupied voxel.
@@ -67,7 +91,7 @@ pub struct VoxelGrid {
     /// Occupied voxels.
     pub voxels: Vec<Voxel>,
     /// Voxel index by key.
-    pub index: KeyMap<u32>,
+    pub index: VoxelIndex,
     /// For each input point, the index of its voxel.
     pub point_voxel: Vec<u32>,
 }
@@ -77,15 +101,12 @@ impl VoxelGrid {
     pub fn build(points: &[CloudPoint], size: f64) -> Self {
         let size = size as f32;
         let inv = 1.0 / size;
-        let mut index: KeyMap<u32> = KeyMap::default();
-        index.reserve(points.len() / 4);
+        let keys: Vec<VoxelKey> = points.iter().map(|pt| key_of(&pt.p, inv)).collect();
+        let (index, point_voxel) = VoxelIndex::assign(&keys);
         let mut sums: Vec<([f32; 3], [u32; 3], u32, VoxelKey)> = Vec::new();
-        let mut point_voxel = Vec::with_capacity(points.len());
-        for pt in points {
-            let key = key_of(&pt.p, inv);
-            let next = sums.len() as u32;
-            let i = *index.entry(key).or_insert(next);
-            if i == next {
+        for ((pt, &key), &i) in points.iter().zip(&keys).zip(&point_voxel) {
+            // Ids come in order of first appearance: a new one is the next slot.
+            if i as usize == sums.len() {
                 sums.push(([0.0; 3], [0; 3], 0, key));
             }
             let s = &mut sums[i as usize];
@@ -96,7 +117,6 @@ impl VoxelGrid {
                 s.1[c] += pt.rgb[c] as u32;
             }
             s.2 += 1;
-            point_voxel.push(i);
         }
         let voxels = sums
             .into_iter()
@@ -150,5 +170,8 @@ mod tests {
             key_of(&Vector3::new(-0.01, 0.0, 0.0), 1.0 / 0.06),
             [-1, 0, 0]
         );
+        for v in [-2.0f32, -1.5, -0.25, 0.0, 0.25, 1.0, 1.999, 37.5, -37.5] {
+            assert_eq!(floor_i32(v), v.floor() as i32, "floor of {v}");
+        }
     }
 }

@@ -34,6 +34,8 @@ pub struct Run {
     pub frames: u64,
     /// Seconds in the pipeline (decoding excluded).
     pub seconds: f64,
+    /// CPU seconds this thread spent in the pipeline (less sensitive to a loaded machine).
+    pub cpu_seconds: f64,
     /// Reported rows.
     pub rows: Vec<MotRow>,
 }
@@ -60,17 +62,31 @@ pub fn run(dir: &std::path::Path, cfg: Mtdt2dConfig, max_frames: u64) -> Run {
     let mut frame = Mat::default();
     let mut seq = 0u64;
     let mut seconds = 0.0;
+    let mut cpu_seconds = 0.0;
     let none = Vec::new();
+    let jpeg_quality: Option<i32> = std::env::var("MTDT_JPEG").ok().and_then(|s| s.parse().ok());
     while seq < max_frames && cap.read(&mut frame).expect("read") && !frame.empty() {
         seq += 1;
         let ext = det_by_frame.get(&(seq as i64)).unwrap_or(&none);
+        // MTDT_JPEG=Q: round-trip each frame through JPEG quality Q first, as a video replayed
+        // to the service arrives (for comparing offline and service runs).
+        if let Some(q) = jpeg_quality {
+            frame = jpeg_round_trip(&frame, q);
+        }
         let t0 = Instant::now();
+        let c0 = thread_cpu_ns();
         let out = mtdt.process_bgr(&frame, ext).expect("process");
         seconds += t0.elapsed().as_secs_f64();
+        cpu_seconds += thread_cpu_ns().saturating_sub(c0) as f64 * 1e-9;
         log.push(seq, &out.tracks);
     }
+    // MTDT_MAX_GAP: longest bridged gap of predicted states, for ablations.
+    let max_gap = std::env::var("MTDT_MAX_GAP")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(DEFAULT_MAX_BRIDGED_GAP);
     let rows: Vec<MotRow> = log
-        .report(DEFAULT_MAX_BRIDGED_GAP)
+        .report(max_gap)
         .into_iter()
         .map(|s| MotRow {
             frame: s.seq as i64,
@@ -86,6 +102,25 @@ pub fn run(dir: &std::path::Path, cfg: Mtdt2dConfig, max_frames: u64) -> Run {
         metrics,
         frames: seq,
         seconds,
+        cpu_seconds,
         rows,
     }
+}
+
+/// Nanoseconds this thread has run on a CPU (Linux schedstat; 0 where unavailable).
+fn thread_cpu_ns() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
+}
+
+/// `bgr` encoded as JPEG at `quality` and decoded again.
+fn jpeg_round_trip(bgr: &Mat, quality: i32) -> Mat {
+    use opencv::core::Vector;
+    use opencv::imgcodecs;
+    let params = Vector::from_slice(&[imgcodecs::IMWRITE_JPEG_QUALITY, quality]);
+    let mut buf = Vector::<u8>::new();
+    imgcodecs::imencode(".jpg", bgr, &mut buf, &params).expect("jpeg encode");
+    imgcodecs::imdecode(&buf, imgcodecs::IMREAD_COLOR).expect("jpeg decode")
 }

@@ -51,10 +51,16 @@ impl FaceCue {
         BBox::new(cx - w / 2.0, cy - h / 2.0, w, h)
     }
 
-    /// The largest frontal face in the head region, in image pixels.
+    /// True when the head is large enough in the image to show a face to the cascade.
+    pub fn searchable(&self, head: &BBox) -> bool {
+        head.w.min(head.h) >= self.cfg.min_head_px
+    }
+
+    /// The largest frontal face in the head region, in image pixels (`None` also for a head
+    /// too small to show one).
     pub fn detect(&mut self, img: &ColorImage, head: &BBox) -> Result<Option<BBox>> {
         let region = Self::search_region(head);
-        if !region.is_valid() {
+        if !region.is_valid() || !self.searchable(head) {
             return Ok(None);
         }
         let side = self.cfg.patch;
@@ -103,6 +109,9 @@ mod tests {
             .detect(&img, &BBox::new(300.0, 100.0, 40.0, 40.0))
             .expect("run");
         assert!(face.is_none());
+        let min = FaceConfig::default().min_head_px;
+        assert!(cue.searchable(&BBox::new(0.0, 0.0, min, min)));
+        assert!(!cue.searchable(&BBox::new(0.0, 0.0, min - 1.0, min)));
         assert_eq!(FaceCue::likelihood(face.as_ref()), None);
         assert_eq!(
             FaceCue::likelihood(Some(&BBox::new(0.0, 0.0, 1.0, 1.0))),

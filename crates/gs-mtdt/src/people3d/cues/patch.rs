@@ -1,7 +1,7 @@
 //! Small image patches cut from the colour frame for the OpenCV cues, so no cue converts
 //! the whole 640x480 frame.
 
-use crate::Result;
+use crate::{MtdtError, Result};
 use gs_core::{BBox, ColorImage};
 use opencv::core::Mat;
 use opencv::prelude::*;
@@ -11,32 +11,40 @@ use opencv::prelude::*;
 pub fn crop_resize_bgr(img: &ColorImage, rect: &BBox, out_w: i32, out_h: i32) -> Result<Mat> {
     let (ow, oh) = (out_w.max(1) as usize, out_h.max(1) as usize);
     let (iw, ih) = (img.width as usize, img.height as usize);
+    if iw == 0 || ih == 0 {
+        return Err(MtdtError::InvalidInput("empty colour image".into()));
+    }
+    // Source columns and weights are the same for every row: look them up once.
+    let cols: Vec<(usize, usize, f32)> = (0..ow)
+        .map(|c| tap(rect.x + (c as f64 + 0.5) * rect.w / ow as f64 - 0.5, iw))
+        .collect();
     let mut buf = vec![0u8; ow * oh * 3];
-    let sx = rect.w / ow as f64;
-    let sy = rect.h / oh as f64;
-    let max_x = (iw - 1) as f64;
-    let max_y = (ih - 1) as f64;
-    for r in 0..oh {
-        let y = (rect.y + (r as f64 + 0.5) * sy - 0.5).clamp(0.0, max_y);
-        let (y0, fy) = (y.floor() as usize, (y - y.floor()) as f32);
-        let y1 = (y0 + 1).min(ih - 1);
-        for c in 0..ow {
-            let x = (rect.x + (c as f64 + 0.5) * sx - 0.5).clamp(0.0, max_x);
-            let (x0, fx) = (x.floor() as usize, (x - x.floor()) as f32);
-            let x1 = (x0 + 1).min(iw - 1);
-            let at = |xx: usize, yy: usize, ch: usize| img.data[(yy * iw + xx) * 3 + ch] as f32;
-            let o = (r * ow + c) * 3;
+    for (r, out_row) in buf.chunks_exact_mut(ow * 3).enumerate() {
+        let (y0, y1, fy) = tap(rect.y + (r as f64 + 0.5) * rect.h / oh as f64 - 0.5, ih);
+        let (row0, row1) = (&img.data[y0 * iw * 3..], &img.data[y1 * iw * 3..]);
+        for (px, &(x0, x1, fx)) in out_row.chunks_exact_mut(3).zip(&cols) {
             for ch in 0..3 {
-                let top = at(x0, y0, ch) * (1.0 - fx) + at(x1, y0, ch) * fx;
-                let bot = at(x0, y1, ch) * (1.0 - fx) + at(x1, y1, ch) * fx;
-                // RGB in, BGR out.
-                buf[o + 2 - ch] = (top * (1.0 - fy) + bot * fy).round() as u8;
+                let (a, b) = (row0[x0 * 3 + ch] as f32, row0[x1 * 3 + ch] as f32);
+                let (c, d) = (row1[x0 * 3 + ch] as f32, row1[x1 * 3 + ch] as f32);
+                let top = a + (b - a) * fx;
+                let bot = c + (d - c) * fx;
+                // RGB in, BGR out; +0.5 then truncation rounds (the values are >= 0).
+                px[2 - ch] = (top + (bot - top) * fy + 0.5) as u8;
             }
         }
     }
     let flat = Mat::from_slice(&buf)?;
     let m = flat.reshape(3, oh as i32)?;
     Ok(m.try_clone()?)
+}
+
+/// The two source samples around coordinate `x` (clamped to `[0, n)`, i.e. borders
+/// replicated) and the weight of the second.
+fn tap(x: f64, n: usize) -> (usize, usize, f32) {
+    let x = x.clamp(0.0, (n - 1) as f64);
+    let x0 = x.floor();
+    let i0 = x0 as usize;
+    (i0, (i0 + 1).min(n - 1), (x - x0) as f32)
 }
 
 #[cfg(test)]

@@ -1,0 +1,103 @@
+//! Thesis track management of the 2D tracker (scripted detections): confirmation after more
+//! than 8 visible frames, deletion after 20 invisible frames or when young and rarely visible,
+//! new tracks for far detections and ids kept through a short occlusion.
+
+use gs_core::{BBox, Detection2D, TrackId};
+use gs_mtdt::{TrackEventKind, Tracker2d, TrackerConfig};
+
+fn det(x: f64, y: f64) -> Detection2D {
+    Detection2D {
+        bbox: BBox::new(x, y, 20.0, 50.0),
+        score: 1.0,
+        source: "test".into(),
+    }
+}
+
+#[test]
+fn confirmed_after_more_than_min_visible_frames() {
+    let mut tr = Tracker2d::new(TrackerConfig::default());
+    for f in 1..=9u32 {
+        let (states, events) = tr.update(&[det(10.0 + f as f64, 10.0)]);
+        assert_eq!(states.len(), 1);
+        assert_eq!(states[0].confirmed, f > 8, "frame {f}");
+        assert_eq!(
+            events.iter().any(|e| e.kind == TrackEventKind::Created),
+            f == 9
+        );
+    }
+}
+
+#[test]
+fn deleted_after_twenty_invisible_frames() {
+    let mut tr = Tracker2d::new(TrackerConfig::default());
+    for f in 0..10 {
+        tr.update(&[det(100.0 + f as f64, 50.0)]);
+    }
+    let mut deleted_at = None;
+    for k in 1..=25u32 {
+        let (states, events) = tr.update(&[]);
+        if k == 1 {
+            assert!(events.iter().any(|e| e.kind == TrackEventKind::Lost));
+        }
+        if events.iter().any(|e| e.kind == TrackEventKind::Deleted) {
+            assert!(states.is_empty());
+            deleted_at = Some(k);
+            break;
+        }
+        assert_eq!(states[0].consecutive_invisible, k);
+    }
+    assert_eq!(deleted_at, Some(20));
+}
+
+#[test]
+fn young_rarely_visible_track_is_deleted() {
+    let mut tr = Tracker2d::new(TrackerConfig::default());
+    tr.update(&[det(10.0, 10.0)]); // age 1, visible 1
+    let (states, _) = tr.update(&[]); // age 2, visible 1: 0.5 < 0.6 -> deleted
+    assert!(states.is_empty());
+    // A track seen 2 of 3 frames (0.67) survives.
+    let mut tr = Tracker2d::new(TrackerConfig::default());
+    tr.update(&[det(10.0, 10.0)]);
+    tr.update(&[det(11.0, 10.0)]);
+    let (states, _) = tr.update(&[]);
+    assert_eq!(states.len(), 1);
+}
+
+#[test]
+fn far_detection_starts_a_new_track() {
+    let mut tr = Tracker2d::new(TrackerConfig::default());
+    for f in 0..5 {
+        tr.update(&[det(10.0 + f as f64, 10.0)]);
+    }
+    let (states, _) = tr.update(&[det(400.0, 300.0)]);
+    assert_eq!(states.len(), 2);
+    assert_eq!(states[0].consecutive_invisible, 1);
+    assert_eq!(states[1].id, TrackId(2));
+}
+
+#[test]
+fn keeps_ids_through_a_short_occlusion() {
+    let mut tr = Tracker2d::new(TrackerConfig::default());
+    // Two people walking towards each other on separate rows; B hidden for 5 frames.
+    let mut ids_a = Vec::new();
+    let mut ids_b = Vec::new();
+    for f in 0..40 {
+        let a = det(50.0 + 4.0 * f as f64, 100.0);
+        let b = det(300.0 - 4.0 * f as f64, 200.0);
+        let hidden = (15..20).contains(&f);
+        let dets = if hidden { vec![a] } else { vec![a, b] };
+        let (states, _) = tr.update(&dets);
+        for s in states.iter().filter(|s| s.is_visible()) {
+            if (s.bbox.center().1 - 125.0).abs() < 10.0 {
+                ids_a.push(s.id);
+            } else {
+                ids_b.push(s.id);
+            }
+        }
+    }
+    ids_a.dedup();
+    ids_b.dedup();
+    assert_eq!(ids_a.len(), 1, "{ids_a:?}");
+    assert_eq!(ids_b.len(), 1, "{ids_b:?}");
+    assert_ne!(ids_a[0], ids_b[0]);
+}

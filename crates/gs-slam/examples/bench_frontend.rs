@@ -1,0 +1,53 @@
+//! Frontend speed at 640x480 on the simulator's loop flight (30 fps motion), one thread:
+//! ms per frame for tracking alone and with the backend run in turn.
+//!
+//! `cargo run -p gs-slam --example bench_frontend [FRAMES]` (gs-slam and its dependencies are
+//! built at opt-level 2 in the dev profile, so this matches a release build closely).
+
+use gs_sim::{SimConfig, Simulator};
+use gs_slam::backend::Backend;
+use gs_slam::frontend::Frontend;
+use gs_slam::SlamConfig;
+use std::time::Instant;
+
+/// Frames timed unless given on the command line.
+const DEFAULT_FRAMES: usize = 150;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let n: usize = match std::env::args().nth(1) {
+        Some(s) => s.parse()?,
+        None => DEFAULT_FRAMES,
+    };
+    let sim = Simulator::new(SimConfig::loop_flight())?;
+    let frames: Vec<_> = (0..n.min(sim.len()))
+        .map(|i| sim.render(i).map(|f| f.frame))
+        .collect::<Result<_, _>>()?;
+    let cfg = SlamConfig::default();
+    let mut fe = Frontend::new(&cfg, &sim.config().intrinsics)?;
+    let mut be = Backend::new(&cfg);
+    let (mut front, mut back, mut kfs, mut lost) = (0.0, 0.0, 0usize, 0usize);
+    for f in &frames {
+        let t0 = Instant::now();
+        let out = fe.track(f)?;
+        front += t0.elapsed().as_secs_f64();
+        lost += usize::from(out.pose.is_none());
+        if let Some(kf) = out.new_keyframe {
+            let t1 = Instant::now();
+            let up = be.add_keyframe(kf)?;
+            if let Some(p) = up.optimised {
+                fe.apply_optimised(&p)?;
+            }
+            back += t1.elapsed().as_secs_f64();
+            kfs += 1;
+        }
+    }
+    let m = frames.len() as f64;
+    println!(
+        "{{\"frames\": {}, \"keyframes\": {kfs}, \"lost\": {lost}, \"frontend_ms_per_frame\": {:.2}, \"frontend_fps\": {:.1}, \"backend_ms_per_keyframe\": {:.1}}}",
+        frames.len(),
+        front * 1e3 / m,
+        m / front,
+        back * 1e3 / kfs.max(1) as f64
+    );
+    Ok(())
+}

@@ -1,0 +1,277 @@
+//! Dense RGB-D alignment (Steinbrücker et al. 2011, Kerl et al. 2013; Open3D's hybrid term):
+//! photometric and depth residuals of every (subsampled) source pixel warped into the target,
+//! Huber-weighted Gauss-Newton on SE(3), coarse to fine over an image pyramid. Unlike GICP on
+//! planar scenes it uses the texture the planes carry, and unlike sparse features it needs none
+//! to be distinctive.
+
+use crate::config::DenseConfig;
+use crate::icp::{exp_left, renormalise};
+use crate::pyramid::{Level, Pyramid};
+use crate::{Result, SlamError};
+use gs_core::Pose;
+use nalgebra::{Matrix6, Point3, Vector6};
+
+/// The outcome of one dense alignment.
+#[derive(Debug, Clone)]
+pub struct DenseResult {
+    /// `T_target_source`.
+    pub pose: Pose,
+    /// Fraction of valid source pixels with a consistent correspondence at the finest level.
+    pub inlier_ratio: f64,
+    /// Correspondences at the finest level.
+    pub correspondences: usize,
+    /// RMSE of the intensity residuals (intensity in [0, 1]).
+    pub intensity_rmse: f64,
+    /// RMSE of the depth residuals, metres.
+    pub depth_rmse: f64,
+    /// Information of the pose (left perturbation, [translation, rotation]), scaled to
+    /// `effective_points` independent pixels.
+    pub information: Matrix6<f64>,
+}
+
+/// Normal equations and residual sums of one linearisation.
+#[derive(Default)]
+struct Normal {
+    h: Matrix6<f64>,
+    g: Vector6<f64>,
+    count: usize,
+    sq_i: f64,
+    sq_d: f64,
+}
+
+fn huber(e: f64, k: f64) -> f64 {
+    let a = e.abs();
+    if a <= k {
+        1.0
+    } else {
+        k / a
+    }
+}
+
+/// Source pixels of a level with valid depth, back-projected: (point, intensity).
+fn source_points(l: &Level, stride: usize) -> Vec<(Point3<f64>, f32)> {
+    let [fx, fy, cx, cy] = l.k;
+    let mut out = Vec::new();
+    for y in (0..l.height).step_by(stride.max(1)) {
+        for x in (0..l.width).step_by(stride.max(1)) {
+            let i = y * l.width + x;
+            let z = l.depth[i] as f64;
+            if z <= 0.0 {
+                continue;
+            }
+            let p = Point3::new((x as f64 - cx) / fx * z, (y as f64 - cy) / fy * z, z);
+            out.push((p, l.gray[i]));
+        }
+    }
+    out
+}
+
+/// The image-space row `[a, b, c]` (d value / d q) through the projection, times dq/dxi.
+#[inline]
+fn twist_row(a: f64, b: f64, c: f64, q: &Point3<f64>) -> Vector6<f64> {
+    Vector6::new(
+        a,
+        b,
+        c,
+        -b * q.z + c * q.y,
+        a * q.z - c * q.x,
+        -a * q.y + b * q.x,
+    )
+}
+
+fn linearise(src: &[(Point3<f64>, f32)], target: &Level, pose: &Pose, cfg: &DenseConfig) -> Normal {
+    let [fx, fy, cx, cy] = target.k;
+    let jump = cfg.max_depth_jump as f32;
+    let mut n = Normal::default();
+    let wi = 1.0 / (cfg.intensity_sigma * cfg.intensity_sigma);
+    for (p, gs) in src {
+        let q = pose * p;
+        if q.z <= cfg.min_depth {
+            continue;
+        }
+        let iz = 1.0 / q.z;
+        let (u, v) = (fx * q.x * iz + cx, fy * q.y * iz + cy);
+        let Some(s) = target.sample(u, v, jump) else {
+            continue;
+        };
+        let rd = s.depth as f64 - q.z;
+        if rd.abs() > cfg.max_depth_residual {
+            continue;
+        }
+        let ri = (s.gray - gs) as f64;
+        // Axial depth noise grows with z^2 (Khoshelham & Elberink 2012).
+        let sd = cfg.depth_sigma * q.z * q.z;
+        let wd = 1.0 / (sd * sd);
+        let (gx, gy) = (s.grad[0] as f64 * fx * iz, s.grad[1] as f64 * fy * iz);
+        let ji = twist_row(gx, gy, -(gx * q.x + gy * q.y) * iz, &q);
+        let (dx, dy) = (s.dgrad[0] as f64 * fx * iz, s.dgrad[1] as f64 * fy * iz);
+        let mut jd = twist_row(dx, dy, -(dx * q.x + dy * q.y) * iz, &q);
+        // Minus d(q.z)/dxi: the predicted depth moves with the point itself.
+        jd -= Vector6::new(0.0, 0.0, 1.0, q.y, -q.x, 0.0);
+        let hi = huber(ri * wi.sqrt(), cfg.huber) * wi * cfg.intensity_weight;
+        let hd = huber(rd * wd.sqrt(), cfg.huber) * wd;
+        n.h += ji * ji.transpose() * hi + jd * jd.transpose() * hd;
+        n.g += ji * (ri * hi) + jd * (rd * hd);
+        n.count += 1;
+        n.sq_i += ri * ri;
+        n.sq_d += rd * rd;
+    }
+    n
+}
+
+/// Aligns `source` onto `target` from `init` (`T_target_source`), coarse to fine.
+pub fn align(
+    source: &Pyramid,
+    target: &Pyramid,
+    init: &Pose,
+    cfg: &DenseConfig,
+) -> Result<DenseResult> {
+    let top = source.levels.len().min(target.levels.len());
+    let finest = cfg.finest_level.min(top.saturating_sub(1));
+    let mut pose = *init;
+    let mut last: Option<(Normal, usize)> = None;
+    for lvl in (finest..top).rev() {
+        let stride = if lvl == finest { cfg.finest_stride } else { 1 };
+        let src = source_points(&source.levels[lvl], stride);
+        let tgt = &target.levels[lvl];
+        if !source.levels[lvl].is_usable() || !tgt.is_usable() {
+            return Err(SlamError::InvalidInput(format!(
+                "pyramid level {lvl} was not built"
+            )));
+        }
+        for it in 0..cfg.iterations.max(1) {
+            let n = linearise(&src, tgt, &pose, cfg);
+            // Coarse levels have 4^l fewer pixels: scale the minimum with them.
+            let need = (cfg.min_correspondences >> (2 * (lvl - finest)).min(8))
+                .max(cfg.min_level_fraction_points(src.len()));
+            if n.count < need {
+                return Err(SlamError::NotEnough(format!(
+                    "{} dense correspondences at level {lvl}, need {}",
+                    n.count, need
+                )));
+            }
+            let Some(delta) = n.h.cholesky().map(|c| -c.solve(&n.g)) else {
+                return Err(SlamError::Degenerate(
+                    "dense normal equations singular".into(),
+                ));
+            };
+            // Trust region: a Gauss-Newton step on a few coarse pixels can leap into a
+            // symmetric false minimum; long moves take several bounded steps instead.
+            let (dt, dr) = (
+                delta.fixed_rows::<3>(0).norm() / cfg.max_step_translation,
+                delta.fixed_rows::<3>(3).norm() / cfg.max_step_rotation,
+            );
+            let scale = 1.0 / dt.max(dr).max(1.0);
+            let delta = delta * scale;
+            pose = renormalise(&(exp_left(&delta) * pose));
+            let done = delta.norm() < cfg.convergence || it + 1 == cfg.iterations.max(1);
+            if done && lvl == finest {
+                let fin = linearise(&src, tgt, &pose, cfg);
+                last = Some((fin, src.len()));
+            }
+            if done {
+                break;
+            }
+        }
+    }
+    let Some((n, total)) = last else {
+        return Err(SlamError::NotEnough("no pyramid level".into()));
+    };
+    if n.count < cfg.min_correspondences {
+        return Err(SlamError::NotEnough(format!(
+            "{} final dense correspondences",
+            n.count
+        )));
+    }
+    let c = n.count as f64;
+    Ok(DenseResult {
+        pose,
+        inlier_ratio: c / total.max(1) as f64,
+        correspondences: n.count,
+        intensity_rmse: (n.sq_i / c).sqrt(),
+        depth_rmse: (n.sq_d / c).sqrt(),
+        information: n.h * (cfg.effective_points / c),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gs_core::{ColorImage, DepthImage, Intrinsics};
+    use nalgebra::Vector3;
+
+    /// Depth units per metre of the synthetic images.
+    const SCALE: f32 = 5000.0;
+
+    fn camera() -> Intrinsics {
+        Intrinsics {
+            fx: 160.0,
+            fy: 160.0,
+            cx: 79.5,
+            cy: 59.5,
+            width: 160,
+            height: 120,
+            distortion: None,
+        }
+    }
+
+    /// A textured wall at z = 2 m and a floor at y = 0.8 m, seen from `T_world_cam`.
+    fn render(t: &Pose) -> (ColorImage, DepthImage) {
+        let k = camera();
+        let (mut rgb, mut dep) = (Vec::new(), Vec::new());
+        for v in 0..k.height {
+            for u in 0..k.width {
+                let d = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
+                let (o, w) = (t.translation.vector, t.rotation * d);
+                let hits = [(2.0 - o.z) / w.z, (0.8 - o.y) / w.y];
+                let lam = hits
+                    .into_iter()
+                    .filter(|l| *l > 0.0)
+                    .fold(f64::INFINITY, f64::min);
+                let p = o + w * lam;
+                let g = 0.5
+                    + 0.2 * (7.0 * p.x).sin() * (5.0 * (p.y + p.z)).cos()
+                    + 0.1 * (13.0 * p.x + 3.0 * p.z).sin();
+                let c = (g.clamp(0.0, 1.0) * 255.0) as u8;
+                rgb.extend_from_slice(&[c, c, c]);
+                dep.push((lam * SCALE as f64) as u16);
+            }
+        }
+        (
+            ColorImage::new(k.width, k.height, rgb).expect("rgb"),
+            DepthImage::new(k.width, k.height, dep, SCALE).expect("depth"),
+        )
+    }
+
+    #[test]
+    fn dense_alignment_recovers_a_known_motion() {
+        let cfg = DenseConfig {
+            levels: 3,
+            finest_level: 0,
+            finest_stride: 1,
+            ..DenseConfig::default()
+        };
+        let truth = Pose::new(
+            Vector3::new(0.06, -0.03, 0.08),
+            Vector3::new(0.02, -0.04, 0.03),
+        );
+        let (c0, d0) = render(&Pose::identity());
+        let (c1, d1) = render(&truth);
+        let target = Pyramid::new(&c0, &d0, &camera(), &cfg).expect("pyramid");
+        let source = Pyramid::new(&c1, &d1, &camera(), &cfg).expect("pyramid");
+        let r = align(&source, &target, &Pose::identity(), &cfg).expect("align");
+        let err = r.pose.inverse() * truth;
+        assert!(
+            err.translation.vector.norm() < 5e-3,
+            "t err {}",
+            err.translation.vector.norm()
+        );
+        assert!(
+            err.rotation.angle() < 2e-3,
+            "r err {}",
+            err.rotation.angle()
+        );
+        assert!(r.inlier_ratio > 0.8, "overlap {}", r.inlier_ratio);
+        assert!(r.information.symmetric_eigenvalues().min() > 0.0);
+    }
+}

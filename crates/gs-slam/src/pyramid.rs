@@ -1,0 +1,231 @@
+//! Coarse-to-fine RGB-D image pyramid (intensity, depth and their gradients) for dense
+//! photometric + geometric alignment.
+
+use crate::config::DenseConfig;
+use crate::{Result, SlamError};
+use gs_core::{ColorImage, DepthImage, Intrinsics};
+
+/// ITU-R BT.601 luma weights; intensity is scaled to [0, 1].
+const LUMA: [f32; 3] = [0.299 / 255.0, 0.587 / 255.0, 0.114 / 255.0];
+/// Levels smaller than this per side are not built.
+const MIN_SIDE: usize = 8;
+
+/// One pyramid level: pinhole intrinsics and row-major images.
+#[derive(Debug, Clone)]
+pub struct Level {
+    /// Width, pixels.
+    pub width: usize,
+    /// Height, pixels.
+    pub height: usize,
+    /// Focal lengths and principal point at this level.
+    pub k: [f64; 4],
+    /// Intensity in [0, 1].
+    pub gray: Vec<f32>,
+    /// Depth in metres, 0 where invalid.
+    pub depth: Vec<f32>,
+    /// Intensity gradient along x and y (per pixel).
+    pub grad: Vec<[f32; 2]>,
+    /// Depth gradient along x and y (metres per pixel); NaN across invalid or jumping depth.
+    pub dgrad: Vec<[f32; 2]>,
+}
+
+/// An RGB-D frame as an image pyramid; level 0 is the full resolution.
+#[derive(Debug, Clone)]
+pub struct Pyramid {
+    /// Finest first.
+    pub levels: Vec<Level>,
+}
+
+impl Level {
+    fn empty(width: usize, height: usize, k: [f64; 4]) -> Self {
+        Self {
+            width,
+            height,
+            k,
+            gray: Vec::new(),
+            depth: Vec::new(),
+            grad: Vec::new(),
+            dgrad: Vec::new(),
+        }
+    }
+
+    /// True when the level holds images (levels finer than the aligned ones are freed).
+    pub fn is_usable(&self) -> bool {
+        !self.dgrad.is_empty() && self.dgrad.len() == self.width * self.height
+    }
+
+    /// Bilinear sample of intensity, depth and both gradients at (x, y); `None` outside the
+    /// image, on invalid depth, or when the four depths disagree by more than `max_jump`.
+    #[inline]
+    pub fn sample(&self, x: f64, y: f64, max_jump: f32) -> Option<Sample> {
+        if x < 0.0 || y < 0.0 {
+            return None;
+        }
+        let (x0, y0) = (x as usize, y as usize);
+        if x0 + 1 >= self.width || y0 + 1 >= self.height {
+            return None;
+        }
+        let (ax, ay) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
+        let i = y0 * self.width + x0;
+        let idx = [i, i + 1, i + self.width, i + self.width + 1];
+        let w = [
+            (1.0 - ax) * (1.0 - ay),
+            ax * (1.0 - ay),
+            (1.0 - ax) * ay,
+            ax * ay,
+        ];
+        let (mut dmin, mut dmax) = (f32::MAX, 0.0f32);
+        let mut s = Sample::default();
+        for (&j, &wj) in idx.iter().zip(&w) {
+            let d = self.depth[j];
+            let dg = self.dgrad[j];
+            if d <= 0.0 || dg[0].is_nan() {
+                return None;
+            }
+            dmin = dmin.min(d);
+            dmax = dmax.max(d);
+            s.gray += wj * self.gray[j];
+            s.depth += wj * d;
+            s.grad[0] += wj * self.grad[j][0];
+            s.grad[1] += wj * self.grad[j][1];
+            s.dgrad[0] += wj * dg[0];
+            s.dgrad[1] += wj * dg[1];
+        }
+        (dmax - dmin <= max_jump).then_some(s)
+    }
+}
+
+/// Interpolated values at a sub-pixel position.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Sample {
+    /// Intensity.
+    pub gray: f32,
+    /// Depth, metres.
+    pub depth: f32,
+    /// Intensity gradient.
+    pub grad: [f32; 2],
+    /// Depth gradient.
+    pub dgrad: [f32; 2],
+}
+
+/// Gradients of a level (only when `needed`; stepping-stone levels skip them).
+fn gradients(gray: &[f32], depth: &[f32], w: usize, h: usize, jump: f32, needed: bool) -> Level {
+    let n = if needed { w * h } else { 0 };
+    let mut grad = vec![[0.0f32; 2]; n];
+    let mut dgrad = vec![[f32::NAN; 2]; n];
+    for y in 1..if needed { h.saturating_sub(1) } else { 0 } {
+        for x in 1..w - 1 {
+            let i = y * w + x;
+            grad[i] = [
+                0.5 * (gray[i + 1] - gray[i - 1]),
+                0.5 * (gray[i + w] - gray[i - w]),
+            ];
+            let n = [depth[i - 1], depth[i + 1], depth[i - w], depth[i + w]];
+            let d = depth[i];
+            if d > 0.0 && n.iter().all(|&v| v > 0.0 && (v - d).abs() <= jump) {
+                dgrad[i] = [0.5 * (n[1] - n[0]), 0.5 * (n[3] - n[2])];
+            }
+        }
+    }
+    Level {
+        width: w,
+        height: h,
+        k: [0.0; 4],
+        gray: gray.to_vec(),
+        depth: depth.to_vec(),
+        grad,
+        dgrad,
+    }
+}
+
+/// Halves an image: 2x2 mean of intensity; depth averaged over valid pixels that agree.
+fn downsample(l: &Level, jump: f32) -> (Vec<f32>, Vec<f32>, usize, usize) {
+    let (w, h) = (l.width / 2, l.height / 2);
+    let mut gray = vec![0.0; w * h];
+    let mut depth = vec![0.0; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let i = 2 * y * l.width + 2 * x;
+            let idx = [i, i + 1, i + l.width, i + l.width + 1];
+            gray[y * w + x] = idx.iter().map(|&j| l.gray[j]).sum::<f32>() * 0.25;
+            let valid: Vec<f32> = idx
+                .iter()
+                .map(|&j| l.depth[j])
+                .filter(|&d| d > 0.0)
+                .collect();
+            let lo = valid.iter().copied().fold(f32::MAX, f32::min);
+            let hi = valid.iter().copied().fold(0.0, f32::max);
+            if !valid.is_empty() && hi - lo <= jump {
+                depth[y * w + x] = valid.iter().sum::<f32>() / valid.len() as f32;
+            }
+        }
+    }
+    (gray, depth, w, h)
+}
+
+impl Pyramid {
+    /// Builds `cfg.levels` levels from a registered colour and depth image.
+    pub fn new(
+        color: &ColorImage,
+        depth: &DepthImage,
+        k: &Intrinsics,
+        cfg: &DenseConfig,
+    ) -> Result<Self> {
+        let (w, h) = (k.width as usize, k.height as usize);
+        if color.width != k.width
+            || color.height != k.height
+            || depth.width != k.width
+            || depth.height != k.height
+        {
+            return Err(SlamError::InvalidInput(format!(
+                "colour {}x{} / depth {}x{} vs intrinsics {}x{}",
+                color.width, color.height, depth.width, depth.height, k.width, k.height
+            )));
+        }
+        let gray: Vec<f32> = color
+            .data
+            .chunks_exact(3)
+            .map(|c| LUMA[0] * c[0] as f32 + LUMA[1] * c[1] as f32 + LUMA[2] * c[2] as f32)
+            .collect();
+        let inv = 1.0 / depth.scale;
+        let (lo, hi) = (cfg.min_depth as f32, cfg.max_depth as f32);
+        let dm: Vec<f32> = depth
+            .data
+            .iter()
+            .map(|&d| {
+                let z = d as f32 * inv;
+                if z >= lo && z <= hi {
+                    z
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let jump = cfg.max_depth_jump as f32;
+        let mut first = gradients(&gray, &dm, w, h, jump, cfg.finest_level == 0);
+        first.k = [k.fx, k.fy, k.cx, k.cy];
+        let mut levels = vec![first];
+        while levels.len() < cfg.levels.max(1) {
+            let prev = &levels[levels.len() - 1];
+            if prev.width < MIN_SIDE || prev.height < MIN_SIDE {
+                break;
+            }
+            let (g, d, w2, h2) = downsample(prev, jump);
+            let mut l = gradients(&g, &d, w2, h2, jump, levels.len() >= cfg.finest_level);
+            // Pixel centres: x_half = (x + 0.5) / 2 - 0.5.
+            let pk = prev.k;
+            l.k = [
+                pk[0] * 0.5,
+                pk[1] * 0.5,
+                (pk[2] + 0.5) * 0.5 - 0.5,
+                (pk[3] + 0.5) * 0.5 - 0.5,
+            ];
+            levels.push(l);
+        }
+        // Levels finer than the finest aligned one are only stepping stones: free them.
+        for l in levels.iter_mut().take(cfg.finest_level) {
+            *l = Level::empty(l.width, l.height, l.k);
+        }
+        Ok(Self { levels })
+    }
+}

@@ -1,0 +1,358 @@
+//! SLAM endpoints: a session's trajectory (JSON or TUM), keyframes and their images, and the
+//! map products (PLY, PCD, occupancy PNG) built from the keyframes at their latest poses.
+
+use super::slam_map::{build_products, latest_trajectory, MapProducts};
+use super::{ApiQuery, ApiState, ErrorBody};
+use crate::store::{Blob, KeyframeMeta, SessionRecord, SessionStatus};
+use axum::extract::{Path, State};
+use axum::http::header;
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use utoipa::{IntoParams, ToSchema};
+
+/// Nanoseconds per second (TUM timestamps are seconds).
+const NS_PER_S: f64 = 1e9;
+/// Cached product formats in the maps table.
+const PLY: &str = "ply";
+const PCD: &str = "pcd";
+const OCCUPANCY: &str = "occupancy";
+
+/// How to serve the trajectory.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectoryQuery {
+    /// "json" (default) or "tum" (text: timestamp tx ty tz qx qy qz qw per tracked frame).
+    pub format: Option<String>,
+}
+
+/// One frame of the trajectory.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct TrajectoryPoint {
+    /// Frame seq.
+    pub seq: u64,
+    /// Capture time, seconds.
+    pub timestamp: f64,
+    /// T_world_cam at the latest optimised keyframe poses, TUM order; null when lost.
+    pub pose: Option<[f64; 7]>,
+    /// "initializing", "ok", "relocalized" or "lost".
+    pub tracking_state: String,
+}
+
+/// A session's SLAM trajectory.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct Trajectory {
+    /// The session.
+    pub session_id: String,
+    /// The map version the poses follow (0 before the first optimisation).
+    pub map_version: u64,
+    /// Frames SLAM ran on, by seq.
+    pub poses: Vec<TrajectoryPoint>,
+}
+
+/// A session's keyframes.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct KeyframeList {
+    /// The session.
+    pub session_id: String,
+    /// Keyframes at their latest poses, by id; `map_version` is the version of that pose.
+    pub keyframes: Vec<KeyframeMeta>,
+}
+
+pub(super) async fn require_session(state: &ApiState, id: &str) -> crate::Result<SessionRecord> {
+    state
+        .store
+        .get_session(id)
+        .await?
+        .ok_or_else(|| crate::Error::NotFound(format!("session {id}")))
+}
+
+/// The session's camera trajectory at the latest optimised keyframe poses.
+#[utoipa::path(
+    get,
+    path = "/api/v1/sessions/{id}/trajectory",
+    tag = "slam",
+    params(("id" = String, Path, description = "Session id"), TrajectoryQuery),
+    responses(
+        (status = 200, description = "Poses by seq (JSON), or TUM text with ?format=tum",
+         content((Trajectory = "application/json"), (String = "text/plain"))),
+        (status = 400, description = "Unknown format", body = ErrorBody),
+        (status = 404, description = "Unknown session", body = ErrorBody),
+    )
+)]
+pub async fn get_trajectory(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+    ApiQuery(q): ApiQuery<TrajectoryQuery>,
+) -> crate::Result<Response> {
+    let tum = match q.format.as_deref() {
+        None | Some("json") => false,
+        Some("tum") => true,
+        Some(other) => {
+            return Err(crate::Error::InvalidArgument(format!(
+                "format: {other:?} is not one of [\"json\", \"tum\"]"
+            )))
+        }
+    };
+    require_session(&state, &id).await?;
+    let map_version = state.store.latest_map_version(&id).await?;
+    let rows = state.store.trajectory(&id).await?;
+    let kfs = state.store.latest_keyframes(&id).await?;
+    let poses = latest_trajectory(&rows, &kfs)?;
+    let points: Vec<TrajectoryPoint> = rows
+        .into_iter()
+        .zip(poses)
+        .map(|(r, pose)| TrajectoryPoint {
+            seq: r.seq,
+            timestamp: r.timestamp_ns as f64 / NS_PER_S,
+            pose,
+            tracking_state: r.tracking_state,
+        })
+        .collect();
+    if !tum {
+        return Ok(Json(Trajectory {
+            session_id: id,
+            map_version,
+            poses: points,
+        })
+        .into_response());
+    }
+    let mut text = String::from("# timestamp tx ty tz qx qy qz qw\n");
+    for p in &points {
+        let Some(v) = p.pose else { continue };
+        // Writing to a String cannot fail.
+        let _ = writeln!(
+            text,
+            "{:.6} {:.7} {:.7} {:.7} {:.7} {:.7} {:.7} {:.7}",
+            p.timestamp, v[0], v[1], v[2], v[3], v[4], v[5], v[6]
+        );
+    }
+    Ok(([(header::CONTENT_TYPE, "text/plain; charset=utf-8")], text).into_response())
+}
+
+/// The session's keyframes at their latest poses.
+#[utoipa::path(
+    get,
+    path = "/api/v1/sessions/{id}/keyframes",
+    tag = "slam",
+    params(("id" = String, Path, description = "Session id")),
+    responses(
+        (status = 200, description = "Keyframes by id", body = KeyframeList),
+        (status = 404, description = "Unknown session", body = ErrorBody),
+    )
+)]
+pub async fn list_keyframes(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+) -> crate::Result<Json<KeyframeList>> {
+    require_session(&state, &id).await?;
+    let keyframes = state.store.latest_keyframes(&id).await?;
+    Ok(Json(KeyframeList {
+        session_id: id,
+        keyframes,
+    }))
+}
+
+fn parse_kf(kf: &str) -> crate::Result<u64> {
+    kf.parse()
+        .map_err(|e| crate::Error::InvalidArgument(format!("kf: {kf:?} is not a keyframe id: {e}")))
+}
+
+async fn keyframe_image(
+    state: &ApiState,
+    id: &str,
+    kf: &str,
+    depth: bool,
+) -> crate::Result<Response> {
+    let kf_id = parse_kf(kf)?;
+    require_session(state, id).await?;
+    let k = state
+        .store
+        .get_keyframe(id, kf_id)
+        .await?
+        .ok_or_else(|| crate::Error::NotFound(format!("keyframe {kf_id} of session {id}")))?;
+    Ok(if depth {
+        ([(header::CONTENT_TYPE, "image/png")], k.depth_png).into_response()
+    } else {
+        ([(header::CONTENT_TYPE, "image/jpeg")], k.color_jpeg).into_response()
+    })
+}
+
+/// A keyframe's colour image.
+#[utoipa::path(
+    get,
+    path = "/api/v1/sessions/{id}/keyframes/{kf}/color.jpg",
+    tag = "slam",
+    params(
+        ("id" = String, Path, description = "Session id"),
+        ("kf" = String, Path, description = "Keyframe id (unsigned integer)")
+    ),
+    responses(
+        (status = 200, description = "JPEG", body = Vec<u8>, content_type = "image/jpeg"),
+        (status = 400, description = "Malformed keyframe id", body = ErrorBody),
+        (status = 404, description = "Unknown session or keyframe", body = ErrorBody),
+    )
+)]
+pub async fn keyframe_color(
+    State(state): State<ApiState>,
+    Path((id, kf)): Path<(String, String)>,
+) -> crate::Result<Response> {
+    keyframe_image(&state, &id, &kf, false).await
+}
+
+/// A keyframe's depth image (16-bit grey PNG in the session's depth units).
+#[utoipa::path(
+    get,
+    path = "/api/v1/sessions/{id}/keyframes/{kf}/depth.png",
+    tag = "slam",
+    params(
+        ("id" = String, Path, description = "Session id"),
+        ("kf" = String, Path, description = "Keyframe id (unsigned integer)")
+    ),
+    responses(
+        (status = 200, description = "16-bit PNG", body = Vec<u8>, content_type = "image/png"),
+        (status = 400, description = "Malformed keyframe id", body = ErrorBody),
+        (status = 404, description = "Unknown session or keyframe", body = ErrorBody),
+    )
+)]
+pub async fn keyframe_depth(
+    State(state): State<ApiState>,
+    Path((id, kf)): Path<(String, String)>,
+) -> crate::Result<Response> {
+    keyframe_image(&state, &id, &kf, true).await
+}
+
+/// Builds the products of the session's latest map (on a blocking thread) and returns them
+/// with the map version.
+pub(super) async fn make_products(
+    state: &ApiState,
+    session: &SessionRecord,
+) -> crate::Result<(u64, MapProducts)> {
+    let version = state.store.latest_map_version(&session.id).await?;
+    let kfs = state.store.keyframe_images(&session.id).await?;
+    if kfs.is_empty() {
+        return Err(crate::Error::NotFound(format!(
+            "session {} has no keyframes (yet)",
+            session.id
+        )));
+    }
+    let (k, scale) = (session.intrinsics.clone(), session.depth_scale);
+    let products = tokio::task::spawn_blocking(move || build_products(&kfs, &k, scale))
+        .await
+        .map_err(|e| crate::Error::Internal(format!("map builder: {e}")))??;
+    Ok((version, products))
+}
+
+/// Stores the products of `version` in the maps table.
+pub(super) async fn cache_products(
+    state: &ApiState,
+    session_id: &str,
+    version: u64,
+    p: &MapProducts,
+) -> crate::Result<()> {
+    let now = chrono::Utc::now();
+    let mut items = vec![
+        (PLY, "application/x-ply", p.ply.clone()),
+        (PCD, "application/x-pcd", p.pcd.clone()),
+    ];
+    if let Ok(png) = &p.occupancy {
+        items.push((OCCUPANCY, "image/png", png.clone()));
+    }
+    for (format, mime, data) in items {
+        let blob = Blob {
+            mime: mime.into(),
+            data,
+        };
+        state
+            .store
+            .put_map_product(session_id, version, format, &blob, now)
+            .await?;
+    }
+    Ok(())
+}
+
+/// One map product: from the cache when the session is no longer recording (its map changes
+/// only through jobs, which make new versions), else freshly built.
+async fn map_product(state: &ApiState, id: &str, format: &'static str) -> crate::Result<Response> {
+    let session = require_session(state, id).await?;
+    let settled = session.status != SessionStatus::Open;
+    if settled {
+        let version = state.store.latest_map_version(id).await?;
+        if let Some(b) = state.store.get_map_product(id, version, format).await? {
+            return Ok(([(header::CONTENT_TYPE, b.mime)], b.data).into_response());
+        }
+    }
+    let (version, p) = make_products(state, &session).await?;
+    if settled {
+        cache_products(state, id, version, &p).await?;
+    }
+    let (mime, data) = match format {
+        PLY => ("application/x-ply", p.ply),
+        PCD => ("application/x-pcd", p.pcd),
+        _ => (
+            "image/png",
+            p.occupancy.map_err(|e| {
+                crate::Error::FailedPrecondition(format!("no occupancy grid for this map: {e}"))
+            })?,
+        ),
+    };
+    Ok(([(header::CONTENT_TYPE, mime)], data).into_response())
+}
+
+/// The map as a coloured point cloud, ASCII PLY.
+#[utoipa::path(
+    get,
+    path = "/api/v1/sessions/{id}/map.ply",
+    tag = "slam",
+    params(("id" = String, Path, description = "Session id")),
+    responses(
+        (status = 200, description = "PLY", body = String, content_type = "application/x-ply"),
+        (status = 404, description = "Unknown session, or no keyframes yet", body = ErrorBody),
+    )
+)]
+pub async fn map_ply(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+) -> crate::Result<Response> {
+    map_product(&state, &id, PLY).await
+}
+
+/// The map as a coloured point cloud, ASCII PCD v0.7.
+#[utoipa::path(
+    get,
+    path = "/api/v1/sessions/{id}/map.pcd",
+    tag = "slam",
+    params(("id" = String, Path, description = "Session id")),
+    responses(
+        (status = 200, description = "PCD", body = String, content_type = "application/x-pcd"),
+        (status = 404, description = "Unknown session, or no keyframes yet", body = ErrorBody),
+    )
+)]
+pub async fn map_pcd(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+) -> crate::Result<Response> {
+    map_product(&state, &id, PCD).await
+}
+
+/// The top-down occupancy grid of obstacles in the drone's height band (0 occupied, 255
+/// free, 128 unknown).
+#[utoipa::path(
+    get,
+    path = "/api/v1/sessions/{id}/map/occupancy.png",
+    tag = "slam",
+    params(("id" = String, Path, description = "Session id")),
+    responses(
+        (status = 200, description = "8-bit grey PNG", body = Vec<u8>, content_type = "image/png"),
+        (status = 404, description = "Unknown session, or no keyframes yet", body = ErrorBody),
+        (status = 409, description = "The map gives no grid (e.g. far too large)", body = ErrorBody),
+    )
+)]
+pub async fn map_occupancy(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+) -> crate::Result<Response> {
+    map_product(&state, &id, OCCUPANCY).await
+}

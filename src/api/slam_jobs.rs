@@ -1,0 +1,175 @@
+//! SLAM jobs: `POST /api/v1/sessions/{id}/jobs` re-optimises a session's pose graph over its
+//! stored edges (a new map version) or rebuilds its map products; `GET /api/v1/jobs/{id}`
+//! reports them. A job runs on a task of this process, its CPU work on a blocking thread.
+
+use super::slam::{cache_products, make_products, require_session};
+use super::slam_map::reoptimise;
+use super::{ApiState, ErrorBody};
+use crate::store::{JobRecord, JobStatus};
+use axum::body::Bytes;
+use axum::extract::{Path, State};
+use axum::http::StatusCode;
+use axum::Json;
+use serde::Deserialize;
+use serde_json::{json, Value};
+use utoipa::ToSchema;
+
+/// What a job does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobKind {
+    /// Pose-graph optimisation over the stored edges from the latest poses: a new map version.
+    Reoptimize,
+    /// Rebuilds the map products (PLY, PCD, occupancy) of the latest map version.
+    RebuildMap,
+}
+
+impl JobKind {
+    /// The stored name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobKind::Reoptimize => "reoptimize",
+            JobKind::RebuildMap => "rebuild_map",
+        }
+    }
+}
+
+/// The body of a job request.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct JobRequest {
+    /// "reoptimize" or "rebuild_map".
+    pub kind: JobKind,
+}
+
+/// Starts a job over the session; answers at once with the queued job.
+#[utoipa::path(
+    post,
+    path = "/api/v1/sessions/{id}/jobs",
+    tag = "slam",
+    params(("id" = String, Path, description = "Session id")),
+    request_body = JobRequest,
+    responses(
+        (status = 202, description = "The job, queued; poll GET /api/v1/jobs/{id}", body = JobRecord),
+        (status = 400, description = "Malformed body or unknown kind", body = ErrorBody),
+        (status = 404, description = "Unknown session", body = ErrorBody),
+    )
+)]
+pub async fn create_job(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+    body: Bytes,
+) -> crate::Result<(StatusCode, Json<JobRecord>)> {
+    let req: JobRequest = serde_json::from_slice(&body)
+        .map_err(|e| crate::Error::InvalidArgument(format!("body: {e}")))?;
+    require_session(&state, &id).await?;
+    let now = chrono::Utc::now();
+    let job = JobRecord {
+        id: uuid::Uuid::new_v4().to_string(),
+        session_id: id,
+        kind: req.kind.as_str().into(),
+        status: JobStatus::Queued,
+        result: None,
+        error: None,
+        created_at: now,
+        updated_at: now,
+    };
+    state.store.create_job(&job).await?;
+    tokio::spawn(run(
+        state.clone(),
+        job.id.clone(),
+        job.session_id.clone(),
+        req.kind,
+    ));
+    Ok((StatusCode::ACCEPTED, Json(job)))
+}
+
+/// One job's status and result.
+#[utoipa::path(
+    get,
+    path = "/api/v1/jobs/{id}",
+    tag = "slam",
+    params(("id" = String, Path, description = "Job id")),
+    responses(
+        (status = 200, description = "The job", body = JobRecord),
+        (status = 404, description = "Unknown job", body = ErrorBody),
+    )
+)]
+pub async fn get_job(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+) -> crate::Result<Json<JobRecord>> {
+    state
+        .store
+        .get_job(&id)
+        .await?
+        .map(Json)
+        .ok_or_else(|| crate::Error::NotFound(format!("job {id}")))
+}
+
+async fn run(state: ApiState, job: String, session: String, kind: JobKind) {
+    let now = chrono::Utc::now;
+    if let Err(e) = state
+        .store
+        .set_job_status(&job, JobStatus::Running, None, now())
+        .await
+    {
+        tracing::error!(%job, "job status: {e}");
+        return;
+    }
+    let out = match kind {
+        JobKind::Reoptimize => run_reoptimize(&state, &session).await,
+        JobKind::RebuildMap => run_rebuild(&state, &session).await,
+    };
+    let (status, outcome) = match out {
+        Ok(v) => (JobStatus::Done, Ok(v)),
+        Err(e) => {
+            tracing::warn!(%job, %session, "job {} failed: {e}", kind.as_str());
+            (JobStatus::Failed, Err(e.to_string()))
+        }
+    };
+    if let Err(e) = state
+        .store
+        .set_job_status(&job, status, Some(outcome), now())
+        .await
+    {
+        tracing::error!(%job, "job status: {e}");
+    }
+}
+
+async fn run_reoptimize(state: &ApiState, session: &str) -> crate::Result<Value> {
+    let kfs = state.store.latest_keyframes(session).await?;
+    let edges = state.store.list_edges(session).await?;
+    let (n_kf, n_edges) = (kfs.len(), edges.len());
+    let r = tokio::task::spawn_blocking(move || reoptimise(&kfs, &edges))
+        .await
+        .map_err(|e| crate::Error::Internal(format!("optimiser task: {e}")))??;
+    let version = state
+        .store
+        .insert_map_version(session, &r.moved, chrono::Utc::now())
+        .await?;
+    Ok(json!({
+        "map_version": version,
+        "keyframes": n_kf,
+        "edges": n_edges,
+        "moved": r.moved.len(),
+        "initial_cost": r.report.initial_cost,
+        "final_cost": r.report.final_cost,
+        "iterations": r.report.iterations,
+    }))
+}
+
+async fn run_rebuild(state: &ApiState, session: &str) -> crate::Result<Value> {
+    let rec = require_session(state, session).await?;
+    let (version, p) = make_products(state, &rec).await?;
+    cache_products(state, session, version, &p).await?;
+    Ok(json!({
+        "map_version": version,
+        "points": p.points,
+        "occupancy": {
+            "width": p.grid.0,
+            "height": p.grid.1,
+            "error": p.occupancy.as_ref().err(),
+        },
+    }))
+}

@@ -1,0 +1,175 @@
+//! `groundstation eval slam --dataset DIR --out DIR`: the SLAM system over a TUM-layout folder
+//! (rgb.txt, depth.txt, groundtruth.txt, optional intrinsics.txt) or the cabinet keyframe
+//! layout; writes metrics.json, trajectory.tum, a top-down plot and map.ply.
+
+use super::detect_people::{read_color, read_depth};
+use anyhow::Context;
+use clap::Args;
+use gs_core::{Intrinsics, RgbdFrame};
+use gs_eval::evaluate_trajectory;
+use gs_eval::plots::{plot_trajectory_topdown, Plane};
+use gs_eval::readers::{read_rgbd_folder, write_tum, StampedPose};
+use gs_eval::trajectory::{associate_and_align, TrajectoryConfig};
+use gs_slam::map::{fuse_keyframes, to_ply};
+use gs_slam::{Slam, SlamConfig, TrackingState};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// TUM fr3 factory intrinsics (the cabinet keyframes' camera, per their README).
+const FR3: [f64; 4] = [535.4, 539.2, 320.1, 247.6];
+
+/// Arguments of `eval slam`.
+#[derive(Debug, Args)]
+pub struct EvalSlamArgs {
+    /// TUM-layout folder or keyframe folder (raw_imgs/, depth_imgs/, truth_cam_poses.txt).
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// Output folder (created): metrics.json, trajectory.tum, trajectory_topdown.png, map.ply.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Only the first N frames.
+    #[arg(long)]
+    pub max_frames: Option<usize>,
+    /// Switch loop closure off.
+    #[arg(long)]
+    pub no_loop_closure: bool,
+}
+
+/// intrinsics.txt (`fx fy cx cy width height [depth_scale]`), else fr3 for the keyframe layout,
+/// else the Kinect defaults.
+fn intrinsics(dir: &Path, w: u32, h: u32) -> anyhow::Result<Intrinsics> {
+    let path = dir.join("intrinsics.txt");
+    if path.is_file() {
+        let text = std::fs::read_to_string(&path)?;
+        let v: Vec<f64> = text
+            .lines()
+            .map(str::trim)
+            .find(|l| !l.is_empty() && !l.starts_with('#'))
+            .with_context(|| format!("{} has no data line", path.display()))?
+            .split_whitespace()
+            .map(str::parse)
+            .collect::<Result<_, _>>()
+            .with_context(|| format!("{}: bad number", path.display()))?;
+        anyhow::ensure!(v.len() >= 6, "{}: expected 6 values", path.display());
+        let k = Intrinsics {
+            fx: v[0],
+            fy: v[1],
+            cx: v[2],
+            cy: v[3],
+            width: v[4] as u32,
+            height: v[5] as u32,
+            distortion: None,
+        };
+        k.validate()?;
+        return Ok(k);
+    }
+    if dir.join("truth_cam_poses.txt").is_file() {
+        return Ok(Intrinsics {
+            fx: FR3[0],
+            fy: FR3[1],
+            cx: FR3[2],
+            cy: FR3[3],
+            width: w,
+            height: h,
+            distortion: None,
+        });
+    }
+    Ok(Intrinsics::kinect())
+}
+
+/// Runs the evaluation, writes the files and prints metrics.json's content.
+pub fn run(a: EvalSlamArgs) -> anyhow::Result<()> {
+    let seq = read_rgbd_folder(&a.dataset)?;
+    let n = a.max_frames.unwrap_or(usize::MAX).min(seq.frames.len());
+    anyhow::ensure!(n > 0, "{}: no frames", a.dataset.display());
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let first = read_color(&seq.frames[0].rgb)?;
+    let k = intrinsics(&a.dataset, first.width, first.height)?;
+    let mut cfg = SlamConfig::default();
+    cfg.backend.loop_closure = !a.no_loop_closure;
+    let mut slam = Slam::new(&cfg, &k)?;
+    let bar = ProgressBar::new(n as u64);
+    bar.set_style(ProgressStyle::with_template(
+        "slam {bar:40} {pos}/{len} frames {eta}",
+    )?);
+    let (mut front_ms, mut back_ms, mut keyframes, mut failed) = (0.0, 0.0, 0usize, Vec::new());
+    let mut gt = Vec::new();
+    for (i, f) in seq.frames.iter().take(n).enumerate() {
+        let frame = RgbdFrame {
+            seq: i as u64,
+            timestamp_ns: (f.timestamp * 1e9).round() as i64,
+            color: read_color(&f.rgb)?,
+            depth: Some(read_depth(&f.depth, seq.depth_scale as f32)?),
+            pose_hint: None,
+        };
+        let t0 = Instant::now();
+        let out = slam.track(&frame)?;
+        front_ms += t0.elapsed().as_secs_f64() * 1e3;
+        if out.state == TrackingState::Lost {
+            failed.push(i);
+        }
+        if let Some(kf) = out.new_keyframe {
+            let t1 = Instant::now();
+            slam.map_keyframe(kf)?;
+            back_ms += t1.elapsed().as_secs_f64() * 1e3;
+            keyframes += 1;
+        }
+        if let Some(p) = f.gt_pose {
+            gt.push(StampedPose {
+                timestamp: f.timestamp,
+                pose: p,
+            });
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    // Timestamps from the frames (ns) back to the dataset's seconds.
+    let est: Vec<StampedPose> = slam
+        .trajectory()
+        .into_iter()
+        .zip(seq.frames.iter())
+        .filter_map(|((_, p), f)| {
+            p.map(|pose| StampedPose {
+                timestamp: f.timestamp,
+                pose,
+            })
+        })
+        .collect();
+    write_tum(&a.out.join("trajectory.tum"), &est)?;
+    let ply = to_ply(&fuse_keyframes(slam.backend().keyframes(), &cfg.map));
+    std::fs::write(a.out.join("map.ply"), ply)?;
+    let mut metrics = json!({
+        "frames": n,
+        "matched_poses": 0,
+        "failed_frames": failed.len(),
+        "failed": failed,
+        "keyframes": keyframes,
+        "loop_closures": slam.backend().loops(),
+        "frontend_ms_per_frame": front_ms / n as f64,
+        "backend_ms_per_keyframe": back_ms / keyframes.max(1) as f64,
+    });
+    if gt.len() >= 3 && est.len() >= 3 {
+        let tc = TrajectoryConfig::default();
+        let m = evaluate_trajectory(&gt, &est, &tc)?;
+        metrics["ate_rmse"] = json!(m.ate_rmse);
+        metrics["rpe_trans_rmse"] = json!(m.rpe_trans_rmse);
+        metrics["rpe_rot_rmse_deg"] = json!(m.rpe_rot_rmse_deg);
+        metrics["matched_poses"] = json!(m.matched_poses);
+        let pair = associate_and_align(&gt, &est, &tc)?;
+        let g: Vec<_> = pair.gt.iter().map(|p| p.translation.vector).collect();
+        let e: Vec<_> = pair.est.iter().map(|p| p.translation.vector).collect();
+        let title = format!(
+            "SLAM: ATE RMSE {:.4} m over {} poses",
+            m.ate_rmse, m.matched_poses
+        );
+        let plot = a.out.join("trajectory_topdown.png");
+        plot_trajectory_topdown(&plot, &g, &e, Plane::auto(&g), &title)
+            .with_context(|| format!("writing {}", plot.display()))?;
+    }
+    let text = serde_json::to_string_pretty(&metrics)?;
+    std::fs::write(a.out.join("metrics.json"), &text)?;
+    println!("{text}");
+    Ok(())
+}

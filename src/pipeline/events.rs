@@ -1,0 +1,113 @@
+//! The live event bus of the service (frames, tracks, sessions) and the events stages emit.
+//!
+//! Stages push [`StageEvent`]s into their frame's context; the session's store writer
+//! publishes them on the [`EventBus`] only after the frame's transaction committed, so an
+//! operator never sees an event for something that is not stored.
+
+use serde::Serialize;
+use tokio::sync::broadcast;
+
+/// Events buffered per subscriber before a slow one starts missing events.
+pub const EVENT_BUFFER: usize = 1024;
+/// Event kind of a track change.
+pub const KIND_TRACK: &str = "track";
+/// Event kind of a stored frame.
+pub const KIND_FRAME: &str = "frame";
+/// Event kind of a session status change.
+pub const KIND_SESSION: &str = "session";
+
+/// One live event of a session.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct Event {
+    /// The session it belongs to.
+    pub session_id: String,
+    /// What happened: "track" (payload: TrackEvent), "frame" (FrameEvent), "session"
+    /// (SessionEvent).
+    pub kind: String,
+    /// The event's data.
+    #[schema(value_type = Object)]
+    pub payload: serde_json::Value,
+}
+
+/// An event a stage emits for its frame (the session id is added when it is published).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageEvent {
+    /// The event kind, e.g. [`KIND_TRACK`].
+    pub kind: &'static str,
+    /// The event's data.
+    pub payload: serde_json::Value,
+}
+
+/// A broadcast bus of live events; publishers never block, slow subscribers lose old events.
+#[derive(Debug, Clone)]
+pub struct EventBus {
+    tx: broadcast::Sender<Event>,
+}
+
+impl Default for EventBus {
+    fn default() -> Self {
+        Self::new(EVENT_BUFFER)
+    }
+}
+
+impl EventBus {
+    /// A bus keeping `capacity` events per subscriber.
+    pub fn new(capacity: usize) -> Self {
+        let (tx, _) = broadcast::channel(capacity.max(1));
+        Self { tx }
+    }
+
+    /// Publishes an event to every subscriber (none listening is fine).
+    pub fn publish(&self, event: Event) {
+        // An error only means nobody is subscribed right now.
+        let _ = self.tx.send(event);
+    }
+
+    /// Publishes `kind` with `payload` for `session_id`.
+    pub fn emit(&self, session_id: &str, kind: &str, payload: serde_json::Value) {
+        self.publish(Event {
+            session_id: session_id.to_owned(),
+            kind: kind.to_owned(),
+            payload,
+        });
+    }
+
+    /// A new subscription to every event from now on.
+    pub fn subscribe(&self) -> broadcast::Receiver<Event> {
+        self.tx.subscribe()
+    }
+
+    /// How many subscribers listen now.
+    pub fn subscribers(&self) -> usize {
+        self.tx.receiver_count()
+    }
+}
+
+/// Payload of a "frame" event: a frame was stored with these results.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct FrameEvent {
+    /// The frame's sequence number.
+    pub seq: u64,
+    /// Detections stored with it (all stages).
+    pub detections: usize,
+    /// Confirmed 2D tracks live in it.
+    pub tracks: usize,
+    /// 3D people live in it.
+    pub people: usize,
+    /// It became a SLAM keyframe.
+    pub keyframe: bool,
+}
+
+/// Payload of a "session" event.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct SessionEvent {
+    /// The new status: "closed".
+    pub status: String,
+    /// Frames stored in the session so far.
+    pub frames_stored: u64,
+}
+
+/// Serialises a payload struct (these structs always serialise; `Null` is never reached).
+pub fn payload<T: Serialize>(p: &T) -> serde_json::Value {
+    serde_json::to_value(p).unwrap_or(serde_json::Value::Null)
+}

@@ -1,0 +1,93 @@
+//! The SLAM stage on the simulator: poses against the exact ones, keyframes with decodable
+//! images and features, backend edges and map versions.
+
+use super::*;
+use crate::pipeline::stages::slam_codec::{decode_color, decode_depth, decode_features};
+use crate::pipeline::PipelineKind;
+use gs_sim::{SimConfig, Simulator};
+use std::time::Duration;
+
+/// Frames of the loop flight the test tracks (an arc of about 30 degrees).
+const FRAMES: usize = 40;
+/// Image scale (320x240: a debug build tracks it in seconds).
+const SCALE: f64 = 0.5;
+/// Position error bound against the simulator, metres.
+const MAX_ERROR_M: f64 = 0.05;
+/// How long the backend may take per keyframe in a debug build.
+const BACKEND_WAIT: Duration = Duration::from_secs(60);
+
+fn session(sim: &Simulator) -> Arc<SessionInfo> {
+    Arc::new(SessionInfo {
+        id: "slam-test".into(),
+        drone_id: "d".into(),
+        intrinsics: sim.config().intrinsics.clone(),
+        depth_scale: sim.config().depth_scale,
+        frame_rate: 30.0,
+        pipelines: vec![PipelineKind::Slam],
+        store_frames: false,
+    })
+}
+
+#[test]
+fn tracks_the_simulator_and_stores_keyframes_edges_and_map_versions() {
+    let sim = Simulator::new(SimConfig::loop_flight().scaled(SCALE)).expect("sim");
+    let info = session(&sim);
+    let mut stage = SlamStage::new(&info).expect("stage");
+    assert!(stage.needs_depth());
+    let first = sim.pose(0);
+    let (mut keyframes, mut edges, mut versions) = (Vec::new(), Vec::new(), 0);
+    for i in 0..FRAMES {
+        let f = sim.render(i).expect("render");
+        let mut ctx = StageContext::new(info.clone());
+        stage.process(&f.frame, &mut ctx).expect("process");
+        let pose = ctx.outputs.pose.expect("tracked, never lost on this arc");
+        let live = ctx.live.pose.expect("live pose");
+        assert_eq!([live.tx, live.ty, live.tz], [pose[0], pose[1], pose[2]]);
+        let truth = (first.inverse() * f.pose).translation.vector;
+        let err = (nalgebra::Vector3::new(pose[0], pose[1], pose[2]) - truth).norm();
+        assert!(err < MAX_ERROR_M, "frame {i}: {err:.3} m from the truth");
+        let want = if i == 0 { "initializing" } else { "ok" };
+        assert_eq!(
+            ctx.outputs.tracking_state.as_deref(),
+            Some(want),
+            "frame {i}"
+        );
+        assert!(ctx.outputs.slam.reference.is_some());
+        assert_eq!(ctx.live.keyframe, ctx.outputs.keyframe.is_some());
+        if let Some(k) = &ctx.outputs.keyframe {
+            assert_eq!(k.kf_id, f.frame.seq, "keyframe ids are their frames' seqs");
+        }
+        keyframes.extend(ctx.outputs.keyframe);
+        edges.extend(ctx.outputs.edges);
+        versions += usize::from(!ctx.outputs.slam.map_update.is_empty());
+    }
+    let mut ctx = StageContext::new(info.clone());
+    assert!(stage.finish(&mut ctx, BACKEND_WAIT).expect("finish"));
+    edges.extend(ctx.outputs.edges);
+    versions += usize::from(!ctx.outputs.slam.map_update.is_empty());
+    assert!(keyframes.len() >= 2, "{} keyframes", keyframes.len());
+    // Keyframe ids are the seqs of their frames.
+    assert!(keyframes.windows(2).all(|w| w[0].kf_id < w[1].kf_id));
+    let kf = &keyframes[1];
+    let color = decode_color(&kf.color_jpeg).expect("jpeg");
+    assert_eq!(
+        (color.width, color.height),
+        (info.intrinsics.width, info.intrinsics.height)
+    );
+    let depth = decode_depth(&kf.depth_png, info.depth_scale).expect("png");
+    assert_eq!(depth.width, info.intrinsics.width);
+    let feats = decode_features(&kf.features).expect("features");
+    assert!(!feats.points.is_empty());
+    // Every keyframe after the first is tied to an earlier one by odometry.
+    for to in keyframes.iter().skip(1).map(|k| k.kf_id) {
+        assert!(
+            edges
+                .iter()
+                .any(|e| e.to_kf == to && e.from_kf < to && e.kind == "odometry"),
+            "no odometry edge into keyframe {to}: {edges:?}"
+        );
+    }
+    assert!(edges.iter().all(|e| e.information.len() == 36));
+    assert!(versions >= 1, "the backend's optimisation was never stored");
+    assert_eq!(stage.backlog(), 0);
+}

@@ -1,0 +1,161 @@
+//! End to end over the real binary: an arc of the simulator's loop flight streamed with
+//! PIPELINE_SLAM; the acks carry poses, the TUM trajectory fetched over REST is within a few
+//! centimetres of the simulator's exact poses (ATE after alignment, gs-eval), and the map,
+//! keyframe images and a re-optimisation job are served.
+
+mod e2e_support;
+
+use e2e_support::*;
+use groundstation::ingest::synth::encode_rgbd;
+use groundstation::proto::{self, AckStatus, TrackingState};
+use gs_eval::readers::tum::parse_tum;
+use gs_eval::readers::StampedPose;
+use gs_eval::{evaluate_trajectory, TrajectoryConfig};
+use gs_sim::{SimConfig, Simulator};
+use reqwest::StatusCode;
+use serde_json::Value;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// Frames streamed (about 1.5 s of flight, an arc of some 35 degrees).
+const FRAMES: usize = 48;
+/// Half resolution: a debug build tracks it well within the test's time.
+const SCALE: f64 = 0.5;
+/// ATE bound, metres (the frontend's own error on this arc is about 1 cm).
+const MAX_ATE_M: f64 = 0.05;
+/// Session queue that holds every streamed frame.
+const QUEUE_LEN: &str = "64";
+/// How long a job may take.
+const JOB_WAIT: Duration = Duration::from_secs(120);
+
+/// The frames as the drone sends them and the simulator's exact poses.
+fn render() -> (Vec<proto::Frame>, Vec<StampedPose>, SimConfig) {
+    let sim = Simulator::new(SimConfig::loop_flight().scaled(SCALE)).expect("sim");
+    let (mut frames, mut truth) = (Vec::new(), Vec::new());
+    for i in 0..FRAMES {
+        let f = sim.render(i).expect("render");
+        let mut frame = f.frame;
+        frame.seq = i as u64 + 1;
+        truth.push(StampedPose {
+            timestamp: frame.timestamp_ns as f64 / 1e9,
+            pose: f.pose,
+        });
+        frames.push(encode_rgbd(&frame));
+    }
+    (frames, truth, sim.config().clone())
+}
+
+async fn get(srv: &Server, path: &str) -> reqwest::Response {
+    let r = reqwest::get(format!("{}{path}", srv.http))
+        .await
+        .expect("GET");
+    assert_eq!(r.status(), StatusCode::OK, "GET {path}");
+    r
+}
+
+fn ply_vertices(body: &str) -> usize {
+    let end = body.find("end_header").expect("PLY header");
+    assert!(body.starts_with("ply\n"));
+    body[..end]
+        .lines()
+        .find_map(|l| l.strip_prefix("element vertex "))
+        .and_then(|n| n.trim().parse().ok())
+        .expect("vertex count")
+}
+
+async fn ate(srv: &Server, id: &str, truth: &[StampedPose]) -> f64 {
+    let text = get(srv, &format!("/api/v1/sessions/{id}/trajectory?format=tum"))
+        .await
+        .text()
+        .await
+        .expect("text");
+    let est = parse_tum(&text, Path::new("trajectory.tum")).expect("TUM");
+    assert_eq!(est.len(), FRAMES, "every frame tracked");
+    let m = evaluate_trajectory(truth, &est, &TrajectoryConfig::default()).expect("evaluate");
+    assert_eq!(m.matched_poses, FRAMES);
+    m.ate_rmse
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn streamed_flight_gives_a_trajectory_near_the_truth_and_a_map() {
+    let (frames, truth, cam) = render();
+    let k = &cam.intrinsics;
+    for db in databases("e2e_slam").await {
+        // A debug build tracks slower than 30 Hz: queue the whole burst instead of dropping
+        // (dropping is tested elsewhere; this test is about the map).
+        let srv = Server::start(&db.url, &[("GS_QUEUE_LEN", QUEUE_LEN)]);
+        let mut c = srv.client().await;
+        let id = open_sim(&mut c, &cam, proto::Pipeline::Slam).await;
+        let batch = for_session(&frames, &id);
+        let acks = stream(&mut c, batch).await.expect("stream");
+        assert_eq!(acks.len(), FRAMES, "{}", db.backend);
+        assert!(statuses(&acks).iter().all(|s| *s == AckStatus::AckStored));
+        for a in &acks {
+            let want = if a.seq == 1 {
+                TrackingState::TrackingInitializing
+            } else {
+                TrackingState::TrackingOk
+            };
+            assert_eq!(a.tracking, want as i32, "frame {}", a.seq);
+            assert!(a.pose.is_some(), "frame {} without a pose", a.seq);
+        }
+        let made = acks.iter().filter(|a| a.keyframe).count();
+        assert!(made >= 2, "{made} keyframes");
+
+        let err = ate(&srv, &id, &truth).await;
+        eprintln!("{}: ATE {err:.4} m over {FRAMES} frames", db.backend);
+        assert!(err < MAX_ATE_M, "ATE {err:.3} m");
+
+        let kfs = srv
+            .get_json(&format!("/api/v1/sessions/{id}/keyframes"))
+            .await;
+        let kfs = kfs["keyframes"].as_array().expect("keyframes").clone();
+        assert_eq!(kfs.len(), made);
+        let last = kfs.last().and_then(|k| k["kf_id"].as_u64()).expect("kf id");
+        let jpg = get(
+            &srv,
+            &format!("/api/v1/sessions/{id}/keyframes/{last}/color.jpg"),
+        )
+        .await;
+        let img = image::load_from_memory(&jpg.bytes().await.expect("bytes")).expect("jpeg");
+        assert_eq!((img.width(), img.height()), (k.width, k.height));
+        let png = get(
+            &srv,
+            &format!("/api/v1/sessions/{id}/keyframes/{last}/depth.png"),
+        )
+        .await;
+        let img = image::load_from_memory(&png.bytes().await.expect("bytes")).expect("png");
+        assert!(matches!(img, image::DynamicImage::ImageLuma16(_)));
+
+        let ply = get(&srv, &format!("/api/v1/sessions/{id}/map.ply")).await;
+        assert!(ply_vertices(&ply.text().await.expect("ply")) > 0);
+        let occ = get(&srv, &format!("/api/v1/sessions/{id}/map/occupancy.png")).await;
+        let grid = image::load_from_memory(&occ.bytes().await.expect("bytes")).expect("png");
+        assert!(grid.width() > 0 && grid.height() > 0);
+
+        // Re-optimising over the stored edges keeps the trajectory on the truth.
+        let r = reqwest::Client::new()
+            .post(format!("{}/api/v1/sessions/{id}/jobs", srv.http))
+            .json(&serde_json::json!({"kind": "reoptimize"}))
+            .send()
+            .await
+            .expect("post");
+        assert_eq!(r.status(), StatusCode::ACCEPTED);
+        let job: Value = r.json().await.expect("job");
+        let t = Instant::now();
+        let done = loop {
+            let j = srv
+                .get_json(&format!("/api/v1/jobs/{}", job["id"].as_str().expect("id")))
+                .await;
+            if j["status"] == "done" || j["status"] == "failed" {
+                break j;
+            }
+            assert!(t.elapsed() < JOB_WAIT, "job still {}", j["status"]);
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        };
+        assert_eq!(done["status"], "done", "{done}");
+        let after = ate(&srv, &id, &truth).await;
+        eprintln!("{}: ATE after re-optimisation {after:.4} m", db.backend);
+        assert!(after < MAX_ATE_M, "ATE after re-optimisation {after:.3} m");
+    }
+}
