@@ -6,5 +6,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .file_descriptor_set_path(out.join("groundstation_descriptor.bin"))
         .compile_protos(&["proto/groundstation/v1/ingest.proto"], &["proto"])?;
     println!("cargo:rerun-if-changed=proto");
+    // sqlx::migrate! embeds migrations/: a new migration file must rebuild the crate.
+    println!("cargo:rerun-if-changed=migrations");
     Ok(())
 }

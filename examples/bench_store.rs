@@ -88,6 +88,7 @@ async fn main() -> anyhow::Result<()> {
             frame_rate: 30.0,
             pipelines: Vec::new(),
             store_frames: true,
+            detector_2d: None,
             started_at: Utc::now(),
         })
         .await?;

@@ -52,6 +52,9 @@ pub struct PipelineConfig {
     pub batch_size: usize,
     /// How long the writer waits to fill a batch once it holds a frame, milliseconds.
     pub batch_latency_ms: u64,
+    /// How long a closing session waits for its stages' late results (the SLAM backend's last
+    /// keyframes), milliseconds; what is still in flight after it is logged and lost.
+    pub finish_wait_ms: u64,
 }
 
 impl Default for Config {
@@ -85,6 +88,8 @@ impl Default for PipelineConfig {
             queue_len: 32,
             batch_size: 32,
             batch_latency_ms: 2,
+            // Several pose-graph optimisations of a release build; a drain never hangs longer.
+            finish_wait_ms: 5000,
         }
     }
 }

@@ -39,6 +39,7 @@ fn recorded() -> &'static Vec<FrameRecord> {
             frame_rate: 30.0,
             pipelines: vec![PipelineKind::Slam],
             store_frames: false,
+            detector_2d: None,
         });
         let mut stage = SlamStage::new(&info).expect("stage");
         let mut out = Vec::new();
@@ -74,6 +75,7 @@ async fn record_session(store: &Store) {
             frame_rate: 30.0,
             pipelines: vec!["slam".into()],
             store_frames: false,
+            detector_2d: None,
             started_at: at(0),
         })
         .await

@@ -57,6 +57,7 @@ async fn record_session(store: &Store) {
         frame_rate: 10.0,
         pipelines: vec![PipelineKind::Mtdt2d],
         store_frames: false,
+        detector_2d: None,
     });
     let mut stage = Mtdt2dStage::new(&info).expect("stage");
     let (w, h) = (640, 480);

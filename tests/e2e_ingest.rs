@@ -45,8 +45,29 @@ async fn streamed_frames_are_stored_and_rest_shows_the_counts() {
         assert_eq!(s["frames_stored"], 20);
         assert_eq!(s["frames_rejected"], 0);
         assert_eq!(s["intrinsics"]["width"], W);
+        assert!(s["detector_2d"].is_null(), "default detector: {s}");
+        // The 2D detector is chosen per session and kept with it.
+        let chosen = c
+            .open_session(proto::OpenSessionRequest {
+                detector_2d: proto::PersonDetector::UpperBody as i32,
+                ..open_req(W, H)
+            })
+            .await
+            .expect("open upper body")
+            .into_inner()
+            .session_id;
+        assert_eq!(srv.session(&chosen).await["detector_2d"], "upper_body");
         let list = srv.get_json("/api/v1/sessions").await;
-        assert_eq!(list["sessions"][0]["id"], id.as_str());
+        let ids: Vec<&str> = list["sessions"]
+            .as_array()
+            .expect("sessions")
+            .iter()
+            .filter_map(|s| s["id"].as_str())
+            .collect();
+        assert!(
+            ids.contains(&id.as_str()) && ids.contains(&chosen.as_str()),
+            "{ids:?}"
+        );
         // A closed session refuses streams and resumes.
         let e = stream(&mut c, frames(&id, 21, 21, W, H))
             .await
@@ -170,6 +191,13 @@ async fn bad_input_gets_reasons_and_sessions_go_on() {
             c.open_session(zero).await.expect_err("0").code(),
             Code::InvalidArgument
         );
+        let bad_detector = proto::OpenSessionRequest {
+            detector_2d: 99,
+            ..open_req(W, H)
+        };
+        let e = c.open_session(bad_detector).await.expect_err("detector");
+        assert_eq!(e.code(), Code::InvalidArgument);
+        assert!(e.message().contains("detector_2d"), "{}", e.message());
         let mut neg = open_req(W, H);
         neg.depth_scale = -1.0;
         assert_eq!(

@@ -201,6 +201,7 @@ fn run_stage(video: &Path, limit: u64) -> anyhow::Result<RunResult> {
                     frame_rate: 0.0,
                     pipelines: vec![PipelineKind::Mtdt2d],
                     store_frames: false,
+                    detector_2d: None,
                 });
                 stage.insert((Mtdt2dStage::new(&info)?, info))
             }

@@ -17,8 +17,10 @@ use std::time::Instant;
 
 /// The PCL peer's default location after `cmake -B build && cmake --build build`.
 const DEFAULT_PEER: &str = "bench/peers/pcl_people/build/pcl_people_bench";
+/// The PCL person classifier peer (`--hog-compare`), built by the same cmake flow.
+const DEFAULT_CLASSIFIER: &str = "bench/peers/pcl_people/build/pcl_person_classifier";
 /// PCL's HOG + linear SVM person classifier.
-const PCL_SVM: &str = "models/trainedLinearSVMForPeopleDetectionWithHOG.yaml";
+pub(crate) const PCL_SVM: &str = "models/trainedLinearSVMForPeopleDetectionWithHOG.yaml";
 /// Frames run before timing starts (caches, lazy OpenCV init).
 const WARMUP: usize = 5;
 
@@ -54,6 +56,14 @@ pub struct BenchPeople3dArgs {
     /// Where the frames are written as PCD for the peer (default: a temporary folder).
     #[arg(long)]
     pub pcd_dir: Option<PathBuf>,
+    /// Instead of timing: compare the HOG cue's classifiers (OpenCV's people SVM, PCL's
+    /// HOG + SVM) on every 3D proposal of `--frames` frames of two simulated sequences
+    /// (src/cli/bench_people3d_hog.rs).
+    #[arg(long)]
+    pub hog_compare: bool,
+    /// The PCL person classifier binary for `--hog-compare` (skipped when absent).
+    #[arg(long, default_value = DEFAULT_CLASSIFIER)]
+    pub pcl_classifier: PathBuf,
 }
 
 /// Runs one benchmark.
@@ -80,6 +90,9 @@ fn summary(mut ms: Vec<f64>) -> Value {
 }
 
 fn run_people3d(a: BenchPeople3dArgs) -> anyhow::Result<()> {
+    if a.hog_compare {
+        return super::bench_people3d_hog::run(a.frames, &a.pcl_classifier);
+    }
     // One thread, as the target says: OpenCV must not fan out either.
     opencv::core::set_num_threads(1)?;
     let mut cfg = SimConfig::people_crossing();

@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 pub mod bench;
 pub mod bench_mtdt2d;
 pub mod bench_people3d;
+pub mod bench_people3d_hog;
 pub mod demo;
 pub mod detect_people;
 pub mod eval;

@@ -45,6 +45,8 @@ pub fn open_request(r: proto::OpenSessionRequest) -> Result<OpenRequest, Error> 
                 .ok_or_else(|| Error::InvalidArgument(format!("unknown pipeline value {p}")))
         })
         .collect::<Result<Vec<_>, _>>()?;
+    let detector_2d = crate::pipeline::detector2d::name_from_proto(r.detector_2d)
+        .map_err(Error::InvalidArgument)?;
     Ok(OpenRequest {
         drone_id: r.drone_id,
         intrinsics: r.intrinsics,
@@ -53,6 +55,7 @@ pub fn open_request(r: proto::OpenSessionRequest) -> Result<OpenRequest, Error> 
         pipelines,
         resume_session_id: r.resume_session_id,
         store_frames: r.store_frames,
+        detector_2d: detector_2d.map(str::to_string),
     })
 }
 

@@ -6,6 +6,7 @@
 //! stored), `ACK_DROPPED` (evicted from a full queue, or the store failed), `ACK_STORED`
 //! (after `Store::commit_frames` returned).
 
+pub mod detector2d;
 pub mod events;
 mod kind;
 pub mod queue;
@@ -183,7 +184,13 @@ impl Pipeline {
             rx,
             cfg.clone(),
         ));
-        let worker = worker::spawn(Arc::clone(&shared), Arc::clone(&queue), tx, stages)?;
+        let worker = worker::spawn(
+            Arc::clone(&shared),
+            Arc::clone(&queue),
+            tx,
+            stages,
+            std::time::Duration::from_millis(cfg.finish_wait_ms),
+        )?;
         Ok(Arc::new(Pipeline {
             shared,
             store,
@@ -278,7 +285,8 @@ impl Pipeline {
         let _ = tx.send(a);
     }
 
-    /// Stops taking frames, processes and commits everything queued, writes the counters.
+    /// Stops taking frames, processes and commits everything queued, runs the stages' finish
+    /// hooks (bounded by `finish_wait_ms`) and stores their late outputs, writes the counters.
     pub async fn shutdown(&self) {
         self.queue.close();
         let worker = self.worker.lock().unwrap_or_else(|p| p.into_inner()).take();
@@ -294,5 +302,7 @@ impl Pipeline {
     }
 }
 
+#[cfg(test)]
+mod close_tests;
 #[cfg(test)]
 mod tests;

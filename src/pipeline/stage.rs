@@ -25,6 +25,8 @@ pub struct SessionInfo {
     pub pipelines: Vec<PipelineKind>,
     /// Store colour/depth blobs of every frame.
     pub store_frames: bool,
+    /// The built-in 2D detector the session chose (`None` = the default).
+    pub detector_2d: Option<gs_mtdt::DetectorKind>,
 }
 
 /// Live results sent back in the frame's ack.
@@ -93,4 +95,15 @@ pub trait Stage: Send {
     }
     /// Processes one frame, writing into `ctx.outputs`, `ctx.live` and `ctx.events`.
     fn process(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError>;
+    /// Called once when the session closes, after its last frame: puts what the stage still
+    /// holds (e.g. a backend's results in flight, waiting at most `wait`) into `ctx.outputs`
+    /// and `ctx.events`; they are stored with the session's last stored frame. Only edges,
+    /// map updates and track upserts/states belong here (no detections, keyframe or pose).
+    fn finish_session(
+        &mut self,
+        _ctx: &mut StageContext,
+        _wait: std::time::Duration,
+    ) -> Result<(), StageError> {
+        Ok(())
+    }
 }

@@ -43,6 +43,7 @@ async fn session(store: &Store) -> SessionInfo {
             frame_rate: 30.0,
             pipelines: vec![],
             store_frames: false,
+            detector_2d: None,
             started_at: chrono::Utc::now(),
         })
         .await
@@ -60,6 +61,7 @@ async fn full_queue_drops_the_oldest_with_a_reason_and_other_sessions_go_on() {
         queue_len: 2,
         batch_size: 4,
         batch_latency_ms: 0,
+        ..PipelineConfig::default()
     };
     let slow_info = session(&store).await;
     let fast_info = session(&store).await;

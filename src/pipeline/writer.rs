@@ -1,11 +1,12 @@
 //! The session's store writer: group commit (everything waiting, up to the batch size, in
-//! one transaction), then the acks, then the counters.
+//! one transaction), then the acks, then the counters; at close, the stages' late outputs with
+//! the last stored frame.
 
 use super::events::{payload, FrameEvent, StageEvent, KIND_FRAME};
 use super::{ack, LiveResults, Shared};
 use crate::config::PipelineConfig;
 use crate::proto::{AckStatus, FrameAck};
-use crate::store::{CommitOutcome, FrameRecord, Store};
+use crate::store::{CommitOutcome, FrameRecord, StageOutputs, Store};
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::mpsc;
@@ -18,6 +19,19 @@ pub(super) struct Processed {
     pub record: FrameRecord,
     pub live: LiveResults,
     pub events: Vec<StageEvent>,
+}
+
+/// What the stages produced after the session's last frame (their finish hooks).
+pub(super) struct Late {
+    pub outputs: StageOutputs,
+    pub events: Vec<StageEvent>,
+}
+
+/// What the worker hands the writer: frames, then at most one `Late` as the last message.
+pub(super) enum ToWriter {
+    /// Boxed (both): the records are large, and the channel holds a batch of them.
+    Frame(Box<Processed>),
+    Late(Box<Late>),
 }
 
 fn stored_ack(seq: u64, live: LiveResults) -> FrameAck {
@@ -37,13 +51,17 @@ fn stored_ack(seq: u64, live: LiveResults) -> FrameAck {
 pub(super) async fn run(
     shared: Arc<Shared>,
     store: Store,
-    mut rx: mpsc::Receiver<Processed>,
+    mut rx: mpsc::Receiver<ToWriter>,
     cfg: PipelineConfig,
 ) {
     let latency = Duration::from_millis(cfg.batch_latency_ms);
     loop {
         let first = match tokio::time::timeout(COUNT_FLUSH_EVERY, rx.recv()).await {
-            Ok(Some(p)) => p,
+            Ok(Some(ToWriter::Frame(p))) => *p,
+            Ok(Some(ToWriter::Late(l))) => {
+                commit_late(&shared, &store, *l).await;
+                continue;
+            }
             Ok(None) => break,
             Err(_) => {
                 flush_counts(&shared, &store).await;
@@ -51,20 +69,32 @@ pub(super) async fn run(
             }
         };
         let mut batch = vec![first];
+        let mut late = None;
         let deadline = tokio::time::Instant::now() + latency;
         while batch.len() < cfg.batch_size {
-            match rx.try_recv() {
-                Ok(p) => batch.push(p),
+            let next = match rx.try_recv() {
+                Ok(m) => m,
                 Err(mpsc::error::TryRecvError::Disconnected) => break,
                 Err(mpsc::error::TryRecvError::Empty) => {
                     match tokio::time::timeout_at(deadline, rx.recv()).await {
-                        Ok(Some(p)) => batch.push(p),
+                        Ok(Some(m)) => m,
                         _ => break,
                     }
+                }
+            };
+            match next {
+                ToWriter::Frame(p) => batch.push(*p),
+                ToWriter::Late(l) => {
+                    // Late outputs attach to the last stored frame: the batch goes first.
+                    late = Some(*l);
+                    break;
                 }
             }
         }
         commit(&shared, &store, batch).await;
+        if let Some(l) = late {
+            commit_late(&shared, &store, l).await;
+        }
         flush_counts(&shared, &store).await;
     }
     flush_counts(&shared, &store).await;
@@ -106,6 +136,41 @@ async fn commit(shared: &Shared, store: &Store, batch: Vec<Processed>) {
             fail_all(shared, &records, &e);
         }
         Err(e) => fail_all(shared, &records, &e.to_string()),
+    }
+}
+
+/// Stores late outputs with the session's last stored frame, then publishes their events;
+/// a failure is logged (the frames and their acks are not affected).
+async fn commit_late(shared: &Shared, store: &Store, late: Late) {
+    let id = &shared.info.id;
+    let seq = match store.max_stored_seq(id).await {
+        Ok(Some(seq)) => seq,
+        Ok(None) => {
+            tracing::warn!(session = %id, "late stage results dropped: no frame is stored");
+            return;
+        }
+        Err(e) => {
+            tracing::error!(session = %id, "late stage results lost: {e}");
+            return;
+        }
+    };
+    let res = store
+        .commit_late_outputs(id, seq, chrono::Utc::now(), &late.outputs)
+        .await;
+    match res {
+        Ok(()) => {
+            tracing::info!(
+                session = %id,
+                seq,
+                edges = late.outputs.edges.len(),
+                map_update = late.outputs.slam.map_update.len(),
+                "late stage results stored"
+            );
+            for e in late.events {
+                shared.events.emit(id, e.kind, e.payload);
+            }
+        }
+        Err(e) => tracing::error!(session = %id, seq, "late stage results lost: {e}"),
     }
 }
 

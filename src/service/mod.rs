@@ -190,5 +190,9 @@ pub fn info_from_record(r: &SessionRecord) -> SessionInfo {
         frame_rate: r.frame_rate,
         pipelines,
         store_frames: r.store_frames,
+        detector_2d: r
+            .detector_2d
+            .as_deref()
+            .and_then(crate::pipeline::detector2d::from_name),
     }
 }

@@ -23,6 +23,8 @@ pub struct OpenRequest {
     pub resume_session_id: Option<String>,
     /// Store every frame's blobs; `None` = the configured default.
     pub store_frames: Option<bool>,
+    /// The built-in 2D detector's stored name; `None` = the default.
+    pub detector_2d: Option<String>,
 }
 
 /// The answer to an open or resume.
@@ -102,6 +104,7 @@ impl Sessions {
                 store_frames: req
                     .store_frames
                     .unwrap_or(self.config().ingest.store_frames),
+                detector_2d: req.detector_2d.clone(),
                 started_at: chrono::Utc::now(),
             })
             .await?;

@@ -8,6 +8,7 @@ pub mod admin;
 mod connect;
 mod frames;
 mod jobs;
+mod late;
 mod outputs;
 mod rows;
 mod sessions;

@@ -7,8 +7,8 @@ use chrono::{DateTime, Utc};
 macro_rules! session_columns {
     () => {
         "id, drone_id, status, started_at, ended_at, intrinsics, depth_scale, frame_rate, \
-         pipelines, store_frames, frames_received, frames_stored, frames_duplicate, \
-         frames_dropped, frames_rejected"
+         pipelines, store_frames, detector_2d, frames_received, frames_stored, \
+         frames_duplicate, frames_dropped, frames_rejected"
     };
 }
 pub(crate) use session_columns;
@@ -26,6 +26,7 @@ pub(crate) struct SessionRow {
     frame_rate: f64,
     pipelines: String,
     store_frames: bool,
+    detector_2d: Option<String>,
     frames_received: i64,
     frames_stored: i64,
     frames_duplicate: i64,
@@ -44,6 +45,7 @@ impl SessionRow {
             depth_scale: self.depth_scale as f32,
             frame_rate: self.frame_rate as f32,
             store_frames: self.store_frames,
+            detector_2d: self.detector_2d,
             frames_received: to_u64(self.frames_received, "frames_received")?,
             frames_stored: to_u64(self.frames_stored, "frames_stored")?,
             frames_duplicate: to_u64(self.frames_duplicate, "frames_duplicate")?,

@@ -24,8 +24,8 @@ impl Store {
             .await?;
             let inserted = sqlx::query(
                 "INSERT INTO sessions (id, drone_id, status, started_at, intrinsics, depth_scale, \
-                 frame_rate, pipelines, store_frames) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9) \
-                 ON CONFLICT (id) DO NOTHING",
+                 frame_rate, pipelines, store_frames, detector_2d) \
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10) ON CONFLICT (id) DO NOTHING",
             )
             .bind(&s.id)
             .bind(&s.drone_id)
@@ -36,6 +36,7 @@ impl Store {
             .bind(f64::from(s.frame_rate))
             .bind(&pipelines)
             .bind(s.store_frames)
+            .bind(&s.detector_2d)
             .execute(&mut *tx)
             .await?
             .rows_affected();

@@ -21,6 +21,8 @@ pub struct NewSession {
     pub pipelines: Vec<String>,
     /// Whether colour and depth blobs of every frame are stored.
     pub store_frames: bool,
+    /// The built-in 2D detector ("motion_hog", "classical", "upper_body"); None = default.
+    pub detector_2d: Option<String>,
     /// When it was opened.
     pub started_at: DateTime<Utc>,
 }
@@ -118,6 +120,8 @@ pub struct SessionRecord {
     pub pipelines: Vec<String>,
     /// Whether frame blobs are stored.
     pub store_frames: bool,
+    /// The built-in 2D detector the session chose; null = the server's default.
+    pub detector_2d: Option<String>,
     /// Frames that arrived on the stream.
     pub frames_received: u64,
     /// Frames committed to the database.

@@ -46,6 +46,7 @@ pub fn new_session(id: &str, drone: &str, start: i64) -> NewSession {
         frame_rate: 30.0,
         pipelines: vec!["mtdt2d".into(), "slam".into()],
         store_frames: true,
+        detector_2d: None,
         started_at: at(start),
     }
 }

@@ -1,4 +1,5 @@
-# PCL peer for `groundstation bench people3d`: GroundBasedPeopleDetectionApp on PCD frames.
+# PCL peers for `groundstation bench people3d`: GroundBasedPeopleDetectionApp on PCD frames,
+# and PCL's HOG + SVM person classifier on given windows (`--hog-compare`).
 cmake_minimum_required(VERSION 3.16)
 project(pcl_people_bench C CXX)
 if(NOT CMAKE_BUILD_TYPE)
@@ -12,3 +13,7 @@ add_executable(pcl_people_bench main.cpp)
 target_include_directories(pcl_people_bench PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(pcl_people_bench PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(pcl_people_bench ${PCL_LIBRARIES})
+add_executable(pcl_person_classifier person_classifier.cpp)
+target_include_directories(pcl_person_classifier PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(pcl_person_classifier PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(pcl_person_classifier ${PCL_LIBRARIES})

@@ -3,12 +3,22 @@
 //!
 //! `cargo run -p gs-slam --example bench_frontend [FRAMES]` (gs-slam and its dependencies are
 //! built at opt-level 2 in the dev profile, so this matches a release build closely).
+//! Besides wall time it reports this thread's CPU time (Linux schedstat), which a loaded
+//! machine inflates far less.
 
 use gs_sim::{SimConfig, Simulator};
 use gs_slam::backend::Backend;
 use gs_slam::frontend::Frontend;
 use gs_slam::SlamConfig;
 use std::time::Instant;
+
+/// This thread's time on a CPU so far, seconds (0 where schedstat is unavailable).
+fn cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .map_or(0.0, |ns| ns as f64 * 1e-9)
+}
 
 /// Frames timed unless given on the command line.
 const DEFAULT_FRAMES: usize = 150;
@@ -25,11 +35,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let cfg = SlamConfig::default();
     let mut fe = Frontend::new(&cfg, &sim.config().intrinsics)?;
     let mut be = Backend::new(&cfg);
-    let (mut front, mut back, mut kfs, mut lost) = (0.0, 0.0, 0usize, 0usize);
+    let (mut front, mut front_cpu, mut back, mut kfs, mut lost) = (0.0, 0.0, 0.0, 0usize, 0usize);
     for f in &frames {
-        let t0 = Instant::now();
+        let (t0, c0) = (Instant::now(), cpu_seconds());
         let out = fe.track(f)?;
         front += t0.elapsed().as_secs_f64();
+        front_cpu += cpu_seconds() - c0;
         lost += usize::from(out.pose.is_none());
         if let Some(kf) = out.new_keyframe {
             let t1 = Instant::now();
@@ -43,10 +54,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let m = frames.len() as f64;
     println!(
-        "{{\"frames\": {}, \"keyframes\": {kfs}, \"lost\": {lost}, \"frontend_ms_per_frame\": {:.2}, \"frontend_fps\": {:.1}, \"backend_ms_per_keyframe\": {:.1}}}",
+        "{{\"frames\": {}, \"keyframes\": {kfs}, \"lost\": {lost}, \"frontend_ms_per_frame\": {:.2}, \"frontend_fps\": {:.1}, \"frontend_cpu_ms_per_frame\": {:.2}, \"frontend_cpu_fps\": {:.1}, \"backend_ms_per_keyframe\": {:.1}}}",
         frames.len(),
         front * 1e3 / m,
         m / front,
+        front_cpu * 1e3 / m,
+        m / front_cpu,
         back * 1e3 / kfs.max(1) as f64
     );
     Ok(())

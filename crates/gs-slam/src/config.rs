@@ -135,10 +135,14 @@ pub struct DenseConfig {
     pub finest_level: usize,
     /// Use every n-th source pixel in x and y at the finest level (coarser levels use all).
     pub finest_stride: usize,
+    /// Source pixel stride of the levels between the coarsest and the finest.
+    pub intermediate_stride: usize,
     /// Gauss-Newton iterations per level.
     pub iterations: usize,
     /// Stop a level when the update is smaller than this (metres / radians).
     pub convergence: f64,
+    /// Each level above the finest stops at `convergence` times this per level (1 = same).
+    pub coarse_convergence_factor: f64,
     /// Depth range used, metres.
     pub min_depth: f64,
     /// See `min_depth`.
@@ -180,8 +184,10 @@ impl Default for DenseConfig {
             levels: 4,
             finest_level: 1,
             finest_stride: 2,
+            intermediate_stride: 1,
             iterations: 20,
             convergence: 1e-5,
+            coarse_convergence_factor: 1.0,
             min_depth: 0.3,
             max_depth: 4.0,
             max_depth_jump: 0.07,
@@ -228,6 +234,11 @@ pub struct FrontendConfig {
     pub relocalise_candidates: usize,
     /// A tracking seed whose dense overlap reaches this is taken without trying the others.
     pub confident_overlap: f64,
+    /// Frame tracking's `DenseConfig::intermediate_stride` (edges and loops keep the dense
+    /// config's: their wide baselines need the intermediate levels' full sampling).
+    pub tracking_intermediate_stride: usize,
+    /// Frame tracking's `DenseConfig::coarse_convergence_factor` (see above).
+    pub tracking_coarse_convergence_factor: f64,
     /// Tracked motion relative to the reference keyframe (or away from a RANSAC seed) beyond
     /// this is refused as a symmetric false minimum, metres.
     pub max_keyframe_translation: f64,
@@ -246,6 +257,8 @@ impl Default for FrontendConfig {
             max_rmse: 0.03,
             relocalise_candidates: 5,
             confident_overlap: 0.88,
+            tracking_intermediate_stride: 1,
+            tracking_coarse_convergence_factor: 10.0,
             max_keyframe_translation: 0.4,
             max_keyframe_rotation_deg: 25.0,
         }

@@ -110,28 +110,44 @@ fn linearise(src: &[(Point3<f64>, f32)], target: &Level, pose: &Pose, cfg: &Dens
         jd -= Vector6::new(0.0, 0.0, 1.0, q.y, -q.x, 0.0);
         let hi = huber(ri * wi.sqrt(), cfg.huber) * wi * cfg.intensity_weight;
         let hd = huber(rd * wd.sqrt(), cfg.huber) * wd;
-        n.h += ji * ji.transpose() * hi + jd * jd.transpose() * hd;
+        // Symmetric rank-1 updates touch the lower triangle only; mirrored once at the end.
+        n.h.syger(hi, &ji, &ji, 1.0);
+        n.h.syger(hd, &jd, &jd, 1.0);
         n.g += ji * (ri * hi) + jd * (rd * hd);
         n.count += 1;
         n.sq_i += ri * ri;
         n.sq_d += rd * rd;
     }
+    n.h.fill_upper_triangle_with_lower_triangle();
     n
 }
 
-/// Aligns `source` onto `target` from `init` (`T_target_source`), coarse to fine.
-pub fn align(
+/// The finest level's normal equations at the final pose, and its source pixel count.
+type Finest = (Normal, usize);
+
+/// Gauss-Newton over pyramid levels `lo..hi` (coarse to fine) from `init`; returns the pose,
+/// the overlap of the last linearisation at level `lo`, and the normal equations at the final
+/// pose when `lo` is the finest level.
+fn run_levels(
     source: &Pyramid,
     target: &Pyramid,
     init: &Pose,
     cfg: &DenseConfig,
-) -> Result<DenseResult> {
-    let top = source.levels.len().min(target.levels.len());
-    let finest = cfg.finest_level.min(top.saturating_sub(1));
+    lo: usize,
+    hi: usize,
+) -> Result<(Pose, f64, Option<Finest>)> {
+    let (finest, top) = (finest_level(source, target, cfg), levels(source, target));
     let mut pose = *init;
-    let mut last: Option<(Normal, usize)> = None;
-    for lvl in (finest..top).rev() {
-        let stride = if lvl == finest { cfg.finest_stride } else { 1 };
+    let mut last = None;
+    let mut overlap = 0.0;
+    for lvl in (lo..hi).rev() {
+        // Intermediate levels only carry the estimate from the coarsest (widest basin) to the
+        // finest (accuracy): a sparser sampling there costs no accuracy.
+        let stride = match lvl {
+            l if l == finest => cfg.finest_stride,
+            l if l + 1 == top => 1,
+            _ => cfg.intermediate_stride,
+        };
         let src = source_points(&source.levels[lvl], stride);
         let tgt = &target.levels[lvl];
         if !source.levels[lvl].is_usable() || !tgt.is_usable() {
@@ -150,6 +166,7 @@ pub fn align(
                     n.count, need
                 )));
             }
+            overlap = n.count as f64 / src.len().max(1) as f64;
             let Some(delta) = n.h.cholesky().map(|c| -c.solve(&n.g)) else {
                 return Err(SlamError::Degenerate(
                     "dense normal equations singular".into(),
@@ -164,7 +181,10 @@ pub fn align(
             let scale = 1.0 / dt.max(dr).max(1.0);
             let delta = delta * scale;
             pose = renormalise(&(exp_left(&delta) * pose));
-            let done = delta.norm() < cfg.convergence || it + 1 == cfg.iterations.max(1);
+            // Coarse levels only seed the finer ones: a looser stop there saves iterations
+            // the finest level would redo anyway.
+            let tol = cfg.convergence * cfg.coarse_convergence_factor.powi((lvl - finest) as i32);
+            let done = delta.norm() < tol || it + 1 == cfg.iterations.max(1);
             if done && lvl == finest {
                 let fin = linearise(&src, tgt, &pose, cfg);
                 last = Some((fin, src.len()));
@@ -174,6 +194,72 @@ pub fn align(
             }
         }
     }
+    Ok((pose, overlap, last))
+}
+
+fn finest_level(source: &Pyramid, target: &Pyramid, cfg: &DenseConfig) -> usize {
+    let top = source.levels.len().min(target.levels.len());
+    cfg.finest_level.min(top.saturating_sub(1))
+}
+
+fn levels(source: &Pyramid, target: &Pyramid) -> usize {
+    source.levels.len().min(target.levels.len())
+}
+
+/// Aligns `source` onto `target` from `init` (`T_target_source`), coarse to fine.
+pub fn align(
+    source: &Pyramid,
+    target: &Pyramid,
+    init: &Pose,
+    cfg: &DenseConfig,
+) -> Result<DenseResult> {
+    let (finest, top) = (finest_level(source, target, cfg), levels(source, target));
+    let (pose, _, last) = run_levels(source, target, init, cfg, finest, top)?;
+    finish(pose, last, cfg)
+}
+
+/// A seed aligned at the coarsest level only: cheap to compute for several seeds, so that
+/// only the most promising one pays for the finer levels.
+#[derive(Debug, Clone)]
+pub struct CoarseSeed {
+    /// `T_target_source` after the coarsest level.
+    pub pose: Pose,
+    /// Fraction of coarsest-level source pixels that corresponded.
+    pub overlap: f64,
+}
+
+/// Aligns at the coarsest level only (see [`refine`]).
+pub fn align_coarse(
+    source: &Pyramid,
+    target: &Pyramid,
+    init: &Pose,
+    cfg: &DenseConfig,
+) -> Result<CoarseSeed> {
+    let top = levels(source, target);
+    let lo = top.saturating_sub(1).max(finest_level(source, target, cfg));
+    let (pose, overlap, _) = run_levels(source, target, init, cfg, lo, top)?;
+    Ok(CoarseSeed { pose, overlap })
+}
+
+/// Continues a [`CoarseSeed`] through the finer levels: `align_coarse` then `refine` is `align`.
+pub fn refine(
+    source: &Pyramid,
+    target: &Pyramid,
+    seed: &CoarseSeed,
+    cfg: &DenseConfig,
+) -> Result<DenseResult> {
+    let (finest, top) = (finest_level(source, target, cfg), levels(source, target));
+    let hi = top.saturating_sub(1).max(finest);
+    if hi == finest {
+        // A one-level pyramid: the coarse level was the finest.
+        let (pose, _, last) = run_levels(source, target, &seed.pose, cfg, finest, finest + 1)?;
+        return finish(pose, last, cfg);
+    }
+    let (pose, _, last) = run_levels(source, target, &seed.pose, cfg, finest, hi)?;
+    finish(pose, last, cfg)
+}
+
+fn finish(pose: Pose, last: Option<Finest>, cfg: &DenseConfig) -> Result<DenseResult> {
     let Some((n, total)) = last else {
         return Err(SlamError::NotEnough("no pyramid level".into()));
     };

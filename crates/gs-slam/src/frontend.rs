@@ -5,6 +5,7 @@
 //! computed for keyframes and recovery, which keeps the frame path fast.
 
 use crate::cloud::Cloud;
+use crate::config::DenseConfig;
 use crate::config::SlamConfig;
 use crate::dense::{align, DenseResult};
 use crate::features::{FeatureExtractor, Features};
@@ -49,6 +50,8 @@ pub struct TrackOutput {
 /// The tracking frontend.
 pub struct Frontend {
     cfg: SlamConfig,
+    /// Dense settings of frame-to-keyframe tracking (sparser and quicker than the edges').
+    track_dense: DenseConfig,
     intrinsics: Intrinsics,
     extractor: FeatureExtractor,
     keyframes: KeyFrames,
@@ -67,8 +70,14 @@ impl Frontend {
     /// A frontend for one camera.
     pub fn new(cfg: &SlamConfig, intrinsics: &Intrinsics) -> Result<Self> {
         intrinsics.validate()?;
+        let track_dense = DenseConfig {
+            intermediate_stride: cfg.frontend.tracking_intermediate_stride,
+            coarse_convergence_factor: cfg.frontend.tracking_coarse_convergence_factor,
+            ..cfg.dense.clone()
+        };
         Ok(Self {
             cfg: cfg.clone(),
+            track_dense,
             intrinsics: intrinsics.clone(),
             extractor: FeatureExtractor::new(&cfg.features)?,
             keyframes: KeyFrames::default(),
@@ -222,7 +231,7 @@ impl Frontend {
         seeds.push(Pose::identity());
         let mut best: Option<DenseResult> = None;
         for seed in seeds {
-            let Ok(r) = align(pyr, &target, &seed, &self.cfg.dense) else {
+            let Ok(r) = align(pyr, &target, &seed, &self.track_dense) else {
                 continue;
             };
             if !dense_ok(&r, &self.cfg.dense) || !self.plausible(&r.pose) {

@@ -148,15 +148,18 @@ fn downsample(l: &Level, jump: f32) -> (Vec<f32>, Vec<f32>, usize, usize) {
             let i = 2 * y * l.width + 2 * x;
             let idx = [i, i + 1, i + l.width, i + l.width + 1];
             gray[y * w + x] = idx.iter().map(|&j| l.gray[j]).sum::<f32>() * 0.25;
-            let valid: Vec<f32> = idx
-                .iter()
-                .map(|&j| l.depth[j])
-                .filter(|&d| d > 0.0)
-                .collect();
-            let lo = valid.iter().copied().fold(f32::MAX, f32::min);
-            let hi = valid.iter().copied().fold(0.0, f32::max);
-            if !valid.is_empty() && hi - lo <= jump {
-                depth[y * w + x] = valid.iter().sum::<f32>() / valid.len() as f32;
+            let (mut lo, mut hi, mut sum, mut n) = (f32::MAX, 0.0f32, 0.0f32, 0u32);
+            for &j in &idx {
+                let d = l.depth[j];
+                if d > 0.0 {
+                    lo = lo.min(d);
+                    hi = hi.max(d);
+                    sum += d;
+                    n += 1;
+                }
+            }
+            if n > 0 && hi - lo <= jump {
+                depth[y * w + x] = sum / n as f32;
             }
         }
     }

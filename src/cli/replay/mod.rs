@@ -47,6 +47,9 @@ pub struct ReplayArgs {
     /// Ask the server to store every frame's images.
     #[arg(long)]
     pub store_frames: bool,
+    /// The session's built-in 2D detector: motion_hog (default), classical or upper_body.
+    #[arg(long, value_parser = ["motion_hog", "classical", "upper_body"])]
+    pub detector_2d: Option<String>,
     /// Leave the session open at the end (another replay may resume it).
     #[arg(long)]
     pub no_close: bool,
@@ -126,7 +129,16 @@ fn open_request(
         pipelines: pipelines.iter().map(|p| p.to_proto() as i32).collect(),
         resume_session_id: args.resume.clone(),
         store_frames: args.store_frames.then_some(true),
+        detector_2d: detector_2d_proto(args.detector_2d.as_deref()) as i32,
     })
+}
+
+/// The proto choice of a `--detector-2d` name (its proto name, upper-cased and prefixed).
+fn detector_2d_proto(name: Option<&str>) -> proto::PersonDetector {
+    name.and_then(|n| {
+        proto::PersonDetector::from_str_name(&format!("PERSON_DETECTOR_{}", n.to_uppercase()))
+    })
+    .unwrap_or(proto::PersonDetector::Unspecified)
 }
 
 /// Runs `replay`.

@@ -66,9 +66,10 @@ pub fn external_detections(boxes: &[proto::BoxDetection]) -> Vec<Detection2D> {
 }
 
 impl Mtdt2dStage {
-    /// A stage with the default (thesis + person cues) configuration.
+    /// A stage with the session's chosen detector (default: motion + person cues).
     pub fn new(session: &SessionInfo) -> Result<Self, StageError> {
-        Self::with_config(session, Mtdt2dConfig::default())
+        let cfg = crate::pipeline::detector2d::config_for(session.detector_2d);
+        Self::with_config(session, cfg)
     }
 
     /// A stage with an explicit configuration.
@@ -234,6 +235,7 @@ mod tests {
             frame_rate: 10.0,
             pipelines: vec![PipelineKind::Mtdt2d],
             store_frames: false,
+            detector_2d: None,
         })
     }
 

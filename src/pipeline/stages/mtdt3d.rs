@@ -209,6 +209,7 @@ mod tests {
             frame_rate: 30.0,
             pipelines: vec![PipelineKind::Mtdt3d],
             store_frames: false,
+            detector_2d: None,
         });
         let mut stage = Mtdt3dStage::new(&session).expect("stage");
         assert!(stage.needs_depth());
@@ -264,6 +265,7 @@ mod tests {
             frame_rate: 30.0,
             pipelines: vec![PipelineKind::Slam, PipelineKind::Mtdt3d],
             store_frames: false,
+            detector_2d: None,
         });
         let mut stage = Mtdt3dStage::new(&session).expect("stage");
         let mut last = None;

@@ -3,7 +3,8 @@
 //! keyframe channel. Each frame stores its pose, tracking state and reference keyframe; a
 //! keyframe frame stores the keyframe; the backend's edges and moved keyframe poses (a new map
 //! version) are stored with the next frame after they arrive, and the optimised poses are fed
-//! back to the frontend then.
+//! back to the frontend then; at session close, `finish_session` drains the backend (bounded)
+//! so the last keyframes' edges and map version are stored too.
 
 use super::slam_codec::{color_jpeg, depth_png, encode_features};
 use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
@@ -36,6 +37,17 @@ const POSE_EPS_RAD: f64 = 1e-4;
 
 /// What the backend worker sends back per keyframe.
 type BackendResult = Result<BackendUpdate, String>;
+
+/// How long `take_backend_results` waits for outstanding results.
+#[derive(Debug, Clone, Copy)]
+enum Wait {
+    /// Not at all: only what has arrived.
+    No,
+    /// Up to this long for each result.
+    PerResult(std::time::Duration),
+    /// Until this instant, for all of them.
+    Until(std::time::Instant),
+}
 
 /// The SLAM stage of one session.
 pub struct SlamStage {
@@ -240,8 +252,34 @@ impl SlamStage {
                 std::thread::sleep(FINISH_POLL);
             }
         }
-        self.take_backend_results(ctx, Some(timeout))?;
+        self.take_backend_results(ctx, Wait::PerResult(timeout))?;
         Ok(self.received == self.sent && self.backlog.is_empty())
+    }
+
+    /// Like [`SlamStage::finish`], all within `wait`; logs what it could not wait for.
+    fn drain(
+        &mut self,
+        ctx: &mut StageContext,
+        wait: std::time::Duration,
+    ) -> Result<(), StageError> {
+        let deadline = std::time::Instant::now() + wait;
+        self.flush_backlog();
+        while !self.backlog.is_empty() && !self.backend_gone && std::time::Instant::now() < deadline
+        {
+            std::thread::sleep(FINISH_POLL);
+            self.flush_backlog();
+        }
+        self.take_backend_results(ctx, Wait::Until(deadline))?;
+        let missing = self.sent.saturating_sub(self.received) + self.backlog.len() as u64;
+        if missing > 0 {
+            tracing::warn!(
+                session = %self.session_id,
+                missing,
+                ?wait,
+                "SLAM backend did not map the last keyframes in time: the stored map lacks them"
+            );
+        }
+        Ok(())
     }
 
     /// Takes the backend's results (waiting up to `wait` for each outstanding one): edges and
@@ -249,11 +287,16 @@ impl SlamStage {
     fn take_backend_results(
         &mut self,
         ctx: &mut StageContext,
-        wait: Option<std::time::Duration>,
+        wait: Wait,
     ) -> Result<(), StageError> {
         let mut latest: Option<Vec<(gs_core::KeyFrameId, Pose)>> = None;
         loop {
-            let next = match wait {
+            let timeout = match wait {
+                Wait::No => None,
+                Wait::PerResult(t) => Some(t),
+                Wait::Until(d) => Some(d.saturating_duration_since(std::time::Instant::now())),
+            };
+            let next = match timeout {
                 Some(t) if self.received < self.sent => {
                     self.results_rx.recv_timeout(t).map_err(|e| match e {
                         mpsc::RecvTimeoutError::Timeout => TryRecvError::Empty,
@@ -338,7 +381,7 @@ impl Stage for SlamStage {
 
     fn process(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError> {
         self.flush_backlog();
-        self.take_backend_results(ctx, None)?;
+        self.take_backend_results(ctx, Wait::No)?;
         let mut out = self.frontend.track(frame).map_err(err)?;
         let diverged = out.pose.as_ref().is_some_and(|p| !finite(p));
         if diverged {
@@ -389,6 +432,14 @@ impl Stage for SlamStage {
             self.queue_keyframe(kf);
         }
         Ok(())
+    }
+
+    fn finish_session(
+        &mut self,
+        ctx: &mut StageContext,
+        wait: std::time::Duration,
+    ) -> Result<(), StageError> {
+        self.drain(ctx, wait)
     }
 }
 

@@ -25,6 +25,7 @@ fn session(sim: &Simulator) -> Arc<SessionInfo> {
         frame_rate: 30.0,
         pipelines: vec![PipelineKind::Slam],
         store_frames: false,
+        detector_2d: None,
     })
 }
 

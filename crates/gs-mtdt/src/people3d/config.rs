@@ -170,6 +170,12 @@ pub mod learnt {
 }
 
 /// HOG full-body cue (OpenCV's Dalal-Triggs people SVM on the proposal's window).
+///
+/// Measured choice (`groundstation bench people3d --hog-compare --frames 450`, 1695 proposals
+/// of three simulated sequences, docs/BENCHMARKS.md): PCL's HOG + linear SVM ranks about as
+/// well (ROC AUC 0.947 vs OpenCV's 0.934, best F1 0.941 vs 0.940) at the same 0.45 ms per
+/// window, but at `min_confidence` -1.5 it keeps 69 % of the people against OpenCV's 84 %, and
+/// using it at run time would need a Rust port of PCL's HOG layout; so OpenCV's SVM stays.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct HogConfig {

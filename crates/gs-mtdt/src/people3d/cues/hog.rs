@@ -1,5 +1,6 @@
 //! HOG full-body cue: OpenCV's Dalal-Triggs people SVM scored on the one 64x128 window that
 //! the proposal projects to (no sliding-window search: that is what makes it cheap).
+//! Chosen over PCL's HOG + SVM by measurement: see [`HogConfig`].
 
 use super::patch::crop_resize_bgr;
 use crate::people3d::config::HogConfig;
