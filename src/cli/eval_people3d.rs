@@ -70,8 +70,9 @@ fn simulate(preset: SimPreset, dir: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Reads `intrinsics.txt` (`fx fy cx cy width height depth_scale`) if present.
-fn read_intrinsics(dir: &Path) -> anyhow::Result<Option<(Intrinsics, f32)>> {
+/// Reads `intrinsics.txt` (`fx fy cx cy width height [depth_scale]`, as gs-sim writes it) if
+/// present: the camera and the depth scale when the file gives one.
+pub(crate) fn read_intrinsics(dir: &Path) -> anyhow::Result<Option<(Intrinsics, Option<f32>)>> {
     let path = dir.join("intrinsics.txt");
     if !path.is_file() {
         return Ok(None);
@@ -87,7 +88,11 @@ fn read_intrinsics(dir: &Path) -> anyhow::Result<Option<(Intrinsics, f32)>> {
         .map(|s| s.parse::<f64>())
         .collect::<Result<_, _>>()
         .with_context(|| format!("{}: bad number", path.display()))?;
-    anyhow::ensure!(v.len() >= 7, "{}: expected 7 values", path.display());
+    anyhow::ensure!(
+        v.len() >= 6,
+        "{}: expected at least 6 values",
+        path.display()
+    );
     let k = Intrinsics {
         fx: v[0],
         fy: v[1],
@@ -98,7 +103,7 @@ fn read_intrinsics(dir: &Path) -> anyhow::Result<Option<(Intrinsics, f32)>> {
         distortion: None,
     };
     k.validate()?;
-    Ok(Some((k, v[6] as f32)))
+    Ok(Some((k, v.get(6).map(|&d| d as f32))))
 }
 
 /// Runs the evaluation and prints one JSON object.
@@ -108,8 +113,10 @@ pub fn run(a: EvalPeople3dArgs) -> anyhow::Result<()> {
     }
     let seq = read_rgbd_folder(&a.dataset)?;
     let people = read_people(&a.dataset.join("people.txt"))?;
-    let (intrinsics, depth_scale) = read_intrinsics(&a.dataset)?
-        .unwrap_or_else(|| (Intrinsics::kinect(), seq.depth_scale as f32));
+    let (intrinsics, depth_scale) = match read_intrinsics(&a.dataset)? {
+        Some((k, d)) => (k, d.unwrap_or(seq.depth_scale as f32)),
+        None => (Intrinsics::kinect(), seq.depth_scale as f32),
+    };
     let n = a.max_frames.unwrap_or(usize::MAX).min(seq.frames.len());
     let cfg = if a.learnt_fusion {
         People3dConfig::default().with_learnt_fusion()

@@ -40,29 +40,7 @@ pub struct EvalSlamArgs {
 /// intrinsics.txt (`fx fy cx cy width height [depth_scale]`), else fr3 for the keyframe layout,
 /// else the Kinect defaults.
 fn intrinsics(dir: &Path, w: u32, h: u32) -> anyhow::Result<Intrinsics> {
-    let path = dir.join("intrinsics.txt");
-    if path.is_file() {
-        let text = std::fs::read_to_string(&path)?;
-        let v: Vec<f64> = text
-            .lines()
-            .map(str::trim)
-            .find(|l| !l.is_empty() && !l.starts_with('#'))
-            .with_context(|| format!("{} has no data line", path.display()))?
-            .split_whitespace()
-            .map(str::parse)
-            .collect::<Result<_, _>>()
-            .with_context(|| format!("{}: bad number", path.display()))?;
-        anyhow::ensure!(v.len() >= 6, "{}: expected 6 values", path.display());
-        let k = Intrinsics {
-            fx: v[0],
-            fy: v[1],
-            cx: v[2],
-            cy: v[3],
-            width: v[4] as u32,
-            height: v[5] as u32,
-            distortion: None,
-        };
-        k.validate()?;
+    if let Some((k, _)) = crate::cli::eval_people3d::read_intrinsics(dir)? {
         return Ok(k);
     }
     if dir.join("truth_cam_poses.txt").is_file() {
