@@ -186,7 +186,9 @@ impl Default for DenseConfig {
             finest_stride: 2,
             intermediate_stride: 1,
             iterations: 20,
-            convergence: 1e-5,
+            // 0.1 mm / 1e-4 rad is far below the sensor's noise; 1e-5 cost iterations and
+            // over-fitted noise (cabinet ATE 0.096 m at 1e-5 vs 0.041 m here).
+            convergence: 1e-4,
             coarse_convergence_factor: 1.0,
             min_depth: 0.3,
             max_depth: 4.0,
@@ -256,7 +258,9 @@ impl Default for FrontendConfig {
             min_fitness: 0.4,
             max_rmse: 0.03,
             relocalise_candidates: 5,
-            confident_overlap: 0.88,
+            // Equal to keyframe_min_overlap: a frame that overlaps its keyframe that well from
+            // the motion model needs no other seed (0.88 tried all seeds on 2 of 3 frames).
+            confident_overlap: 0.7,
             tracking_intermediate_stride: 1,
             tracking_coarse_convergence_factor: 10.0,
             max_keyframe_translation: 0.4,
@@ -336,7 +340,9 @@ impl Default for PoseGraphConfig {
             huber_delta: 3.0,
             tolerance: 1e-9,
             information_floor: [400.0, 365.0],
-            max_step: 0.5,
+            // A loop that corrects a metre of drift needs metre-sized steps: 0.5 made LM raise
+            // its damping until it stalled before the drift was spread.
+            max_step: 2.0,
         }
     }
 }

@@ -1,0 +1,187 @@
+//! Parameter sweep in one command: cabinet ATE/RPE (real TUM keyframes), the loop flight with
+//! and without loop closure (with each loop edge's error against the simulator's truth) and the
+//! frontend's CPU ms per frame at 640x480, for the default config patched by the JSON in
+//! `SLAM_CFG` (e.g. `SLAM_CFG='{"dense":{"convergence":1e-4}}'`); `WHAT=cab,loop,bench` picks
+//! the parts. `cargo run --release -p gs-slam --example sweep`.
+use gs_core::{ColorImage, DepthImage, Intrinsics, RgbdFrame};
+use gs_eval::readers::{read_rgbd_folder, StampedPose};
+use gs_eval::{evaluate_trajectory, TrajectoryConfig};
+use gs_sim::{SimConfig, Simulator};
+use gs_slam::{Slam, SlamConfig, TrackingState};
+use std::time::Instant;
+
+/// Overwrites `a`'s fields with `b`'s, recursively.
+fn merge(a: &mut serde_json::Value, b: &serde_json::Value) {
+    if let (Some(ao), Some(bo)) = (a.as_object_mut(), b.as_object()) {
+        for (k, v) in bo {
+            merge(ao.entry(k.clone()).or_insert(serde_json::Value::Null), v);
+        }
+    } else {
+        *a = b.clone();
+    }
+}
+/// This thread's CPU seconds (Linux schedstat).
+fn cpu() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .map_or(0.0, |ns| ns as f64 * 1e-9)
+}
+/// The optimised trajectory as stamped poses.
+fn traj(slam: &Slam) -> Vec<StampedPose> {
+    slam.trajectory()
+        .into_iter()
+        .filter_map(|(t, p)| {
+            p.map(|pose| StampedPose {
+                timestamp: t as f64 * 1e-9,
+                pose,
+            })
+        })
+        .collect()
+}
+/// The cabinet keyframes (GS_SHARED_DATA, else ../shared/data next to the repository).
+fn cabinet_dir() -> std::path::PathBuf {
+    std::env::var("GS_SHARED_DATA")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data").into())
+        .join("tum-fr3-cabinet-keyframes")
+}
+
+fn main() {
+    let mut v = serde_json::to_value(SlamConfig::default()).unwrap();
+    if let Ok(s) = std::env::var("SLAM_CFG") {
+        merge(&mut v, &serde_json::from_str(&s).unwrap());
+    }
+    let cfg: SlamConfig = serde_json::from_value(v).unwrap();
+    let what = std::env::var("WHAT").unwrap_or("cab,loop,bench".into());
+    if what.contains("cab") {
+        let seq = read_rgbd_folder(&cabinet_dir()).unwrap();
+        let k = Intrinsics {
+            fx: 535.4,
+            fy: 539.2,
+            cx: 320.1,
+            cy: 247.6,
+            width: 640,
+            height: 480,
+            distortion: None,
+        };
+        let mut slam = Slam::new(&cfg, &k).unwrap();
+        let (mut gt, mut lost, mut ft) = (Vec::new(), 0, 0.0);
+        for (i, f) in seq.frames.iter().enumerate() {
+            let rgb = image::open(&f.rgb).unwrap().into_rgb8();
+            let d = image::open(&f.depth).unwrap().into_luma16();
+            let (w, h) = rgb.dimensions();
+            let frame = RgbdFrame {
+                seq: i as u64,
+                timestamp_ns: (f.timestamp * 1e9).round() as i64,
+                color: ColorImage::new(w, h, rgb.into_raw()).unwrap(),
+                depth: Some(DepthImage::new(w, h, d.into_raw(), seq.depth_scale as f32).unwrap()),
+                pose_hint: None,
+            };
+            let c0 = cpu();
+            let out = slam.track(&frame).unwrap();
+            ft += cpu() - c0;
+            if let Some(kf) = out.new_keyframe.clone() {
+                slam.map_keyframe(kf).unwrap();
+            }
+            if out.state == TrackingState::Lost {
+                lost += 1;
+            }
+            if let Some(p) = f.gt_pose {
+                gt.push(StampedPose {
+                    timestamp: f.timestamp,
+                    pose: p,
+                });
+            }
+        }
+        let m = evaluate_trajectory(&gt, &traj(&slam), &TrajectoryConfig::default()).unwrap();
+        println!(
+            "CAB ate {:.4} rpe {:.4} {:.2} lost {lost} loops {} front_ms {:.1}",
+            m.ate_rmse,
+            m.rpe_trans_rmse,
+            m.rpe_rot_rmse_deg,
+            slam.backend().loops(),
+            ft * 1e3 / seq.frames.len() as f64
+        );
+    }
+    if what.contains("loop") {
+        let sim = Simulator::new(SimConfig::loop_flight().scaled(0.5)).unwrap();
+        let frames: Vec<RgbdFrame> = (0..sim.len())
+            .step_by(3)
+            .map(|i| sim.render(i).unwrap().frame)
+            .collect();
+        let gt: Vec<StampedPose> = (0..sim.len())
+            .step_by(3)
+            .map(|i| StampedPose {
+                timestamp: frames[i / 3].timestamp_ns as f64 * 1e-9,
+                pose: sim.pose(i),
+            })
+            .collect();
+        for lc in [true, false] {
+            let mut c = cfg.clone();
+            c.backend.loop_closure = lc;
+            let mut slam = Slam::new(&c, &sim.config().intrinsics).unwrap();
+            for f in &frames {
+                slam.process(f).unwrap();
+            }
+            let est = traj(&slam);
+            let m = evaluate_trajectory(&gt, &est, &TrajectoryConfig::default()).unwrap();
+            let kfs: Vec<_> = slam.backend().keyframes().iter().map(|k| k.seq).collect();
+            for e in slam
+                .backend()
+                .edges()
+                .iter()
+                .filter(|e| e.kind == gs_slam::pose_graph::EdgeKind::Loop)
+            {
+                let g = sim.pose(kfs[e.from] as usize).inverse() * sim.pose(kfs[e.to] as usize);
+                let d = g.inverse() * e.measurement;
+                println!(
+                    "  loop kf {}->{} seq {}->{} gt dist {:.3} err {:.3} m {:.2} deg",
+                    e.from,
+                    e.to,
+                    kfs[e.from],
+                    kfs[e.to],
+                    g.translation.vector.norm(),
+                    d.translation.vector.norm(),
+                    d.rotation.angle().to_degrees()
+                );
+            }
+            println!(
+                "LOOP lc={lc} ate {:.4} loops {} lost {}",
+                m.ate_rmse,
+                slam.backend().loops(),
+                gt.len() - est.len()
+            );
+        }
+    }
+    if what.contains("bench") {
+        let sim = Simulator::new(SimConfig::loop_flight()).unwrap();
+        let frames: Vec<RgbdFrame> = (0..90).map(|i| sim.render(i).unwrap().frame).collect();
+        let mut slam = Slam::new(&cfg, &sim.config().intrinsics).unwrap();
+        let (mut ft, mut lost) = (0.0, 0);
+        let t = Instant::now();
+        for f in &frames {
+            let c0 = cpu();
+            let out = slam.track(f).unwrap();
+            ft += cpu() - c0;
+            lost += usize::from(out.pose.is_none());
+            if let Some(kf) = out.new_keyframe.clone() {
+                slam.map_keyframe(kf).unwrap();
+            }
+        }
+        let gt: Vec<StampedPose> = (0..90)
+            .map(|i| StampedPose {
+                timestamp: frames[i].timestamp_ns as f64 * 1e-9,
+                pose: sim.pose(i),
+            })
+            .collect();
+        let m = evaluate_trajectory(&gt, &traj(&slam), &TrajectoryConfig::default()).unwrap();
+        println!(
+            "BENCH front_cpu_ms {:.1} lost {lost} kfs {} ate {:.4} total_s {:.1}",
+            ft * 1e3 / 90.0,
+            slam.backend().keyframes().len(),
+            m.ate_rmse,
+            t.elapsed().as_secs_f64()
+        );
+    }
+}
