@@ -144,6 +144,7 @@ impl Config {
             "GS_BATCH_LATENCY_MS",
             &mut self.pipeline.batch_latency_ms,
         )?;
+        parse_env(&get, "GS_FINISH_WAIT_MS", &mut self.pipeline.finish_wait_ms)?;
         self.validate()
     }
 
@@ -198,11 +199,13 @@ mod tests {
         c.apply_env(|k| match k {
             "GS_GRPC_ADDR" => Some("127.0.0.1:2".into()),
             "GS_QUEUE_LEN" => Some("9".into()),
+            "GS_FINISH_WAIT_MS" => Some("60000".into()),
             _ => None,
         })
         .expect("env");
         assert_eq!(c.grpc_addr, "127.0.0.1:2");
         assert_eq!(c.pipeline.queue_len, 9);
+        assert_eq!(c.pipeline.finish_wait_ms, 60000);
         assert_eq!(c.pipeline.batch_size, PipelineConfig::default().batch_size);
     }
 
@@ -213,6 +216,10 @@ mod tests {
             .apply_env(|k| (k == "GS_QUEUE_LEN").then(|| "lots".into()))
             .unwrap_err();
         assert!(e.to_string().contains("GS_QUEUE_LEN"), "{e}");
+        let e = Config::default()
+            .apply_env(|k| (k == "GS_FINISH_WAIT_MS").then(|| "-1".into()))
+            .unwrap_err();
+        assert!(e.to_string().contains("GS_FINISH_WAIT_MS"), "{e}");
         assert!(Config::from_toml("nonsense_key = 1").is_err());
         let mut c = Config::default();
         assert!(c

@@ -1,7 +1,7 @@
 //! Prometheus metrics of the service, served as text at GET /metrics.
 //!
 //! The drone side calls the small functions here (`frame_status`, `queue_depth`,
-//! `stage_latency`, `commit_latency`); they never fail, so instrumentation cannot break
+//! `stage_latency`, `commit_latency`, `slam_backlog`, ...); they never fail, so instrumentation cannot break
 //! ingest.
 
 use prometheus::{
@@ -24,6 +24,15 @@ pub const STAGE_LATENCY: &str = "groundstation_stage_latency_seconds";
 pub const COMMIT_LATENCY: &str = "groundstation_store_commit_seconds";
 /// Metric name: open sessions.
 pub const SESSIONS_OPEN: &str = "groundstation_sessions_open";
+/// Metric name: per-session keyframes handed to the SLAM backend and not yet mapped.
+pub const SLAM_BACKLOG: &str = "groundstation_slam_backend_backlog";
+/// Metric name: keyframes the SLAM backend never mapped, by reason.
+pub const SLAM_KEYFRAMES_LOST: &str = "groundstation_slam_backend_keyframes_lost_total";
+/// `SLAM_KEYFRAMES_LOST` reason: the backend worker stopped (an error or a panic).
+pub const LOST_BACKEND_STOPPED: &str = "backend_stopped";
+/// `SLAM_KEYFRAMES_LOST` reason: the session closed before the backend caught up
+/// (`finish_wait_ms`).
+pub const LOST_CLOSE_TIMEOUT: &str = "close_timeout";
 
 struct Metrics {
     registry: Registry,
@@ -32,6 +41,8 @@ struct Metrics {
     stage_latency: HistogramVec,
     commit_latency: HistogramVec,
     sessions_open: IntGaugeVec,
+    slam_backlog: IntGaugeVec,
+    slam_lost: IntCounterVec,
 }
 
 static METRICS: LazyLock<Metrics> = LazyLock::new(Metrics::new);
@@ -62,6 +73,21 @@ impl Metrics {
         );
         let sessions_open =
             IntGaugeVec::new(Opts::new(SESSIONS_OPEN, "Sessions streaming now."), &[]);
+        let slam_backlog = IntGaugeVec::new(
+            Opts::new(
+                SLAM_BACKLOG,
+                "Keyframes a session's SLAM stage handed to its backend (loop closure, pose \
+                 graph) and the backend has not mapped yet.",
+            ),
+            &["session"],
+        );
+        let slam_lost = IntCounterVec::new(
+            Opts::new(
+                SLAM_KEYFRAMES_LOST,
+                "Keyframes the SLAM backend never mapped (backend_stopped, close_timeout).",
+            ),
+            &["reason"],
+        );
         // The options above are constants: a failure here is a programming error caught by tests.
         let (frames, queue_depth, stage_latency, commit_latency, sessions_open) = match (
             frames,
@@ -73,12 +99,22 @@ impl Metrics {
             (Ok(a), Ok(b), Ok(c), Ok(d), Ok(e)) => (a, b, c, d, e),
             _ => unreachable!("metric options are valid constants"),
         };
+        let (slam_backlog, slam_lost) = match (slam_backlog, slam_lost) {
+            (Ok(a), Ok(b)) => (a, b),
+            _ => unreachable!("metric options are valid constants"),
+        };
+        // Shown as 0 from the start, so an alert on its rate needs no first loss.
+        for reason in [LOST_BACKEND_STOPPED, LOST_CLOSE_TIMEOUT] {
+            slam_lost.with_label_values(&[reason]).inc_by(0);
+        }
         for c in [
             Box::new(frames.clone()) as Box<dyn prometheus::core::Collector>,
             Box::new(queue_depth.clone()),
             Box::new(stage_latency.clone()),
             Box::new(commit_latency.clone()),
             Box::new(sessions_open.clone()),
+            Box::new(slam_backlog.clone()),
+            Box::new(slam_lost.clone()),
         ] {
             if let Err(e) = registry.register(c) {
                 tracing::error!(error = %e, "registering a metric failed");
@@ -91,6 +127,8 @@ impl Metrics {
             stage_latency,
             commit_latency,
             sessions_open,
+            slam_backlog,
+            slam_lost,
         }
     }
 }
@@ -115,6 +153,18 @@ pub fn queue_depth(session: &str, n: usize) {
 pub fn forget_session(session: &str) {
     // An absent label set is not an error worth reporting.
     let _ = METRICS.queue_depth.remove_label_values(&[session]);
+    let _ = METRICS.slam_backlog.remove_label_values(&[session]);
+}
+
+/// Sets how many keyframes wait for a session's SLAM backend.
+pub fn slam_backlog(session: &str, n: u64) {
+    let n = i64::try_from(n).unwrap_or(i64::MAX);
+    METRICS.slam_backlog.with_label_values(&[session]).set(n);
+}
+
+/// Counts `n` keyframes the SLAM backend never mapped, for `reason` (a `LOST_*` constant).
+pub fn slam_keyframes_lost(reason: &str, n: u64) {
+    METRICS.slam_lost.with_label_values(&[reason]).inc_by(n);
 }
 
 /// Records the time a stage ("decode", "mtdt2d", "mtdt3d", "slam", ...) took on one frame.

@@ -133,6 +133,45 @@ fn ply_vertices(body: &str) -> usize {
         .expect("vertex count")
 }
 
+/// occupancy.json places the grid: its size is the PNG's and every keyframe's camera lands
+/// on a free cell of it (the rays that carve free space start there).
+async fn check_grid_frame(s: &str, grid: &image::DynamicImage, kfs: &[Value]) {
+    /// gs-slam's grey value of a free cell.
+    const FREE: u8 = 255;
+    let f = get_json(&format!("{s}/map/occupancy.json"), StatusCode::OK).await;
+    assert_eq!(f["session_id"], SESSION);
+    assert_eq!(f["width"].as_u64(), Some(u64::from(grid.width())), "{f}");
+    assert_eq!(f["height"].as_u64(), Some(u64::from(grid.height())), "{f}");
+    let v = |k: &str| -> Vec<f64> {
+        f[k].as_array()
+            .expect("array")
+            .iter()
+            .map(|x| x.as_f64().expect("number"))
+            .collect()
+    };
+    let (ax, ay, origin) = (v("x_axis"), v("y_axis"), v("origin"));
+    let cell = f["cell"].as_f64().expect("cell");
+    let grey = grid.to_luma8();
+    for k in kfs {
+        let p: Vec<f64> = (0..3)
+            .map(|i| k["pose"][i].as_f64().expect("position"))
+            .collect();
+        let dot = |a: &[f64]| a.iter().zip(&p).map(|(x, y)| x * y).sum::<f64>();
+        let col = (dot(&ax) / cell).floor() - origin[0];
+        let row = (dot(&ay) / cell).floor() - origin[1];
+        assert!(
+            (0.0..f64::from(grid.width())).contains(&col)
+                && (0.0..f64::from(grid.height())).contains(&row),
+            "keyframe {k} off the grid at ({col}, {row})"
+        );
+        assert_eq!(
+            grey.get_pixel(col as u32, row as u32)[0],
+            FREE,
+            "keyframe {k}"
+        );
+    }
+}
+
 async fn store_queries(store: Store) {
     record_session(&store).await;
     let rows = store.trajectory(SESSION).await.expect("trajectory");
@@ -271,8 +310,15 @@ async fn rest_endpoints(store: Store) {
     assert_eq!(occ.status(), StatusCode::OK);
     let grid = image::load_from_memory(&occ.bytes().await.expect("bytes")).expect("png");
     assert!(grid.width() > 0 && grid.height() > 0);
+    check_grid_frame(&s, &grid, &kfs).await;
 
-    for path in ["trajectory", "keyframes", "map.ply", "map/occupancy.png"] {
+    for path in [
+        "trajectory",
+        "keyframes",
+        "map.ply",
+        "map/occupancy.png",
+        "map/occupancy.json",
+    ] {
         let e = get_json(
             &format!("{base}/api/v1/sessions/nope/{path}"),
             StatusCode::NOT_FOUND,

@@ -1,11 +1,22 @@
 //! The dashboard in a real browser: Debian's Chromium, headless, loads `/` from the real
-//! server after a drone streamed frames, runs the page's JavaScript, and the rendered DOM
-//! shows the session and its counts.
+//! server after two drones streamed frames (one synthetic, one an arc of the simulator's loop
+//! flight with SLAM), runs the page's JavaScript, and the rendered DOM shows the sessions, the
+//! selected one's counts and its SLAM map: the occupancy PNG loaded with the trajectory drawn.
 
 mod e2e_support;
 
-use e2e_support::{frames, open, stream, Server};
+use e2e_support::{for_session, frames, open, open_sim, stream, Server};
+use groundstation::ingest::synth::encode_rgbd;
+use groundstation::proto;
+use gs_sim::{SimConfig, Simulator};
 use std::process::Command;
+
+/// Frames of the SLAM session (an arc of the loop flight at half resolution).
+const SLAM_FRAMES: usize = 30;
+/// Half resolution keeps the debug-build stage fast.
+const SCALE: f64 = 0.5;
+/// Session queue that holds every streamed frame.
+const QUEUE_LEN: &str = "64";
 
 /// How long Chromium lets the page's timers and fetches run before dumping the DOM (ms).
 const VIRTUAL_TIME_BUDGET_MS: u32 = 8000;
@@ -25,7 +36,8 @@ async fn dashboard_lists_the_session_in_a_real_browser() {
     };
     let dir = tempfile::tempdir().expect("tempdir");
     let db = format!("sqlite://{}/dash.db", dir.path().display());
-    let server = Server::start(&db, &[]);
+    // The queue holds the whole burst: a debug build tracks slower than it is sent.
+    let server = Server::start(&db, &[("GS_QUEUE_LEN", QUEUE_LEN)]);
     let mut client = server.client().await;
     let (w, h) = (64, 48);
     let id = open(&mut client, w, h).await;
@@ -33,6 +45,18 @@ async fn dashboard_lists_the_session_in_a_real_browser() {
         .await
         .expect("stream");
     assert_eq!(acks.len(), 5);
+    // The newest session, which the page selects first.
+    let slam = slam_session(&server, &mut client).await;
+    let occ = reqwest::get(format!(
+        "{}/api/v1/sessions/{slam}/map/occupancy.png",
+        server.http
+    ))
+    .await
+    .expect("occupancy")
+    .bytes()
+    .await
+    .expect("bytes");
+    let grid = image::load_from_memory(&occ).expect("png");
 
     let profile = tempfile::tempdir().expect("profile dir");
     let out = Command::new("timeout")
@@ -70,16 +94,71 @@ async fn dashboard_lists_the_session_in_a_real_browser() {
         dom.contains("test-drone"),
         "drone id missing in DOM:\n{dom}"
     );
-    // ... the first session was selected and its counts fetched from /api/v1/sessions/{id} ...
     assert!(
-        dom.contains(&format!("<code id=\"detail-id\">{id}</code>")),
+        dom.contains(&format!("data-id=\"{slam}\"")),
+        "SLAM session row missing in DOM:\n{dom}"
+    );
+    // ... the first (newest) session was selected and its counts fetched ...
+    assert!(
+        dom.contains(&format!("<code id=\"detail-id\">{slam}</code>")),
         "detail not shown:\n{dom}"
     );
     assert!(
-        dom.contains("<b>5</b><span>stored</span>"),
+        dom.contains(&format!("<b>{SLAM_FRAMES}</b><span>stored</span>")),
         "stored count missing:\n{dom}"
+    );
+    // ... its occupancy grid loaded (the browser decoded the PNG: its natural size is the
+    // grid's) with every tracked pose drawn over it ...
+    assert!(
+        dom.contains(&format!(
+            "data-loaded=\"{}x{}\"",
+            grid.width(),
+            grid.height()
+        )),
+        "occupancy image not loaded:\n{dom}"
+    );
+    assert!(
+        dom.contains(&format!("data-points=\"{SLAM_FRAMES}\"")),
+        "trajectory not drawn over the grid:\n{dom}"
+    );
+    assert!(
+        !dom.contains("<div id=\"grid-wrap\" class=\"grid-wrap\" hidden"),
+        "map panel hidden:\n{dom}"
     );
     // ... and readiness came from /readyz.
     assert!(dom.contains(">ready<"), "health pill missing:\n{dom}");
     server.terminate();
+}
+
+/// Streams an arc of the loop flight with PIPELINE_SLAM; returns the session id.
+async fn slam_session(
+    server: &Server,
+    client: &mut groundstation::proto::ingest_client::IngestClient<tonic::transport::Channel>,
+) -> String {
+    let sim = Simulator::new(SimConfig::loop_flight().scaled(SCALE)).expect("sim");
+    let id = open_sim(client, sim.config(), proto::Pipeline::Slam).await;
+    let frames: Vec<proto::Frame> = (0..SLAM_FRAMES)
+        .map(|i| {
+            let mut f = sim.render(i).expect("render").frame;
+            f.seq = i as u64 + 1;
+            encode_rgbd(&f)
+        })
+        .collect();
+    let acks = stream(client, for_session(&frames, &id))
+        .await
+        .expect("stream");
+    assert!(acks
+        .iter()
+        .all(|a| a.status == proto::AckStatus::AckStored as i32));
+    let traj = server
+        .get_json(&format!("/api/v1/sessions/{id}/trajectory"))
+        .await;
+    let tracked = traj["poses"]
+        .as_array()
+        .expect("poses")
+        .iter()
+        .filter(|p| p["pose"].is_array())
+        .count();
+    assert_eq!(tracked, SLAM_FRAMES, "every frame tracked");
+    id
 }

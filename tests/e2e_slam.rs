@@ -1,7 +1,8 @@
 //! End to end over the real binary: an arc of the simulator's loop flight streamed with
 //! PIPELINE_SLAM; the acks carry poses, the TUM trajectory fetched over REST is within a few
 //! centimetres of the simulator's exact poses (ATE after alignment, gs-eval), and the map,
-//! keyframe images and a re-optimisation job are served.
+//! keyframe images and a re-optimisation job are served; /metrics shows the backend's backlog,
+//! and SSE subscribers get a "map" event for each stored map version (live and by the job).
 
 mod e2e_support;
 
@@ -25,6 +26,8 @@ const SCALE: f64 = 0.5;
 const MAX_ATE_M: f64 = 0.05;
 /// Session queue that holds every streamed frame.
 const QUEUE_LEN: &str = "64";
+/// How long a closing session may wait for the backend's last keyframes (a debug build).
+const FINISH_WAIT_MS: &str = "60000";
 /// How long a job may take.
 const JOB_WAIT: Duration = Duration::from_secs(120);
 
@@ -63,6 +66,38 @@ fn ply_vertices(body: &str) -> usize {
         .expect("vertex count")
 }
 
+/// The value of the sample of `metric` whose labels are `labels` in Prometheus text.
+fn sample(text: &str, metric: &str, labels: &str) -> Option<f64> {
+    let key = format!("{metric}{{{labels}}} ");
+    text.lines()
+        .find_map(|l| l.strip_prefix(key.as_str()))
+        .and_then(|v| v.trim().parse().ok())
+}
+
+/// /metrics shows the session's SLAM backend backlog and no keyframe lost.
+async fn check_backlog_metrics(srv: &Server, id: &str) {
+    let text = get(srv, "/metrics").await.text().await.expect("metrics");
+    let backlog = sample(
+        &text,
+        "groundstation_slam_backend_backlog",
+        &format!("session=\"{id}\""),
+    )
+    .unwrap_or_else(|| panic!("no backlog gauge for {id}:\n{text}"));
+    // Bounded by the keyframes made so far (the backend may still be mapping the last ones).
+    assert!(
+        (0.0..=FRAMES as f64).contains(&backlog),
+        "backlog {backlog}"
+    );
+    for reason in ["backend_stopped", "close_timeout"] {
+        let lost = sample(
+            &text,
+            "groundstation_slam_backend_keyframes_lost_total",
+            &format!("reason=\"{reason}\""),
+        );
+        assert_eq!(lost, Some(0.0), "{reason}:\n{text}");
+    }
+}
+
 async fn ate(srv: &Server, id: &str, truth: &[StampedPose]) -> f64 {
     let text = get(srv, &format!("/api/v1/sessions/{id}/trajectory?format=tum"))
         .await
@@ -83,9 +118,18 @@ async fn streamed_flight_gives_a_trajectory_near_the_truth_and_a_map() {
     for db in databases("e2e_slam").await {
         // A debug build tracks slower than 30 Hz: queue the whole burst instead of dropping
         // (dropping is tested elsewhere; this test is about the map).
-        let srv = Server::start(&db.url, &[("GS_QUEUE_LEN", QUEUE_LEN)]);
+        let srv = Server::start(
+            &db.url,
+            &[
+                ("GS_QUEUE_LEN", QUEUE_LEN),
+                ("GS_FINISH_WAIT_MS", FINISH_WAIT_MS),
+            ],
+        );
         let mut c = srv.client().await;
         let id = open_sim(&mut c, &cam, proto::Pipeline::Slam).await;
+        let live = tokio::spawn(sse_until(subscribe(&srv, &id).await, |m| {
+            m.iter().any(|(k, _)| k == "session")
+        }));
         let batch = for_session(&frames, &id);
         let acks = stream(&mut c, batch).await.expect("stream");
         assert_eq!(acks.len(), FRAMES, "{}", db.backend);
@@ -101,6 +145,52 @@ async fn streamed_flight_gives_a_trajectory_near_the_truth_and_a_map() {
         }
         let made = acks.iter().filter(|a| a.keyframe).count();
         assert!(made >= 2, "{made} keyframes");
+        check_backlog_metrics(&srv, &id).await;
+
+        // Closing drains the backend; the operator hears of each map version it stored.
+        c.close_session(proto::CloseSessionRequest {
+            session_id: id.clone(),
+        })
+        .await
+        .expect("close");
+        let events = tokio::time::timeout(JOB_WAIT, live)
+            .await
+            .expect("closed event arrives")
+            .expect("listener");
+        let maps: Vec<&Value> = events
+            .iter()
+            .filter(|(k, _)| k == "map")
+            .map(|(_, e)| &e["payload"])
+            .collect();
+        let versions: Vec<u64> = maps
+            .iter()
+            .map(|m| m["map_version"].as_u64().expect("version"))
+            .collect();
+        assert!(versions.windows(2).all(|w| w[0] < w[1]), "{versions:?}");
+        for m in &maps {
+            assert_eq!(m["session_id"], id.as_str());
+            assert_eq!(m["source"], "backend");
+            let kfs = m["keyframes"].as_u64().expect("keyframes") as usize;
+            assert!((1..=made).contains(&kfs), "{m}");
+            assert!(m["loops"].as_u64().is_some(), "{m}");
+        }
+        // The newest version announced is the one served (no event when the backend stored no
+        // version: when to optimise is the backend's call, not the service's).
+        let traj = srv
+            .get_json(&format!("/api/v1/sessions/{id}/trajectory"))
+            .await;
+        let served = traj["map_version"].as_u64().expect("map_version");
+        assert_eq!(
+            versions.last().copied().unwrap_or(0),
+            served,
+            "{}",
+            db.backend
+        );
+        eprintln!(
+            "{}: {} map events, last version {served}",
+            db.backend,
+            maps.len()
+        );
 
         let err = ate(&srv, &id, &truth).await;
         eprintln!("{}: ATE {err:.4} m over {FRAMES} frames", db.backend);
@@ -133,7 +223,11 @@ async fn streamed_flight_gives_a_trajectory_near_the_truth_and_a_map() {
         let grid = image::load_from_memory(&occ.bytes().await.expect("bytes")).expect("png");
         assert!(grid.width() > 0 && grid.height() > 0);
 
-        // Re-optimising over the stored edges keeps the trajectory on the truth.
+        // Re-optimising over the stored edges keeps the trajectory on the truth, and its new
+        // map version is announced too.
+        let job_events = tokio::spawn(sse_until(subscribe(&srv, &id).await, |m| {
+            m.iter().any(|(k, _)| k == "map")
+        }));
         let r = reqwest::Client::new()
             .post(format!("{}/api/v1/sessions/{id}/jobs", srv.http))
             .json(&serde_json::json!({"kind": "reoptimize"}))
@@ -154,6 +248,16 @@ async fn streamed_flight_gives_a_trajectory_near_the_truth_and_a_map() {
             tokio::time::sleep(Duration::from_millis(100)).await;
         };
         assert_eq!(done["status"], "done", "{done}");
+        let events = tokio::time::timeout(JOB_WAIT, job_events)
+            .await
+            .expect("job's map event arrives")
+            .expect("listener");
+        let (_, ev) = events.iter().find(|(k, _)| k == "map").expect("map event");
+        assert_eq!(ev["payload"]["source"], "job", "{ev}");
+        assert_eq!(
+            ev["payload"]["map_version"], done["result"]["map_version"],
+            "{ev}"
+        );
         let after = ate(&srv, &id, &truth).await;
         eprintln!("{}: ATE after re-optimisation {after:.4} m", db.backend);
         assert!(after < MAX_ATE_M, "ATE after re-optimisation {after:.3} m");

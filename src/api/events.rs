@@ -1,7 +1,9 @@
 //! The Server-Sent Events endpoint of the live event bus (the bus itself lives in
 //! `pipeline::events`, where the session writers publish on it after each commit).
 
-pub use crate::pipeline::events::{Event, EventBus, FrameEvent, SessionEvent, EVENT_BUFFER};
+pub use crate::pipeline::events::{
+    Event, EventBus, FrameEvent, MapEvent, SessionEvent, EVENT_BUFFER,
+};
 pub use crate::pipeline::track_events::{EventBox, TrackChange, TrackEvent};
 
 use super::ApiState;
@@ -51,6 +53,10 @@ pub fn session_stream(
 /// - `frame` (payload FrameEvent): a frame was stored; `seq`, `detections`, `tracks`,
 ///   `people`, `keyframe`.
 /// - `session` (payload SessionEvent): the session was closed; `status`, `frames_stored`.
+/// - `map` (payload MapEvent): a new map version (optimised keyframe poses) was stored, by the
+///   SLAM backend's live optimisation (e.g. after a loop closed, or its last keyframes at
+///   close) or by a job; `session_id`, `map_version`, `keyframes`, `loops` (loop-closure
+///   edges), `source` ("backend" or "job"). Refetch the trajectory and map products then.
 /// - `lagged` (data `{"missed": N}`): this subscriber fell behind and lost N events.
 #[utoipa::path(
     get,

@@ -8,6 +8,7 @@
 mod dashboard;
 pub mod events;
 mod health;
+pub mod occupancy_frame;
 mod query;
 pub mod sessions;
 pub mod slam;
@@ -90,7 +91,8 @@ pub struct ErrorDetail {
         ErrorDetail,
         events::TrackEvent,
         events::FrameEvent,
-        events::SessionEvent
+        events::SessionEvent,
+        events::MapEvent
     ))
 )]
 struct ApiDoc;
@@ -112,6 +114,7 @@ fn api_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(slam::map_ply))
         .routes(routes!(slam::map_pcd))
         .routes(routes!(slam::map_occupancy))
+        .routes(routes!(slam::map_occupancy_frame))
         .routes(routes!(slam_jobs::create_job))
         .routes(routes!(slam_jobs::get_job))
         .routes(routes!(health::healthz))

@@ -1,9 +1,10 @@
 //! SLAM endpoints: a session's trajectory (JSON or TUM), keyframes and their images, and the
 //! map products (PLY, PCD, occupancy PNG) built from the keyframes at their latest poses.
 
+use super::occupancy_frame::GridFrame;
 use super::slam_map::{build_products, latest_trajectory, MapProducts};
 use super::{ApiQuery, ApiState, ErrorBody};
-use crate::store::{Blob, KeyframeMeta, SessionRecord, SessionStatus};
+use crate::store::{Blob, KeyframeMeta, SessionRecord, SessionStatus, SlamRestart};
 use axum::extract::{Path, State};
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
@@ -18,6 +19,7 @@ const NS_PER_S: f64 = 1e9;
 const PLY: &str = "ply";
 const PCD: &str = "pcd";
 const OCCUPANCY: &str = "occupancy";
+const OCCUPANCY_FRAME: &str = "occupancy_frame";
 
 /// How to serve the trajectory.
 #[derive(Debug, Deserialize, IntoParams)]
@@ -50,6 +52,26 @@ pub struct Trajectory {
     pub map_version: u64,
     /// Frames SLAM ran on, by seq.
     pub poses: Vec<TrajectoryPoint>,
+    /// Where SLAM began a fresh map (the session resumed after a service restart): poses after
+    /// each `after_seq` are in a new world frame, not aligned to those before it.
+    pub restarts: Vec<SlamRestart>,
+}
+
+/// The occupancy grid of a map version with its place in the world: pixel (col, row) of a
+/// world point p is (p·x_axis / cell − origin[0], p·y_axis / cell − origin[1]).
+#[derive(Debug, Serialize, ToSchema)]
+pub struct OccupancyInfo {
+    /// The session.
+    pub session_id: String,
+    /// The map version the grid was built from.
+    pub map_version: u64,
+    /// Grid size, cells (= PNG pixels).
+    pub width: u32,
+    /// Grid size, cells.
+    pub height: u32,
+    /// Where the grid lies in the world.
+    #[serde(flatten)]
+    pub frame: GridFrame,
 }
 
 /// A session's keyframes.
@@ -112,10 +134,12 @@ pub async fn get_trajectory(
         })
         .collect();
     if !tum {
+        let restarts = state.store.slam_restarts(&id).await?;
         return Ok(Json(Trajectory {
             session_id: id,
             map_version,
             poses: points,
+            restarts,
         })
         .into_response());
     }
@@ -260,6 +284,9 @@ pub(super) async fn cache_products(
     if let Ok(png) = &p.occupancy {
         items.push((OCCUPANCY, "image/png", png.clone()));
     }
+    if let Some(info) = occupancy_info(session_id, version, p)? {
+        items.push((OCCUPANCY_FRAME, "application/json", info));
+    }
     for (format, mime, data) in items {
         let blob = Blob {
             mime: mime.into(),
@@ -271,6 +298,27 @@ pub(super) async fn cache_products(
             .await?;
     }
     Ok(())
+}
+
+/// The JSON body of `occupancy.json` for these products (None without a grid frame).
+fn occupancy_info(
+    session_id: &str,
+    version: u64,
+    p: &MapProducts,
+) -> crate::Result<Option<Vec<u8>>> {
+    let Some(frame) = p.frame.clone() else {
+        return Ok(None);
+    };
+    let info = OccupancyInfo {
+        session_id: session_id.into(),
+        map_version: version,
+        width: p.grid.0,
+        height: p.grid.1,
+        frame,
+    };
+    serde_json::to_vec(&info)
+        .map(Some)
+        .map_err(|e| crate::Error::Internal(format!("encoding the occupancy frame: {e}")))
 }
 
 /// One map product: from the cache when the session is no longer recording (its map changes
@@ -291,6 +339,18 @@ async fn map_product(state: &ApiState, id: &str, format: &'static str) -> crate:
     let (mime, data) = match format {
         PLY => ("application/x-ply", p.ply),
         PCD => ("application/x-pcd", p.pcd),
+        OCCUPANCY_FRAME => (
+            "application/json",
+            occupancy_info(id, version, &p)?.ok_or_else(|| {
+                crate::Error::FailedPrecondition(format!(
+                    "no occupancy grid frame for this map: {}",
+                    p.occupancy
+                        .as_ref()
+                        .err()
+                        .map_or("it could not be placed", |e| e)
+                ))
+            })?,
+        ),
         _ => (
             "image/png",
             p.occupancy.map_err(|e| {
@@ -355,4 +415,24 @@ pub async fn map_occupancy(
     Path(id): Path<String>,
 ) -> crate::Result<Response> {
     map_product(&state, &id, OCCUPANCY).await
+}
+
+/// Where the occupancy grid lies in the world (to draw the trajectory or people on its PNG);
+/// the same map version as `occupancy.png` at the same moment.
+#[utoipa::path(
+    get,
+    path = "/api/v1/sessions/{id}/map/occupancy.json",
+    tag = "slam",
+    params(("id" = String, Path, description = "Session id")),
+    responses(
+        (status = 200, description = "The grid's size and world frame", body = OccupancyInfo),
+        (status = 404, description = "Unknown session, or no keyframes yet", body = ErrorBody),
+        (status = 409, description = "The map gives no grid", body = ErrorBody),
+    )
+)]
+pub async fn map_occupancy_frame(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+) -> crate::Result<Response> {
+    map_product(&state, &id, OCCUPANCY_FRAME).await
 }

@@ -1,10 +1,14 @@
 //! SLAM jobs: `POST /api/v1/sessions/{id}/jobs` re-optimises a session's pose graph over its
 //! stored edges (a new map version) or rebuilds its map products; `GET /api/v1/jobs/{id}`
-//! reports them. A job runs on a task of this process, its CPU work on a blocking thread.
+//! reports them. A job runs on a task of this process, its CPU work on a blocking thread; it
+//! beats a heartbeat while it runs, so a restarted service marks a dead process's job failed
+//! (`service::job_recovery`).
 
 use super::slam::{cache_products, make_products, require_session};
 use super::slam_map::reoptimise;
 use super::{ApiState, ErrorBody};
+use crate::pipeline::map_events::{publish_map, SOURCE_JOB};
+use crate::service::job_recovery::JOB_HEARTBEAT;
 use crate::store::{JobRecord, JobStatus};
 use axum::body::Bytes;
 use axum::extract::{Path, State};
@@ -117,9 +121,25 @@ async fn run(state: ApiState, job: String, session: String, kind: JobKind) {
         tracing::error!(%job, "job status: {e}");
         return;
     }
-    let out = match kind {
-        JobKind::Reoptimize => run_reoptimize(&state, &session).await,
-        JobKind::RebuildMap => run_rebuild(&state, &session).await,
+    let work = async {
+        match kind {
+            JobKind::Reoptimize => run_reoptimize(&state, &session).await,
+            JobKind::RebuildMap => run_rebuild(&state, &session).await,
+        }
+    };
+    tokio::pin!(work);
+    let mut beat = tokio::time::interval(JOB_HEARTBEAT);
+    // The first tick is immediate; the status change above was the first beat.
+    beat.tick().await;
+    let out = loop {
+        tokio::select! {
+            out = &mut work => break out,
+            _ = beat.tick() => {
+                if let Err(e) = state.store.touch_job(&job, now()).await {
+                    tracing::warn!(%job, "job heartbeat: {e}");
+                }
+            }
+        }
     };
     let (status, outcome) = match out {
         Ok(v) => (JobStatus::Done, Ok(v)),
@@ -148,6 +168,7 @@ async fn run_reoptimize(state: &ApiState, session: &str) -> crate::Result<Value>
         .store
         .insert_map_version(session, &r.moved, chrono::Utc::now())
         .await?;
+    publish_map(&state.events, &state.store, session, SOURCE_JOB).await;
     Ok(json!({
         "map_version": version,
         "keyframes": n_kf,

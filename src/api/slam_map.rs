@@ -2,6 +2,7 @@
 //! the stored keyframes at their latest poses, pose-graph re-optimisation over the stored edges,
 //! and the trajectory at the latest keyframe poses.
 
+use super::occupancy_frame::{grid_frame, GridFrame};
 use crate::pipeline::stages::slam::{pose_moved, tum};
 use crate::pipeline::stages::slam_codec::{decode_color, decode_depth};
 use crate::store::{EdgeRecord, KeyframeImages, KeyframeMeta, KeyframePose, TrajectoryRow};
@@ -34,6 +35,8 @@ pub struct MapProducts {
     pub points: usize,
     /// Grid size in cells (0 when it failed).
     pub grid: (u32, u32),
+    /// Where the grid lies in the world (None when there is no grid).
+    pub frame: Option<GridFrame>,
 }
 
 /// A TUM pose as a `Pose`; a stored pose that is not one is a corrupt row.
@@ -110,6 +113,10 @@ pub fn build_products(
     let map = fuse_keyframes(&arena, &cfg.map);
     let grid = occupancy(&map, &arena, &cfg.map).map_err(|e| e.to_string());
     let size = grid.as_ref().map(|g| (g.width, g.height)).unwrap_or((0, 0));
+    let frame = grid
+        .as_ref()
+        .ok()
+        .and_then(|_| grid_frame(&map, &arena, &cfg.map, size));
     let png = grid.and_then(|g| g.to_png().map_err(|e| e.to_string()));
     Ok(MapProducts {
         ply: to_ply(&map),
@@ -117,6 +124,7 @@ pub fn build_products(
         occupancy: png,
         points: map.points.len(),
         grid: size,
+        frame,
     })
 }
 

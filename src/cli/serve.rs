@@ -31,6 +31,11 @@ pub struct ServeArgs {
     /// sqlite://FILE or postgres://... Default sqlite://./groundstation.db, env GS_DATABASE_URL.
     #[arg(long)]
     pub database_url: Option<String>,
+    /// How long a closing session waits for its stages' last results (the SLAM backend's last
+    /// keyframes, edges and map version), milliseconds; what is still in flight then is logged
+    /// and lost. Default 5000, env GS_FINISH_WAIT_MS.
+    #[arg(long)]
+    pub finish_wait_ms: Option<u64>,
 }
 
 impl ServeArgs {
@@ -45,6 +50,9 @@ impl ServeArgs {
         }
         if let Some(v) = &self.database_url {
             c.database_url = v.clone();
+        }
+        if let Some(v) = self.finish_wait_ms {
+            c.pipeline.finish_wait_ms = v;
         }
         Ok(c)
     }
@@ -85,6 +93,15 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         .await
         .with_context(|| format!("binding HTTP {}", cfg.http_addr))?;
     let (grpc_addr, http_addr) = (grpc_l.local_addr()?, http_l.local_addr()?);
+    // Before serving: GET /api/v1/jobs/{id} never shows a dead process's job as running.
+    match crate::service::job_recovery::sweep(&store).await {
+        Ok(0) => {}
+        Ok(n) => tracing::warn!(
+            jobs = n,
+            "jobs interrupted by the last shutdown marked failed"
+        ),
+        Err(e) => tracing::warn!("sweeping interrupted jobs: {e}"),
+    }
     let sessions = Sessions::new(store.clone(), Arc::new(cfg));
     let (stop, stop_rx) = watch::channel(false);
 
@@ -111,6 +128,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
                 },
             ),
     );
+    crate::service::job_recovery::spawn_sweeper(store.clone(), stop_rx.clone());
     let app = super::serve_http::router(sessions.clone());
     let mut rx = stop_rx;
     let http = tokio::spawn(async move {
@@ -189,4 +207,24 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         server.shutdown().await;
         anyhow::Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ServeArgs;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        serve: ServeArgs,
+    }
+
+    #[test]
+    fn finish_wait_flag_overrides_the_default() {
+        let cli = Cli::try_parse_from(["serve", "--finish-wait-ms", "1234"]).expect("parse");
+        let c = cli.serve.config().expect("config");
+        assert_eq!(c.pipeline.finish_wait_ms, 1234);
+        assert!(Cli::try_parse_from(["serve", "--finish-wait-ms", "soon"]).is_err());
+    }
 }

@@ -15,6 +15,8 @@ pub const KIND_TRACK: &str = "track";
 pub const KIND_FRAME: &str = "frame";
 /// Event kind of a session status change.
 pub const KIND_SESSION: &str = "session";
+/// Event kind of a new stored map version.
+pub const KIND_MAP: &str = "map";
 
 /// One live event of a session.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
@@ -22,7 +24,7 @@ pub struct Event {
     /// The session it belongs to.
     pub session_id: String,
     /// What happened: "track" (payload: TrackEvent), "frame" (FrameEvent), "session"
-    /// (SessionEvent).
+    /// (SessionEvent), "map" (MapEvent).
     pub kind: String,
     /// The event's data.
     #[schema(value_type = Object)]
@@ -105,6 +107,21 @@ pub struct SessionEvent {
     pub status: String,
     /// Frames stored in the session so far.
     pub frames_stored: u64,
+}
+
+/// Payload of a "map" event: a new map version (optimised keyframe poses) was stored.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct MapEvent {
+    /// The session whose map it is.
+    pub session_id: String,
+    /// The new map version (what `GET .../trajectory` reports as `map_version`).
+    pub map_version: u64,
+    /// Keyframes in the session's map.
+    pub keyframes: u64,
+    /// Loop-closure edges in the session's pose graph.
+    pub loops: u64,
+    /// Who made it: "backend" (live optimisation, e.g. after a loop closed) or "job".
+    pub source: String,
 }
 
 /// Serialises a payload struct (these structs always serialise; `Null` is never reached).

@@ -9,6 +9,7 @@
 pub mod detector2d;
 pub mod events;
 mod kind;
+pub mod map_events;
 pub mod queue;
 pub mod stage;
 pub mod stages;
@@ -204,6 +205,12 @@ impl Pipeline {
     /// The session this pipeline serves.
     pub fn info(&self) -> &SessionInfo {
         &self.shared.info
+    }
+
+    /// The highest seq stored before this pipeline started: Some when it resumes a session
+    /// that already has frames.
+    pub fn resumed_after(&self) -> Option<u64> {
+        self.loaded_max
     }
 
     /// Frames waiting in the queue now.

@@ -1,8 +1,9 @@
 //! The session's store writer: group commit (everything waiting, up to the batch size, in
-//! one transaction), then the acks, then the counters; at close, the stages' late outputs with
-//! the last stored frame.
+//! one transaction), then the acks (and a "map" event when a new map version was stored), then
+//! the counters; at close, the stages' late outputs with the last stored frame.
 
 use super::events::{payload, FrameEvent, StageEvent, KIND_FRAME};
+use super::map_events::{publish_map, SOURCE_BACKEND};
 use super::{ack, LiveResults, Shared};
 use crate::config::PipelineConfig;
 use crate::proto::{AckStatus, FrameAck};
@@ -114,9 +115,11 @@ async fn commit(shared: &Shared, store: &Store, batch: Vec<Processed>) {
     crate::metrics::commit_latency(store.backend(), t.elapsed().as_secs_f64());
     match res {
         Ok(outcomes) if outcomes.len() == records.len() => {
+            let mut new_map = false;
             for (((r, live), o), evs) in records.iter().zip(lives).zip(outcomes).zip(events) {
                 let a = match o {
                     CommitOutcome::Inserted => {
+                        new_map |= !r.outputs.slam.map_update.is_empty();
                         publish(shared, r, &live, evs);
                         stored_ack(r.seq, live)
                     }
@@ -125,6 +128,9 @@ async fn commit(shared: &Shared, store: &Store, batch: Vec<Processed>) {
                     }
                 };
                 shared.resolve(r.seq, a);
+            }
+            if new_map {
+                publish_map(&shared.events, store, &shared.info.id, SOURCE_BACKEND).await;
             }
         }
         Ok(outcomes) => {
@@ -168,6 +174,9 @@ async fn commit_late(shared: &Shared, store: &Store, late: Late) {
             );
             for e in late.events {
                 shared.events.emit(id, e.kind, e.payload);
+            }
+            if !late.outputs.slam.map_update.is_empty() {
+                publish_map(&shared.events, store, id, SOURCE_BACKEND).await;
             }
         }
         Err(e) => tracing::error!(session = %id, seq, "late stage results lost: {e}"),

@@ -2,6 +2,7 @@
 //! sessions and owns the running pipeline of each. A session left open by a crash or a
 //! restart is resumable: its pipeline is rebuilt from the store on first use.
 
+pub mod job_recovery;
 mod open;
 
 pub use open::{OpenRequest, Opened};
@@ -123,10 +124,49 @@ impl Sessions {
                 (Some(p), None)
             }
         };
+        if let (Some(p), None) = (&winner, &extra) {
+            self.note_slam_restart(p).await;
+        }
         if let Some(extra) = extra {
             extra.shutdown().await;
         }
         winner.ok_or_else(|| Error::FailedPrecondition(format!("session {id} is closing")))
+    }
+
+    /// A pipeline started on a session that already stored SLAM keyframes (a resume after a
+    /// restart) runs SLAM from a fresh map: says so in the log and records the seam, which
+    /// the trajectory reports. A failure to record it is logged; SLAM goes on either way.
+    async fn note_slam_restart(&self, p: &Pipeline) {
+        let info = p.info();
+        let Some(after_seq) = p.resumed_after() else {
+            return;
+        };
+        if !info.pipelines.contains(&PipelineKind::Slam) {
+            return;
+        }
+        let keyframes_before = match self.store.map_summary(&info.id).await {
+            Ok(m) if m.keyframes > 0 => m.keyframes,
+            Ok(_) => return,
+            Err(e) => {
+                tracing::warn!(session = %info.id, "checking for a SLAM restart: {e}");
+                return;
+            }
+        };
+        tracing::warn!(
+            session = %info.id,
+            after_seq,
+            keyframes_before,
+            "resumed session: SLAM starts a fresh map; later frames are not aligned to the \
+             keyframes stored before the restart"
+        );
+        let r = crate::store::SlamRestart {
+            after_seq,
+            keyframes_before,
+            at: chrono::Utc::now(),
+        };
+        if let Err(e) = self.store.record_slam_restart(&info.id, &r).await {
+            tracing::warn!(session = %info.id, "recording the SLAM restart: {e}");
+        }
     }
 
     /// Closes a session: drains and commits its queue, writes the counters, marks it closed

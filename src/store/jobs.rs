@@ -172,4 +172,62 @@ impl Store {
         });
         Ok(())
     }
+
+    /// Refreshes a running job's heartbeat (its `updated_at`), so no sweep takes it for an
+    /// interrupted one; a job that is no longer running is left alone.
+    pub async fn touch_job(&self, id: &str, at: DateTime<Utc>) -> crate::Result<()> {
+        on_pool!(self, |pool| {
+            sqlx::query("UPDATE jobs SET updated_at = $1 WHERE id = $2 AND status = $3")
+                .bind(at)
+                .bind(id)
+                .bind(JobStatus::Running.as_str())
+                .execute(pool)
+                .await?;
+        });
+        Ok(())
+    }
+
+    /// Marks every job still queued or running whose last change is older than `stale_before`
+    /// as failed with `reason` (its process died: jobs run in the process that accepted them);
+    /// returns the ids it failed. A job that changed meanwhile is left as it is.
+    pub async fn fail_stale_jobs(
+        &self,
+        stale_before: DateTime<Utc>,
+        reason: &str,
+        at: DateTime<Utc>,
+    ) -> crate::Result<Vec<String>> {
+        let (queued, running) = (JobStatus::Queued.as_str(), JobStatus::Running.as_str());
+        // Compared here, not in SQL: SQLite keeps times as text of varying precision.
+        let open: Vec<(String, DateTime<Utc>)> = on_pool!(self, |pool| {
+            sqlx::query_as("SELECT id, updated_at FROM jobs WHERE status IN ($1, $2)")
+                .bind(queued)
+                .bind(running)
+                .fetch_all(pool)
+                .await?
+        });
+        let result = to_json(&serde_json::json!({ ERROR_KEY: reason }))?;
+        let mut failed = Vec::new();
+        for (id, updated) in open.into_iter().filter(|(_, u)| *u < stale_before) {
+            let n = on_pool!(self, |pool| {
+                sqlx::query(
+                    "UPDATE jobs SET status = $1, result = $2, updated_at = $3 WHERE id = $4 \
+                     AND status IN ($5, $6) AND updated_at = $7",
+                )
+                .bind(JobStatus::Failed.as_str())
+                .bind(&result)
+                .bind(at)
+                .bind(&id)
+                .bind(queued)
+                .bind(running)
+                .bind(updated)
+                .execute(pool)
+                .await?
+                .rows_affected()
+            });
+            if n > 0 {
+                failed.push(id);
+            }
+        }
+        Ok(failed)
+    }
 }

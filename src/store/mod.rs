@@ -13,11 +13,13 @@ mod outputs;
 mod rows;
 mod sessions;
 mod slam;
+mod slam_restarts;
 mod tracks;
 mod types;
 
 pub use jobs::{JobRecord, JobStatus};
-pub use slam::{KeyframeImages, TrajectoryRow};
+pub use slam::{KeyframeImages, MapSummary, TrajectoryRow};
+pub use slam_restarts::SlamRestart;
 pub use types::*;
 
 use sqlx::{PgPool, SqlitePool};

@@ -91,6 +91,17 @@ pub struct TrajectoryRow {
     pub reference: Option<(u64, [f64; 7])>,
 }
 
+/// The size of a session's map now (the numbers of a "map" event).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MapSummary {
+    /// Newest map version (0 before the first optimisation).
+    pub version: u64,
+    /// Stored keyframes.
+    pub keyframes: u64,
+    /// Stored loop-closure edges.
+    pub loops: u64,
+}
+
 /// A keyframe's images at its latest pose (what the map is built from).
 #[derive(Debug, Clone, PartialEq)]
 pub struct KeyframeImages {
@@ -217,6 +228,24 @@ impl Store {
         v.map(|v| to_u64(v, "map version"))
             .transpose()
             .map(Option::unwrap_or_default)
+    }
+
+    /// The session's newest map version with its keyframe and loop-edge counts.
+    pub async fn map_summary(&self, session_id: &str) -> crate::Result<MapSummary> {
+        let (keyframes, loops): (i64, i64) = on_pool!(self, |pool| {
+            sqlx::query_as(
+                "SELECT (SELECT COUNT(*) FROM keyframes WHERE session_id = $1), \
+                 (SELECT COUNT(*) FROM pose_graph_edges WHERE session_id = $1 AND kind = 'loop')",
+            )
+            .bind(session_id)
+            .fetch_one(pool)
+            .await?
+        });
+        Ok(MapSummary {
+            version: self.latest_map_version(session_id).await?,
+            keyframes: to_u64(keyframes, "keyframe count")?,
+            loops: to_u64(loops, "loop count")?,
+        })
     }
 
     /// Stores `poses` as a new map version of the session (a job's optimisation); returns it.

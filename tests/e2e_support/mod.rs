@@ -266,3 +266,38 @@ pub fn frames(session: &str, from: u64, to: u64, w: u32, h: u32) -> Vec<proto::F
         .map(|s| groundstation::ingest::synth::rgbd_frame(session, s, w, h))
         .collect()
 }
+
+/// One Server-Sent Events message: its `event:` name and its `data:` JSON.
+pub type SseMessage = (String, serde_json::Value);
+
+/// Subscribes to a session's SSE stream (the server subscribes before it answers).
+pub async fn subscribe(srv: &Server, session: &str) -> reqwest::Response {
+    let r = reqwest::get(format!("{}/api/v1/sessions/{session}/events", srv.http))
+        .await
+        .expect("subscribe");
+    assert!(r.status().is_success(), "events: {}", r.status());
+    r
+}
+
+/// Reads SSE messages until `done` holds for the messages read so far; returns them all.
+pub async fn sse_until(
+    r: reqwest::Response,
+    done: impl Fn(&[SseMessage]) -> bool,
+) -> Vec<SseMessage> {
+    use futures::StreamExt;
+    let (mut body, mut out) = (String::new(), Vec::new());
+    let mut stream = r.bytes_stream();
+    while !done(&out) {
+        let chunk = stream.next().await.expect("stream open").expect("chunk");
+        body.push_str(&String::from_utf8_lossy(&chunk));
+        while let Some(end) = body.find("\n\n") {
+            let block: String = body.drain(..end + 2).collect();
+            let name = block.lines().find_map(|l| l.strip_prefix("event: "));
+            let data = block.lines().find_map(|l| l.strip_prefix("data: "));
+            if let (Some(n), Some(d)) = (name, data) {
+                out.push((n.to_string(), serde_json::from_str(d).expect("event JSON")));
+            }
+        }
+    }
+    out
+}

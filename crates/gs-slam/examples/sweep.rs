@@ -94,7 +94,59 @@ fn main() {
                 });
             }
         }
-        let m = evaluate_trajectory(&gt, &traj(&slam), &TrajectoryConfig::default()).unwrap();
+        let est = traj(&slam);
+        if std::env::var("VERBOSE").is_ok() {
+            let kfs = slam.backend().keyframes();
+            for (i, f) in slam.frames().iter().enumerate().skip(50) {
+                let r = f.reference.map(|(id, rel)| {
+                    (
+                        id.0,
+                        kfs.get(id).map(|k| k.seq),
+                        rel.translation.vector.norm(),
+                    )
+                });
+                println!("  frame {i} {:?} ref {:?}", f.state, r);
+            }
+            for e in slam
+                .backend()
+                .edges()
+                .iter()
+                .filter(|e| e.to >= 50 || e.kind == gs_slam::pose_graph::EdgeKind::Loop)
+            {
+                let (a, b) = (
+                    kfs.get(gs_core::KeyFrameId(e.from as u64))
+                        .map(|k| k.seq as usize),
+                    kfs.get(gs_core::KeyFrameId(e.to as u64))
+                        .map(|k| k.seq as usize),
+                );
+                if let (Some(a), Some(b)) = (a, b) {
+                    let g = gt[a].pose.inverse() * gt[b].pose;
+                    let d = g.inverse() * e.measurement;
+                    println!(
+                        "  edge {:?} {}->{}: err {:.4} m {:.2} deg",
+                        e.kind,
+                        a,
+                        b,
+                        d.translation.vector.norm(),
+                        d.rotation.angle().to_degrees()
+                    );
+                }
+            }
+            // Consecutive-pair errors (RPE terms) above 2 cm.
+            for i in 1..est.len().min(gt.len()) {
+                let g = gt[i - 1].pose.inverse() * gt[i].pose;
+                let e = est[i - 1].pose.inverse() * est[i].pose;
+                let d = g.inverse() * e;
+                if d.translation.vector.norm() > 0.02 {
+                    println!(
+                        "  pair {i}: err {:.4} m {:.2} deg",
+                        d.translation.vector.norm(),
+                        d.rotation.angle().to_degrees()
+                    );
+                }
+            }
+        }
+        let m = evaluate_trajectory(&gt, &est, &TrajectoryConfig::default()).unwrap();
         println!(
             "CAB ate {:.4} rpe {:.4} {:.2} lost {lost} loops {} front_ms {:.1}",
             m.ate_rmse,
@@ -125,6 +177,26 @@ fn main() {
                 slam.process(f).unwrap();
             }
             let est = traj(&slam);
+            if std::env::var("VERBOSE").is_ok() {
+                let states: String = slam
+                    .frames()
+                    .iter()
+                    .map(|f| match f.state {
+                        TrackingState::Lost => 'L',
+                        TrackingState::Relocalised => 'R',
+                        _ => {
+                            if f.reference
+                                .is_some_and(|r| r.1.translation.vector.norm() == 0.0)
+                            {
+                                'K'
+                            } else {
+                                '.'
+                            }
+                        }
+                    })
+                    .collect();
+                println!("  states {states}");
+            }
             let m = evaluate_trajectory(&gt, &est, &TrajectoryConfig::default()).unwrap();
             let kfs: Vec<_> = slam.backend().keyframes().iter().map(|k| k.seq).collect();
             for e in slam

@@ -186,8 +186,10 @@ fn run_levels(
             let tol = cfg.convergence * cfg.coarse_convergence_factor.powi((lvl - finest) as i32);
             let done = delta.norm() < tol || it + 1 == cfg.iterations.max(1);
             if done && lvl == finest {
-                let fin = linearise(&src, tgt, &pose, cfg);
-                last = Some((fin, src.len()));
+                // The step just taken is below the tolerance (or the last allowed): the
+                // linearisation before it describes the final pose as well as a fresh one
+                // would, for the price of none.
+                last = Some((n, src.len()));
             }
             if done {
                 break;

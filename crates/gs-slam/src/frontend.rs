@@ -57,6 +57,9 @@ pub struct Frontend {
     keyframes: KeyFrames,
     last_pose: Option<Pose>,
     velocity: Pose,
+    /// While lost: the last tracked pose and the frames since (the drone keeps flying, so
+    /// relocalisation also tries where the motion model says it went).
+    lost_since: Option<(Pose, u32)>,
 }
 
 /// Whether a dense alignment is trustworthy enough to track on.
@@ -83,6 +86,7 @@ impl Frontend {
             keyframes: KeyFrames::default(),
             last_pose: None,
             velocity: Pose::identity(),
+            lost_since: None,
         })
     }
 
@@ -126,6 +130,11 @@ impl Frontend {
             None => match self.relocalise(frame, depth, &pyr, &mut features)? {
                 Some((p, r)) => (renormalise(&p), r.inlier_ratio, TrackingState::Relocalised),
                 None => {
+                    self.lost_since = match (self.last_pose, self.lost_since) {
+                        (Some(p), _) => Some((p, 1)),
+                        (None, Some((p, n))) => Some((p, n + 1)),
+                        (None, None) => None,
+                    };
                     self.last_pose = None;
                     return Ok(TrackOutput {
                         pose: None,
@@ -142,6 +151,7 @@ impl Frontend {
             None => Pose::identity(),
         };
         self.last_pose = Some(pose);
+        self.lost_since = None;
         let last_kf = self
             .keyframes
             .last()
@@ -289,8 +299,9 @@ impl Frontend {
             .map(|r| (kf.pose * r.pose, r)))
     }
 
-    /// Tries the recent keyframes at their own poses, then the keyframes with the most
-    /// descriptor matches (RANSAC-seeded).
+    /// Tries the recent keyframes from the pose the motion model extrapolates since tracking
+    /// was lost and at their own poses, then the keyframes with the most descriptor matches
+    /// (RANSAC-seeded).
     fn relocalise(
         &mut self,
         frame: &RgbdFrame,
@@ -305,13 +316,22 @@ impl Frontend {
             .rev()
             .cloned()
             .collect();
+        let extrapolated = self
+            .lost_since
+            .map(|(p, n)| (0..n).fold(p, |acc, _| renormalise(&(acc * self.velocity))));
         for kf in &recent {
             let Some(target) = kf.dense.as_ref() else {
                 continue;
             };
-            if let Ok(r) = align(pyr, target, &Pose::identity(), &self.cfg.dense) {
-                if dense_ok(&r, &self.cfg.dense) && self.plausible(&r.pose) {
-                    return Ok(Some((kf.pose * r.pose, r)));
+            let seeds = extrapolated
+                .map(|p| kf.pose.inverse() * p)
+                .into_iter()
+                .chain(std::iter::once(Pose::identity()));
+            for seed in seeds {
+                if let Ok(r) = align(pyr, target, &seed, &self.cfg.dense) {
+                    if dense_ok(&r, &self.cfg.dense) && self.plausible(&r.pose) {
+                        return Ok(Some((kf.pose * r.pose, r)));
+                    }
                 }
             }
         }

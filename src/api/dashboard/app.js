@@ -3,6 +3,16 @@
 const api = (p) => fetch(p).then((r) => (r.ok ? r.json() : Promise.reject(r.status)));
 let current = null;
 let source = null;
+// The selected session's occupancy grid (occupancy.json) once its PNG has loaded, and the
+// trajectory and tracks last fetched, which are drawn over it.
+let grid = null;
+let lastTraj = [], lastTracks = [];
+// Overlay pixels per grid cell: the grid is small (5 cm cells), the overlay lines stay sharp.
+const OVERLAY_SCALE = 4;
+// The live backend stores a map version about every keyframe, and an open session's grid is
+// rebuilt on each request: refetch it at most this often (ms), the last event always wins.
+const MAP_REFRESH_MIN_MS = 5000;
+let mapTimer = null, mapFetched = 0;
 // Live events (SSE) can be turned off, e.g. on a poor link: ?live=0 or the checkbox.
 const liveBox = document.getElementById("live");
 liveBox.checked = new URLSearchParams(location.search).get("live") !== "0";
@@ -44,7 +54,10 @@ async function select(id) {
   document.getElementById("ply-link").href = `${base}/map.ply`;
   document.getElementById("occ-link").href = `${base}/map/occupancy.png`;
   for (const tr of document.querySelectorAll("#sessions tbody tr")) tr.className = tr.dataset.id === id ? "selected" : "";
+  grid = null;
+  showGrid(false);
   connectEvents(id);
+  refreshMap();
   await refreshDetail();
 }
 
@@ -53,7 +66,67 @@ function connectEvents(id) {
   if (!liveBox.checked) return;
   source = new EventSource(`/api/v1/sessions/${id}/events`);
   source.onmessage = (m) => addEvent(m.data);
-  for (const kind of ["track", "frame", "keyframe", "session"]) source.addEventListener(kind, (m) => addEvent(`${kind}: ${m.data}`));
+  for (const kind of ["track", "frame", "session"]) source.addEventListener(kind, (m) => addEvent(`${kind}: ${m.data}`));
+  // A new map version moves keyframes (and so the trajectory) and changes the grid.
+  source.addEventListener("map", (m) => { addEvent(`map: ${m.data}`); scheduleMap(); });
+}
+
+function scheduleMap() {
+  if (mapTimer) return;
+  const wait = Math.max(0, mapFetched + MAP_REFRESH_MIN_MS - Date.now());
+  mapTimer = setTimeout(() => { mapTimer = null; refreshMap(); refreshDetail(); }, wait);
+}
+
+function showGrid(on) {
+  document.getElementById("grid-wrap").hidden = !on;
+  document.getElementById("map").hidden = on;
+}
+
+// Fetches the grid's place in the world, then its PNG; the overlay is drawn once it loaded.
+async function refreshMap() {
+  const id = current;
+  if (!id) return;
+  mapFetched = Date.now();
+  const base = `/api/v1/sessions/${id}`;
+  let info;
+  try { info = await api(`${base}/map/occupancy.json`); } catch (e) { return; /* no SLAM map (yet) */ }
+  if (id !== current) return;
+  const img = document.getElementById("occupancy");
+  img.onload = () => {
+    if (id !== current) return;
+    grid = info;
+    img.dataset.loaded = `${img.naturalWidth}x${img.naturalHeight}`;
+    img.dataset.mapVersion = String(info.map_version);
+    document.getElementById("map-version").textContent = `· map v${info.map_version}`;
+    showGrid(true);
+    drawOverlay();
+  };
+  img.onerror = () => { if (id === current && !grid) showGrid(false); };
+  img.src = `${base}/map/occupancy.png?v=${info.map_version}&t=${Date.now()}`;
+}
+
+// World point [x, y, z] -> overlay pixel (cell centre), per occupancy.json's frame.
+function toGrid(p) {
+  const dot = (a) => a[0] * p[0] + a[1] * p[1] + a[2] * p[2];
+  return [(Math.floor(dot(grid.x_axis) / grid.cell) - grid.origin[0] + 0.5) * OVERLAY_SCALE,
+          (Math.floor(dot(grid.y_axis) / grid.cell) - grid.origin[1] + 0.5) * OVERLAY_SCALE];
+}
+
+function drawOverlay() {
+  const c = document.getElementById("overlay");
+  c.width = grid.width * OVERLAY_SCALE; c.height = grid.height * OVERLAY_SCALE;
+  const g = c.getContext("2d");
+  const pts = lastTraj.filter((p) => Array.isArray(p.pose) && p.pose.slice(0, 3).every(Number.isFinite)).map((p) => toGrid(p.pose));
+  g.strokeStyle = "#1f6feb"; g.lineWidth = 2; g.beginPath();
+  pts.forEach((q, i) => (i ? g.lineTo(q[0], q[1]) : g.moveTo(q[0], q[1])));
+  g.stroke();
+  if (pts.length) { const q = pts[pts.length - 1]; g.fillStyle = "#1f6feb"; g.beginPath(); g.arc(q[0], q[1], 4, 0, 2 * Math.PI); g.fill(); }
+  g.fillStyle = "#ff8c1a";
+  for (const t of lastTracks) {
+    if (!t.last_head_map) continue;
+    const q = toGrid(t.last_head_map); g.beginPath(); g.arc(q[0], q[1], 5, 0, 2 * Math.PI); g.fill();
+  }
+  c.dataset.points = String(pts.length);
 }
 
 function addEvent(text) {
@@ -83,8 +156,18 @@ async function refreshDetail() {
     tbody.append(tr);
   }
   let traj = [];
-  try { const j = await api(`${base}/trajectory`); traj = Array.isArray(j) ? j : (j.poses || []); } catch (e) { /* no SLAM stage */ }
-  drawMap(traj, tracks);
+  let restarts = [];
+  try {
+    const j = await api(`${base}/trajectory`);
+    traj = Array.isArray(j) ? j : (j.poses || []);
+    restarts = j.restarts || [];
+  } catch (e) { /* no SLAM stage */ }
+  // A service restart made SLAM begin a fresh map: say where, the two parts are not aligned.
+  const warn = document.getElementById("map-restarts");
+  warn.hidden = !restarts.length;
+  warn.textContent = restarts.length ? `SLAM restarted with a fresh map after frame ${restarts.map((r) => r.after_seq).join(", ")} (service restart): poses after it are not aligned to those before.` : "";
+  lastTraj = traj; lastTracks = tracks;
+  if (grid) drawOverlay(); else drawMap(traj, tracks);
   try {
     const k = await api(`${base}/keyframes`);
     const kfs = Array.isArray(k) ? k : (k.keyframes || []);

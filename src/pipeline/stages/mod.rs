@@ -8,6 +8,7 @@ pub mod mtdt2d;
 pub mod mtdt3d;
 pub mod slam;
 pub mod slam_codec;
+mod slam_convert;
 
 use crate::pipeline::stage::{SessionInfo, Stage, StageError};
 use crate::pipeline::PipelineKind;

@@ -7,15 +7,15 @@
 //! so the last keyframes' edges and map version are stored too.
 
 use super::slam_codec::{color_jpeg, depth_png, encode_features};
+pub use super::slam_convert::{edge_kind_name, finite, pose_moved, tracking_names, tum};
+use super::slam_convert::{edge_record, proto_pose};
+use crate::metrics::{LOST_BACKEND_STOPPED, LOST_CLOSE_TIMEOUT};
 use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
-use crate::proto;
-use crate::store::{EdgeRecord, KeyframePose, KeyframeRecord, KeyframeRef};
-use gs_core::pose::pose_to_tum;
+use crate::store::{KeyframePose, KeyframeRecord, KeyframeRef};
 use gs_core::{Pose, RgbdFrame};
 use gs_slam::backend::{Backend, BackendUpdate};
 use gs_slam::frontend::Frontend;
 use gs_slam::keyframes::KeyFrame;
-use gs_slam::pose_graph::{Edge, EdgeKind};
 use gs_slam::{SlamConfig, TrackingState};
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -30,10 +30,6 @@ pub const KEYFRAME_CHANNEL: usize = 8;
 const FINISH_POLL: std::time::Duration = std::time::Duration::from_millis(1);
 /// Characters of the session id in the backend thread's name.
 const THREAD_ID_CHARS: usize = 8;
-/// A keyframe pose that moved less than this since it was last stored is not stored again.
-const POSE_EPS_M: f64 = 1e-4;
-/// See [`POSE_EPS_M`], radians.
-const POSE_EPS_RAD: f64 = 1e-4;
 
 /// What the backend worker sends back per keyframe.
 type BackendResult = Result<BackendUpdate, String>;
@@ -72,70 +68,6 @@ fn err(e: impl std::fmt::Display) -> StageError {
         stage: STAGE,
         message: e.to_string(),
     }
-}
-
-/// The stored text and the ack value of a tracking state.
-pub fn tracking_names(s: TrackingState) -> (&'static str, proto::TrackingState) {
-    match s {
-        TrackingState::Initialised => ("initializing", proto::TrackingState::TrackingInitializing),
-        TrackingState::Tracking => ("ok", proto::TrackingState::TrackingOk),
-        TrackingState::Relocalised => ("relocalized", proto::TrackingState::TrackingRelocalized),
-        TrackingState::Lost => ("lost", proto::TrackingState::TrackingLost),
-    }
-}
-
-/// The stored text of an edge kind.
-pub fn edge_kind_name(k: EdgeKind) -> &'static str {
-    match k {
-        EdgeKind::Odometry => "odometry",
-        EdgeKind::Loop => "loop",
-    }
-}
-
-fn edge_record(e: &Edge, ids: &[(Pose, u64)]) -> Option<EdgeRecord> {
-    if !finite(&e.measurement) || e.information.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    Some(EdgeRecord {
-        from_kf: ids.get(e.from)?.1,
-        to_kf: ids.get(e.to)?.1,
-        kind: edge_kind_name(e.kind).into(),
-        relative: tum(&e.measurement),
-        // nalgebra is column-major; the information matrix is symmetric, but store rows anyway.
-        information: e.information.transpose().iter().copied().collect(),
-    })
-}
-
-fn proto_pose(p: &Pose) -> proto::Pose {
-    let [tx, ty, tz, qx, qy, qz, qw] = tum(p);
-    proto::Pose {
-        tx,
-        ty,
-        tz,
-        qx,
-        qy,
-        qz,
-        qw,
-    }
-}
-
-/// A pose in TUM order with its quaternion renormalised (optimised poses drift off unit
-/// length by about 1e-6, which a reader that renormalises would see as a different pose).
-pub fn tum(p: &Pose) -> [f64; 7] {
-    let mut p = *p;
-    p.rotation.renormalize();
-    pose_to_tum(&p)
-}
-
-/// True when every component of the pose is finite (a diverged estimate is never stored).
-pub fn finite(p: &Pose) -> bool {
-    tum(p).iter().all(|v| v.is_finite())
-}
-
-/// True when `b` differs from `a` by more than the storage tolerance.
-pub fn pose_moved(a: &Pose, b: &Pose) -> bool {
-    let d = a.inverse() * b;
-    d.translation.vector.norm() > POSE_EPS_M || d.rotation.angle() > POSE_EPS_RAD
 }
 
 /// The backend worker: maps keyframes until the stage goes away.
@@ -205,6 +137,30 @@ impl SlamStage {
         self.backlog.len()
     }
 
+    /// Keyframes handed off and not mapped yet: the stage's backlog, the channel and the one
+    /// the backend works on (the `groundstation_slam_backend_backlog` gauge).
+    pub fn waiting(&self) -> u64 {
+        if self.backend_gone {
+            return 0;
+        }
+        self.backlog.len() as u64 + self.sent.saturating_sub(self.received)
+    }
+
+    fn report_backlog(&self) {
+        crate::metrics::slam_backlog(&self.session_id, self.waiting());
+    }
+
+    /// Notes that the backend worker is gone; the keyframes it held are counted lost once.
+    fn backend_stopped(&mut self) {
+        if !self.backend_gone {
+            self.backend_gone = true;
+            crate::metrics::slam_keyframes_lost(
+                LOST_BACKEND_STOPPED,
+                self.sent.saturating_sub(self.received),
+            );
+        }
+    }
+
     /// Moves backlog keyframes into the backend channel while it has room.
     fn flush_backlog(&mut self) {
         while let Some(kf) = self.backlog.pop_front() {
@@ -215,8 +171,11 @@ impl SlamStage {
                     return;
                 }
                 Err(TrySendError::Disconnected(_)) => {
+                    // The one refused and those behind it never reach a backend.
+                    let lost = 1 + self.backlog.len() as u64;
                     self.backlog.clear();
-                    self.backend_gone = true;
+                    self.backend_stopped();
+                    crate::metrics::slam_keyframes_lost(LOST_BACKEND_STOPPED, lost);
                     return;
                 }
             }
@@ -270,8 +229,10 @@ impl SlamStage {
             self.flush_backlog();
         }
         self.take_backend_results(ctx, Wait::Until(deadline))?;
-        let missing = self.sent.saturating_sub(self.received) + self.backlog.len() as u64;
+        let missing = self.waiting();
+        self.report_backlog();
         if missing > 0 {
+            crate::metrics::slam_keyframes_lost(LOST_CLOSE_TIMEOUT, missing);
             tracing::warn!(
                 session = %self.session_id,
                 missing,
@@ -325,7 +286,7 @@ impl SlamStage {
                     if !self.backend_gone {
                         tracing::error!(session = %self.session_id, "SLAM backend stopped");
                     }
-                    self.backend_gone = true;
+                    self.backend_stopped();
                     break;
                 }
             }
@@ -380,6 +341,23 @@ impl Stage for SlamStage {
     }
 
     fn process(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError> {
+        let out = self.track(frame, ctx);
+        self.report_backlog();
+        out
+    }
+
+    fn finish_session(
+        &mut self,
+        ctx: &mut StageContext,
+        wait: std::time::Duration,
+    ) -> Result<(), StageError> {
+        self.drain(ctx, wait)
+    }
+}
+
+impl SlamStage {
+    /// One frame through the frontend (see [`Stage::process`]).
+    fn track(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError> {
         self.flush_backlog();
         self.take_backend_results(ctx, Wait::No)?;
         let mut out = self.frontend.track(frame).map_err(err)?;
@@ -432,14 +410,6 @@ impl Stage for SlamStage {
             self.queue_keyframe(kf);
         }
         Ok(())
-    }
-
-    fn finish_session(
-        &mut self,
-        ctx: &mut StageContext,
-        wait: std::time::Duration,
-    ) -> Result<(), StageError> {
-        self.drain(ctx, wait)
     }
 }
 

@@ -61,6 +61,8 @@ fn tracks_the_simulator_and_stores_keyframes_edges_and_map_versions() {
         keyframes.extend(ctx.outputs.keyframe);
         edges.extend(ctx.outputs.edges);
         versions += usize::from(!ctx.outputs.slam.map_update.is_empty());
+        // Waiting keyframes are those made and not mapped: never more than were made.
+        assert!(stage.waiting() <= keyframes.len() as u64, "frame {i}");
     }
     let mut ctx = StageContext::new(info.clone());
     assert!(stage.finish(&mut ctx, BACKEND_WAIT).expect("finish"));
@@ -91,4 +93,46 @@ fn tracks_the_simulator_and_stores_keyframes_edges_and_map_versions() {
     assert!(edges.iter().all(|e| e.information.len() == 36));
     assert!(versions >= 1, "the backend's optimisation was never stored");
     assert_eq!(stage.backlog(), 0);
+    assert_eq!(stage.waiting(), 0, "finish maps every keyframe");
+}
+
+#[test]
+fn a_stopped_backend_counts_its_keyframes_lost() {
+    let sim = Simulator::new(SimConfig::loop_flight().scaled(SCALE)).expect("sim");
+    let info = session(&sim);
+    let mut stage = SlamStage::new(&info).expect("stage");
+    let lost = || lost_total(crate::metrics::LOST_BACKEND_STOPPED);
+    let before = lost();
+    // The backend thread ends on its next keyframe once the stage asks it to stop.
+    stage.stop.store(true, Ordering::Relaxed);
+    let mut made = 0u64;
+    for i in 0..FRAMES {
+        let f = sim.render(i).expect("render");
+        let mut ctx = StageContext::new(info.clone());
+        stage.process(&f.frame, &mut ctx).expect("process");
+        made += u64::from(ctx.live.keyframe);
+    }
+    let mut ctx = StageContext::new(info.clone());
+    assert!(!stage.finish(&mut ctx, BACKEND_WAIT).expect("finish"));
+    assert!(made >= 2, "{made} keyframes");
+    assert_eq!(stage.waiting(), 0, "a stopped backend has nothing waiting");
+    // Other tests of this binary may lose keyframes too: at least ours are counted.
+    assert!(
+        lost() - before >= made,
+        "lost {} of {made}",
+        lost() - before
+    );
+}
+
+/// The lost-keyframes counter for `reason`, read from the /metrics text.
+fn lost_total(reason: &str) -> u64 {
+    let key = format!(
+        "{}{{reason=\"{reason}\"}} ",
+        crate::metrics::SLAM_KEYFRAMES_LOST
+    );
+    crate::metrics::render()
+        .lines()
+        .find_map(|l| l.strip_prefix(key.as_str()))
+        .and_then(|v| v.trim().parse().ok())
+        .expect("lost counter present")
 }

@@ -1,0 +1,78 @@
+//! Conversions between gs-slam's values and what the SLAM stage stores and acks: tracking
+//! states, edges, poses in TUM order (renormalised), and the tolerances of storing a pose.
+
+use crate::proto;
+use crate::store::EdgeRecord;
+use gs_core::pose::pose_to_tum;
+use gs_core::Pose;
+use gs_slam::pose_graph::{Edge, EdgeKind};
+use gs_slam::TrackingState;
+
+/// A keyframe pose that moved less than this since it was last stored is not stored again.
+const POSE_EPS_M: f64 = 1e-4;
+/// See [`POSE_EPS_M`], radians.
+const POSE_EPS_RAD: f64 = 1e-4;
+
+/// The stored text and the ack value of a tracking state.
+pub fn tracking_names(s: TrackingState) -> (&'static str, proto::TrackingState) {
+    match s {
+        TrackingState::Initialised => ("initializing", proto::TrackingState::TrackingInitializing),
+        TrackingState::Tracking => ("ok", proto::TrackingState::TrackingOk),
+        TrackingState::Relocalised => ("relocalized", proto::TrackingState::TrackingRelocalized),
+        TrackingState::Lost => ("lost", proto::TrackingState::TrackingLost),
+    }
+}
+
+/// The stored text of an edge kind.
+pub fn edge_kind_name(k: EdgeKind) -> &'static str {
+    match k {
+        EdgeKind::Odometry => "odometry",
+        EdgeKind::Loop => "loop",
+    }
+}
+
+pub(super) fn edge_record(e: &Edge, ids: &[(Pose, u64)]) -> Option<EdgeRecord> {
+    if !finite(&e.measurement) || e.information.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    Some(EdgeRecord {
+        from_kf: ids.get(e.from)?.1,
+        to_kf: ids.get(e.to)?.1,
+        kind: edge_kind_name(e.kind).into(),
+        relative: tum(&e.measurement),
+        // nalgebra is column-major; the information matrix is symmetric, but store rows anyway.
+        information: e.information.transpose().iter().copied().collect(),
+    })
+}
+
+pub(super) fn proto_pose(p: &Pose) -> proto::Pose {
+    let [tx, ty, tz, qx, qy, qz, qw] = tum(p);
+    proto::Pose {
+        tx,
+        ty,
+        tz,
+        qx,
+        qy,
+        qz,
+        qw,
+    }
+}
+
+/// A pose in TUM order with its quaternion renormalised (optimised poses drift off unit
+/// length by about 1e-6, which a reader that renormalises would see as a different pose).
+pub fn tum(p: &Pose) -> [f64; 7] {
+    let mut p = *p;
+    p.rotation.renormalize();
+    pose_to_tum(&p)
+}
+
+/// True when every component of the pose is finite (a diverged estimate is never stored).
+pub fn finite(p: &Pose) -> bool {
+    tum(p).iter().all(|v| v.is_finite())
+}
+
+/// True when `b` differs from `a` by more than the storage tolerance.
+pub fn pose_moved(a: &Pose, b: &Pose) -> bool {
+    let d = a.inverse() * b;
+    d.translation.vector.norm() > POSE_EPS_M || d.rotation.angle() > POSE_EPS_RAD
+}
