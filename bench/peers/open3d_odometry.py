@@ -90,7 +90,7 @@ def main():
         opt.depth_diff_max = 0.07
     est = [np.eye(4)]
     failed = 0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for i in range(1, len(imgs)):
         ok, t, _ = o3d.pipelines.odometry.compute_rgbd_odometry(
             imgs[i], imgs[i - 1], k, np.eye(4),
@@ -100,9 +100,11 @@ def main():
             t = np.eye(4)
         est.append(est[-1] @ t)
     ms = (time.perf_counter() - t0) * 1e3 / max(1, len(imgs) - 1)
+    # Process CPU time: with OMP_NUM_THREADS=1 it is this one thread's time.
+    cpu_ms = (time.process_time() - c0) * 1e3 / max(1, len(imgs) - 1)
     gt = [f[3] for f in frames]
     out = {"peer": "open3d-hybrid-odometry", "open3d": o3d.__version__, "frames": len(imgs),
-           "failed_pairs": failed, "ms_per_frame": ms}
+           "failed_pairs": failed, "ms_per_frame": ms, "cpu_ms_per_frame": cpu_ms}
     if all(g is not None for g in gt):
         out["ate_rmse"] = ate(gt, est)
     print(json.dumps(out))

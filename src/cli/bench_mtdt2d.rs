@@ -68,7 +68,7 @@ pub struct BenchMtdt2dArgs {
 }
 
 /// This thread's on-CPU time (Linux schedstat); None where the kernel does not say.
-fn thread_cpu_seconds() -> Option<f64> {
+pub fn thread_cpu_seconds() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
     let ns: u64 = s.split_whitespace().next()?.parse().ok()?;
     Some(ns as f64 * 1e-9)

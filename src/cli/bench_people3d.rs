@@ -42,6 +42,9 @@ pub enum BenchCommand {
     /// 2D MTDT speed: motion path vs an OpenCV-Python peer, the whole stage, tracking alone
     /// (src/cli/bench_mtdt2d.rs).
     Mtdt2d(super::bench_mtdt2d::BenchMtdt2dArgs),
+    /// SLAM frontend speed at 640x480 against Open3D's RGB-D odometry on the same frames
+    /// (src/cli/bench_slam.rs).
+    Slam(super::bench_slam::BenchSlamArgs),
 }
 
 /// Arguments of `bench people3d`.
@@ -72,6 +75,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         BenchCommand::People3d(b) => run_people3d(b),
         BenchCommand::Ingest(b) => super::bench::ingest(b),
         BenchCommand::Mtdt2d(b) => super::bench_mtdt2d::run(b),
+        BenchCommand::Slam(b) => super::bench_slam::run(b),
     }
 }
 

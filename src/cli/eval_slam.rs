@@ -8,7 +8,7 @@ use clap::Args;
 use gs_core::{Intrinsics, RgbdFrame};
 use gs_eval::evaluate_trajectory;
 use gs_eval::plots::{plot_trajectory_topdown, Plane};
-use gs_eval::readers::{read_rgbd_folder, write_tum, StampedPose};
+use gs_eval::readers::{read_rgbd_folder, write_tum, RgbdFrameRef, StampedPose};
 use gs_eval::trajectory::{associate_and_align, TrajectoryConfig};
 use gs_slam::map::{fuse_keyframes, to_ply};
 use gs_slam::{Slam, SlamConfig, TrackingState};
@@ -57,6 +57,17 @@ fn intrinsics(dir: &Path, w: u32, h: u32) -> anyhow::Result<Intrinsics> {
     Ok(Intrinsics::kinect())
 }
 
+/// Reads frame `i` of a folder listing (colour, depth in `depth_scale` units per metre).
+pub fn read_frame(f: &RgbdFrameRef, i: usize, depth_scale: f64) -> anyhow::Result<RgbdFrame> {
+    Ok(RgbdFrame {
+        seq: i as u64,
+        timestamp_ns: (f.timestamp * 1e9).round() as i64,
+        color: read_color(&f.rgb)?,
+        depth: Some(read_depth(&f.depth, depth_scale as f32)?),
+        pose_hint: None,
+    })
+}
+
 /// Runs the evaluation, writes the files and prints metrics.json's content.
 pub fn run(a: EvalSlamArgs) -> anyhow::Result<()> {
     let seq = read_rgbd_folder(&a.dataset)?;
@@ -75,13 +86,7 @@ pub fn run(a: EvalSlamArgs) -> anyhow::Result<()> {
     let (mut front_ms, mut back_ms, mut keyframes, mut failed) = (0.0, 0.0, 0usize, Vec::new());
     let mut gt = Vec::new();
     for (i, f) in seq.frames.iter().take(n).enumerate() {
-        let frame = RgbdFrame {
-            seq: i as u64,
-            timestamp_ns: (f.timestamp * 1e9).round() as i64,
-            color: read_color(&f.rgb)?,
-            depth: Some(read_depth(&f.depth, seq.depth_scale as f32)?),
-            pose_hint: None,
-        };
+        let frame = read_frame(f, i, seq.depth_scale)?;
         let t0 = Instant::now();
         let out = slam.track(&frame)?;
         front_ms += t0.elapsed().as_secs_f64() * 1e3;

@@ -6,6 +6,7 @@ pub mod bench;
 pub mod bench_mtdt2d;
 pub mod bench_people3d;
 pub mod bench_people3d_hog;
+pub mod bench_slam;
 pub mod demo;
 pub mod detect_people;
 pub mod eval;

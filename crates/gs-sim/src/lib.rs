@@ -22,4 +22,4 @@ pub use config::{Appearance, DepthNoise, Light, PersonSpec, RoomSpec, SimConfig}
 pub use error::SimError;
 pub use simulator::{PersonTruth, SimFrame, Simulator};
 pub use trajectory::Trajectory;
-pub use tum::write_tum;
+pub use tum::{write_tum, write_tum_prefix};

@@ -34,6 +34,17 @@ pub fn tum_stamp(ns: i64) -> String {
 pub fn write_tum(
     sim: &Simulator,
     dir: &Path,
+    progress: impl FnMut(usize, usize),
+) -> Result<(), SimError> {
+    write_tum_prefix(sim, sim.len(), dir, progress)
+}
+
+/// [`write_tum`] for the first `frames` frames only (the trajectory stays the whole
+/// sequence's: a shorter `SimConfig::frames` would fly the same path faster).
+pub fn write_tum_prefix(
+    sim: &Simulator,
+    frames: usize,
+    dir: &Path,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<(), SimError> {
     let (rgb_dir, depth_dir) = (dir.join("rgb"), dir.join("depth"));
@@ -62,7 +73,7 @@ pub fn write_tum(
          # timestamp frame_index id head_x head_y head_z box_left box_top box_w box_h visibility"
     )
     .map_err(io(&people_p))?;
-    let total = sim.len();
+    let total = frames.min(sim.len());
     for i in 0..total {
         let f = sim.render(i)?;
         let stamp = tum_stamp(f.frame.timestamp_ns);

@@ -24,6 +24,8 @@ fn cpu_seconds() -> f64 {
 const DEFAULT_FRAMES: usize = 150;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    // One thread: OpenCV's worker threads would do SIFT outside this thread's CPU clock.
+    opencv::core::set_num_threads(1)?;
     let n: usize = match std::env::args().nth(1) {
         Some(s) => s.parse()?,
         None => DEFAULT_FRAMES,

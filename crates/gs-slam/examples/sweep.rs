@@ -48,6 +48,7 @@ fn cabinet_dir() -> std::path::PathBuf {
 }
 
 fn main() {
+    opencv::core::set_num_threads(1).unwrap();
     let mut v = serde_json::to_value(SlamConfig::default()).unwrap();
     if let Ok(s) = std::env::var("SLAM_CFG") {
         merge(&mut v, &serde_json::from_str(&s).unwrap());

@@ -26,6 +26,8 @@ pub struct FeatureConfig {
     pub min_depth: f64,
     /// See `min_depth`.
     pub max_depth: f64,
+    /// Features are detected on the image shrunk by this factor (1 = full resolution).
+    pub downscale: u32,
 }
 
 impl Default for FeatureConfig {
@@ -37,6 +39,10 @@ impl Default for FeatureConfig {
             mutual: true,
             min_depth: 0.3,
             max_depth: 4.0,
+            // Half resolution skips OpenCV SIFT's doubled first octave (frontend 33.7 -> 23.8
+            // ms/frame) but loses the fine features relocalisation needs: the loop flight
+            // then stays lost for 79 of 150 frames instead of 7.
+            downscale: 1,
         }
     }
 }

@@ -145,10 +145,26 @@ impl FeatureExtractor {
         let bgr = gs_core::cv::color_to_bgr_mat(color)?;
         let mut grey = Mat::default();
         opencv::imgproc::cvt_color_def(&bgr, &mut grey, opencv::imgproc::COLOR_BGR2GRAY)?;
+        let f = self.cfg.downscale.max(1);
+        if f > 1 {
+            let mut small = Mat::default();
+            let inv = 1.0 / f as f64;
+            opencv::imgproc::resize(
+                &grey,
+                &mut small,
+                opencv::core::Size::default(),
+                inv,
+                inv,
+                opencv::imgproc::INTER_AREA,
+            )?;
+            grey = small;
+        }
         let mut kps = Vector::<opencv::core::KeyPoint>::new();
         let mut desc = Mat::default();
         self.detector
             .detect_and_compute_def(&grey, &Mat::default(), &mut kps, &mut desc)?;
+        // Pixel centres: x_full = (x_small + 0.5) * f - 0.5.
+        let up = |x: f32| (x + 0.5) * f as f32 - 0.5;
         let cols = desc.cols().max(0) as usize;
         let mut keypoints = Vec::new();
         let mut points = Vec::new();
@@ -157,6 +173,7 @@ impl FeatureExtractor {
         let is_float = desc.depth() == CV_32F;
         for (i, kp) in kps.iter().enumerate() {
             let pt = kp.pt();
+            let pt = opencv::core::Point2f::new(up(pt.x), up(pt.y));
             let (u, v) = (pt.x.round() as i64, pt.y.round() as i64);
             if u < 0 || v < 0 || u >= depth.width as i64 || v >= depth.height as i64 {
                 continue;
