@@ -112,7 +112,7 @@ mod tests {
     use super::*;
     use gs_core::{KeyFrameId, Pose};
     use gs_slam::cloud::Cloud;
-    use gs_slam::features::{Descriptors, Features};
+    use gs_slam::features::Features;
     use gs_slam::keyframes::KeyFrame;
     use gs_slam::map::{fuse_keyframes, occupancy};
     use gs_slam::SlamConfig;
@@ -143,14 +143,8 @@ mod tests {
             timestamp_ns: 0,
             pose,
             cloud: Arc::new(cloud),
-            features: Arc::new(Features {
-                keypoints: Vec::new(),
-                points: Vec::new(),
-                descriptors: Descriptors::Binary {
-                    cols: 0,
-                    data: Vec::new(),
-                },
-            }),
+            features: Arc::new(Features::empty()),
+            pending: None,
             anchor: None,
             dense: None,
         }

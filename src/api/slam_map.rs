@@ -9,7 +9,7 @@ use crate::store::{EdgeRecord, KeyframeImages, KeyframeMeta, KeyframePose, Traje
 use gs_core::pose::pose_from_tum;
 use gs_core::{Intrinsics, KeyFrameId, Pose};
 use gs_slam::cloud::Cloud;
-use gs_slam::features::{Descriptors, Features};
+use gs_slam::features::Features;
 use gs_slam::keyframes::{KeyFrame, KeyFrames};
 use gs_slam::map::{fuse_keyframes, occupancy, to_pcd, to_ply};
 use gs_slam::pose_graph::{optimise, Edge, EdgeKind, OptimiseReport};
@@ -91,14 +91,8 @@ pub fn build_products(
             pose: pose_of(&k.pose)?,
             cloud: Arc::new(cloud),
             // The map needs only the clouds.
-            features: Arc::new(Features {
-                keypoints: Vec::new(),
-                points: Vec::new(),
-                descriptors: Descriptors::Binary {
-                    cols: 0,
-                    data: Vec::new(),
-                },
-            }),
+            features: Arc::new(Features::empty()),
+            pending: None,
             anchor: None,
             dense: None,
         });

@@ -86,9 +86,7 @@ fn run_ours(dir: &Path) -> anyhow::Result<Value> {
         if let Some(kf) = out.new_keyframe {
             let t1 = Instant::now();
             let up = be.add_keyframe(kf)?;
-            if let Some(p) = up.optimised {
-                fe.apply_optimised(&p)?;
-            }
+            fe.apply_update(&up)?;
             back += t1.elapsed().as_secs_f64();
             kfs += 1;
         }

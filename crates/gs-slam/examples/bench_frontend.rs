@@ -47,9 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if let Some(kf) = out.new_keyframe {
             let t1 = Instant::now();
             let up = be.add_keyframe(kf)?;
-            if let Some(p) = up.optimised {
-                fe.apply_optimised(&p)?;
-            }
+            fe.apply_update(&up)?;
             back += t1.elapsed().as_secs_f64();
             kfs += 1;
         }

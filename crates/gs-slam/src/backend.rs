@@ -4,6 +4,7 @@
 
 use crate::config::SlamConfig;
 use crate::dense::align;
+use crate::features::{FeatureExtractor, Features};
 use crate::frontend::dense_ok;
 use crate::icp::{gicp_anchored, renormalise, Anchors};
 use crate::keyframes::{KeyFrame, KeyFrames};
@@ -14,6 +15,7 @@ use crate::rigid::ransac;
 use crate::Result;
 use gs_core::{KeyFrameId, Pose};
 use nalgebra::Matrix6;
+use std::sync::Arc;
 
 /// Information of the fallback edge that keeps the graph connected when no alignment works.
 const FALLBACK_INFORMATION: f64 = 1.0;
@@ -27,6 +29,8 @@ pub struct BackendUpdate {
     pub loops: usize,
     /// Optimised poses of every keyframe, when the graph was optimised.
     pub optimised: Option<Vec<(KeyFrameId, Pose)>>,
+    /// The features the backend extracted for a keyframe the frontend deferred them for.
+    pub features: Option<(KeyFrameId, Arc<Features>)>,
 }
 
 /// Pose graph over keyframes.
@@ -35,6 +39,9 @@ pub struct Backend {
     keyframes: KeyFrames,
     edges: Vec<Edge>,
     loops: usize,
+    /// Made on the first deferred keyframe (OpenCV objects are created on the thread that uses
+    /// them).
+    extractor: Option<FeatureExtractor>,
 }
 
 impl Backend {
@@ -45,6 +52,7 @@ impl Backend {
             keyframes: KeyFrames::default(),
             edges: Vec::new(),
             loops: 0,
+            extractor: None,
         }
     }
 
@@ -75,6 +83,17 @@ impl Backend {
         }
         let idx = self.keyframes.len();
         let mut update = BackendUpdate::default();
+        if kf.pending.is_some() {
+            let ex = match self.extractor.as_mut() {
+                Some(ex) => ex,
+                None => self
+                    .extractor
+                    .insert(FeatureExtractor::new(&self.cfg.features)?),
+            };
+            if kf.complete(ex)? {
+                update.features = Some((kf.id, kf.features.clone()));
+            }
+        }
         for prev in self.keyframes.recent(self.cfg.backend.odometry_edges) {
             if let (Some(a), Some(b)) = (&kf.dense, &prev.dense) {
                 let init = prev.pose.inverse() * kf.pose;

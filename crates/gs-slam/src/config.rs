@@ -252,6 +252,13 @@ pub struct FrontendConfig {
     pub max_keyframe_translation: f64,
     /// ... or beyond this rotation, degrees.
     pub max_keyframe_rotation_deg: f64,
+    /// Leave a new keyframe's feature extraction to the backend's thread (or to whoever needs
+    /// the features first) instead of the frame path.
+    pub defer_keyframe_features: bool,
+    /// A frame tracked this far (metres) from the motion model's prediction becomes a
+    /// keyframe: either the camera jerked or tracking slid into a false minimum, and as a
+    /// keyframe it gets the backend's multi-edge and loop checks.
+    pub keyframe_surprise_translation: f64,
 }
 
 impl Default for FrontendConfig {
@@ -271,6 +278,8 @@ impl Default for FrontendConfig {
             tracking_coarse_convergence_factor: 10.0,
             max_keyframe_translation: 0.4,
             max_keyframe_rotation_deg: 25.0,
+            defer_keyframe_features: true,
+            keyframe_surprise_translation: 0.05,
         }
     }
 }

@@ -4,13 +4,14 @@
 //! and recovered by relocalising against the keyframes. Features and the GICP cloud are only
 //! computed for keyframes and recovery, which keeps the frame path fast.
 
+use crate::backend::BackendUpdate;
 use crate::cloud::Cloud;
 use crate::config::DenseConfig;
 use crate::config::SlamConfig;
 use crate::dense::{align, DenseResult};
 use crate::features::{FeatureExtractor, Features};
 use crate::icp::renormalise;
-use crate::keyframes::{KeyFrame, KeyFrames};
+use crate::keyframes::{KeyFrame, KeyFrameSource, KeyFrames};
 use crate::matching::match_descriptors;
 use crate::pyramid::Pyramid;
 use crate::rigid::ransac;
@@ -146,6 +147,13 @@ impl Frontend {
                 }
             },
         };
+        // How far tracking landed from the motion model's prediction.
+        let surprise = self.last_pose.map_or(0.0, |last| {
+            ((last * self.velocity).inverse() * pose)
+                .translation
+                .vector
+                .norm()
+        });
         self.velocity = match self.last_pose {
             Some(last) => renormalise(&(last.inverse() * pose)),
             None => Pose::identity(),
@@ -159,7 +167,8 @@ impl Frontend {
         let rel = last_kf.pose.inverse() * pose;
         let moved = rel.translation.vector.norm() > self.cfg.frontend.keyframe_translation
             || rel.rotation.angle().to_degrees() > self.cfg.frontend.keyframe_rotation_deg
-            || fitness < self.cfg.frontend.keyframe_min_overlap;
+            || fitness < self.cfg.frontend.keyframe_min_overlap
+            || surprise > self.cfg.frontend.keyframe_surprise_translation;
         let last_id = last_kf.id;
         if moved || state == TrackingState::Relocalised {
             let kf = self.add_keyframe(frame, depth, pose, pyr, features)?;
@@ -178,6 +187,26 @@ impl Frontend {
             new_keyframe: None,
             fitness,
         })
+    }
+
+    /// Applies what the backend sent back: optimised poses and extracted features.
+    pub fn apply_update(&mut self, up: &BackendUpdate) -> Result<()> {
+        if let Some((id, f)) = &up.features {
+            self.keyframes.set_features(*id, f.clone());
+        }
+        match &up.optimised {
+            Some(p) => self.apply_optimised(p),
+            None => Ok(()),
+        }
+    }
+
+    /// Extracts a deferred keyframe's features here (for a caller that needs them at once)
+    /// and keeps them for the frontend's own copy too.
+    pub fn complete_keyframe(&mut self, kf: &mut KeyFrame) -> Result<()> {
+        if kf.complete(&mut self.extractor)? {
+            self.keyframes.set_features(kf.id, kf.features.clone());
+        }
+        Ok(())
     }
 
     /// Applies optimised keyframe poses from the backend and moves the live pose with them.
@@ -276,6 +305,9 @@ impl Frontend {
         let Some(target) = kf.dense.as_ref() else {
             return Ok(None);
         };
+        let mut kf = kf.clone();
+        // Its features may still be deferred (the backend has not sent them back yet).
+        self.complete_keyframe(&mut kf)?;
         let f = self.features(frame, depth, features)?;
         let m = match_descriptors(
             &f.descriptors,
@@ -366,11 +398,23 @@ impl Frontend {
         pyr: Pyramid,
         features: Option<Features>,
     ) -> Result<KeyFrame> {
-        let features = match features {
-            Some(f) => f,
-            None => self
-                .extractor
-                .extract(&frame.color, depth, &self.intrinsics)?,
+        // Feature extraction costs about three frames' tracking: unless this frame's features
+        // exist already, the backend (or the first one to need them) extracts them.
+        let (features, pending) = match features {
+            Some(f) => (f, None),
+            None if self.cfg.frontend.defer_keyframe_features => (
+                Features::empty(),
+                Some(Arc::new(KeyFrameSource {
+                    color: frame.color.clone(),
+                    depth: depth.clone(),
+                    intrinsics: self.intrinsics.clone(),
+                })),
+            ),
+            None => (
+                self.extractor
+                    .extract(&frame.color, depth, &self.intrinsics)?,
+                None,
+            ),
         };
         let cloud =
             Cloud::from_frame(Some(&frame.color), depth, &self.intrinsics, &self.cfg.cloud)?;
@@ -384,6 +428,7 @@ impl Frontend {
             cloud: Arc::new(cloud),
             features: Arc::new(features),
             dense: Some(Arc::new(pyr)),
+            pending,
         };
         self.keyframes.push(kf.clone());
         Ok(kf)

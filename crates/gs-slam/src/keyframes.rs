@@ -1,10 +1,37 @@
 //! The keyframe arena: keyframes addressed by `KeyFrameId` (their index), no pointers.
 
 use crate::cloud::Cloud;
-use crate::features::Features;
+use crate::features::{Descriptors, FeatureExtractor, Features};
 use crate::pyramid::Pyramid;
-use gs_core::{KeyFrameId, Pose};
+use crate::Result;
+use gs_core::{ColorImage, DepthImage, Intrinsics, KeyFrameId, Pose};
 use std::sync::Arc;
+
+/// The images a keyframe's features are extracted from, kept until they are (feature
+/// extraction is the costliest part of a keyframe, so it is done off the frame path).
+#[derive(Debug)]
+pub struct KeyFrameSource {
+    /// Colour image.
+    pub color: ColorImage,
+    /// Registered depth.
+    pub depth: DepthImage,
+    /// The camera.
+    pub intrinsics: Intrinsics,
+}
+
+impl Features {
+    /// No features (a keyframe whose features are still to be extracted).
+    pub fn empty() -> Self {
+        Self {
+            keypoints: Vec::new(),
+            points: Vec::new(),
+            descriptors: Descriptors::Float {
+                cols: 0,
+                data: Vec::new(),
+            },
+        }
+    }
+}
 
 /// One keyframe: its pose (updated by the backend), cloud and features.
 #[derive(Debug, Clone)]
@@ -26,6 +53,19 @@ pub struct KeyFrame {
     /// Intensity/depth pyramid for dense alignment; `None` for keyframes restored without
     /// images (they fall back to GICP).
     pub dense: Option<Arc<Pyramid>>,
+    /// Set while `features` is still to be extracted (see [`KeyFrame::complete`]).
+    pub pending: Option<Arc<KeyFrameSource>>,
+}
+
+impl KeyFrame {
+    /// Extracts the features of a keyframe made with them deferred; true when it did.
+    pub fn complete(&mut self, extractor: &mut FeatureExtractor) -> Result<bool> {
+        let Some(src) = self.pending.take() else {
+            return Ok(false);
+        };
+        self.features = Arc::new(extractor.extract(&src.color, &src.depth, &src.intrinsics)?);
+        Ok(true)
+    }
 }
 
 /// Keyframes in creation order.
@@ -58,6 +98,18 @@ impl KeyFrames {
         match self.frames.get_mut(id.0 as usize) {
             Some(kf) => {
                 kf.pose = pose;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Gives a deferred keyframe the features extracted elsewhere; false for an unknown id.
+    pub fn set_features(&mut self, id: KeyFrameId, features: Arc<Features>) -> bool {
+        match self.frames.get_mut(id.0 as usize) {
+            Some(kf) => {
+                kf.features = features;
+                kf.pending = None;
                 true
             }
             None => false,

@@ -62,10 +62,7 @@ impl Slam {
     /// The backend half of [`Slam::process`].
     pub fn map_keyframe(&mut self, kf: crate::keyframes::KeyFrame) -> Result<()> {
         let up = self.backend.add_keyframe(kf)?;
-        if let Some(p) = up.optimised {
-            self.frontend.apply_optimised(&p)?;
-        }
-        Ok(())
+        self.frontend.apply_update(&up)
     }
 
     /// The backend (keyframes at optimised poses, edges, loops).

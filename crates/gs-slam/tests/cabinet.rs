@@ -97,5 +97,8 @@ fn cabinet_keyframes_ate_below_target() {
     );
     assert!(lost.is_empty(), "lost frames {lost:?}");
     assert_eq!(m.matched_poses, seq.frames.len());
-    assert!(m.ate_rmse < 0.15, "ATE {}", m.ate_rmse);
+    // Issue 5's targets: ATE <= 0.15 m (stretch 0.05 m), RPE <= 0.03 m and 1.5 deg.
+    assert!(m.ate_rmse < 0.05, "ATE {}", m.ate_rmse);
+    assert!(m.rpe_trans_rmse <= 0.03, "RPE {} m", m.rpe_trans_rmse);
+    assert!(m.rpe_rot_rmse_deg <= 1.5, "RPE {} deg", m.rpe_rot_rmse_deg);
 }

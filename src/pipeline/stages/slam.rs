@@ -388,7 +388,11 @@ impl SlamStage {
                 relative: tum(&rel),
             })
         });
-        if let Some(kf) = out.new_keyframe {
+        if let Some(mut kf) = out.new_keyframe {
+            // The keyframe row is written with its frame, features included: extract them here
+            // (the backend then has nothing left to do for it). Deferring the row to the
+            // backend's answer would take this off the frame path too.
+            self.frontend.complete_keyframe(&mut kf).map_err(err)?;
             if diverged {
                 // The backend still gets it so its ids stay those of the frontend; the store
                 // never sees a non-finite pose.
