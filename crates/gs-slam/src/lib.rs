@@ -3,6 +3,7 @@
 //! map products. Pure: plain data in, plain data out.
 
 pub mod backend;
+pub mod block_sparse;
 pub mod cloud;
 pub mod config;
 pub mod dense;

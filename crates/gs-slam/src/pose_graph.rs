@@ -3,15 +3,16 @@
 //! Error of edge (i, j) with measurement `Z = T_i^-1 T_j`: `e = log(T_i^-1 T_j Z^-1)`, the
 //! left-perturbation convention GICP's information matrices are expressed in. Node updates are
 //! left perturbations in the world frame; node 0 is held fixed (gauge). Jacobians are numerical
-//! (central differences) and the normal equations are solved densely with Cholesky: the
-//! graphs here have tens to a few hundred keyframes (6n x 6n stays small). No crate fitted:
-//! factrs and tiny-solver pull nalgebra 0.34 next to our 0.35.
+//! (central differences); the block-sparse normal equations are solved by faer's sparse
+//! Cholesky (crate::block_sparse). No pose-graph crate fitted: factrs and tiny-solver pull
+//! nalgebra 0.34 next to our 0.35.
 
+use crate::block_sparse::BlockSystem;
 use crate::config::PoseGraphConfig;
 use crate::icp::{exp_left, log_pose, renormalise};
 use crate::{Result, SlamError};
 use gs_core::Pose;
-use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
+use nalgebra::{Matrix6, Vector6};
 use serde::{Deserialize, Serialize};
 
 /// Central-difference step for the numerical Jacobians.
@@ -56,6 +57,14 @@ pub struct OptimiseReport {
 
 fn edge_error(nodes: &[Pose], e: &Edge) -> Vector6<f64> {
     log_pose(&(nodes[e.from].inverse() * nodes[e.to] * e.measurement.inverse()))
+}
+
+/// The error of `e` with its `slot` node (0: from, 1: to) moved by the left perturbation `d`.
+fn perturbed_error(nodes: &[Pose], e: &Edge, slot: usize, d: &Vector6<f64>) -> Vector6<f64> {
+    let (mut from, mut to) = (nodes[e.from], nodes[e.to]);
+    let moved = if slot == 0 { &mut from } else { &mut to };
+    *moved = exp_left(d) * *moved;
+    log_pose(&(from.inverse() * to * e.measurement.inverse()))
 }
 
 fn huber_weight(chi2: f64, delta: f64) -> f64 {
@@ -107,7 +116,6 @@ pub fn optimise(
             iterations: 0,
         });
     }
-    let dim = 6 * (n - 1);
     let mut floor = Matrix6::zeros();
     for k in 0..3 {
         floor[(k, k)] = cfg.information_floor[0];
@@ -127,24 +135,20 @@ pub fn optimise(
     let mut iterations = 0;
     for _ in 0..cfg.iterations {
         iterations += 1;
-        let mut h = DMatrix::<f64>::zeros(dim, dim);
-        let mut g = DVector::<f64>::zeros(dim);
+        let mut sys = BlockSystem::new(n - 1);
         for e in edges {
             let r = edge_error(nodes, e);
             let chi2 = (r.transpose() * e.information * r)[0].max(0.0);
             let w = huber_weight(chi2, cfg.huber_delta);
             let omega = e.information * w;
             let mut jac = [Matrix6::<f64>::zeros(), Matrix6::<f64>::zeros()];
-            for (slot, &node) in [e.from, e.to].iter().enumerate() {
+            for (slot, j) in jac.iter_mut().enumerate() {
                 for k in 0..6 {
                     let mut d = Vector6::zeros();
                     d[k] = JACOBIAN_STEP;
-                    let mut p = nodes.to_vec();
-                    p[node] = exp_left(&d) * nodes[node];
-                    let plus = edge_error(&p, e);
-                    p[node] = exp_left(&(-d)) * nodes[node];
-                    let minus = edge_error(&p, e);
-                    jac[slot].set_column(k, &((plus - minus) / (2.0 * JACOBIAN_STEP)));
+                    let plus = perturbed_error(nodes, e, slot, &d);
+                    let minus = perturbed_error(nodes, e, slot, &(-d));
+                    j.set_column(k, &((plus - minus) / (2.0 * JACOBIAN_STEP)));
                 }
             }
             let ids = [e.from, e.to];
@@ -152,31 +156,22 @@ pub fn optimise(
                 if ids[a] == 0 {
                     continue;
                 }
-                let ra = 6 * (ids[a] - 1);
                 let ja_t_o = jac[a].transpose() * omega;
-                let mut gv = g.rows_mut(ra, 6);
-                gv += ja_t_o * r;
+                sys.add_gradient(ids[a] - 1, &(ja_t_o * r));
                 for b in 0..2 {
                     if ids[b] == 0 {
                         continue;
                     }
-                    let rb = 6 * (ids[b] - 1);
-                    let mut hv = h.view_mut((ra, rb), (6, 6));
-                    hv += ja_t_o * jac[b];
+                    sys.add_block(ids[a] - 1, ids[b] - 1, &(ja_t_o * jac[b]));
                 }
             }
         }
         let mut accepted = false;
         while !accepted && lambda < 1e12 {
-            let mut hd = h.clone();
-            for i in 0..dim {
-                hd[(i, i)] += lambda * (1.0 + h[(i, i)]);
-            }
-            let Some(chol) = hd.cholesky() else {
+            let Some(delta) = sys.solve_damped(lambda) else {
                 lambda *= LAMBDA_FACTOR;
                 continue;
             };
-            let delta = chol.solve(&(-&g));
             if delta.amax() > cfg.max_step {
                 lambda *= LAMBDA_FACTOR;
                 continue;
