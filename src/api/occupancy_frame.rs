@@ -1,23 +1,11 @@
 //! Where the occupancy grid lies in the world, so a client can draw world points (the
 //! trajectory, people) on its PNG: pixel (col, row) of world point p is
-//! (p·x_axis / cell − origin[0], p·y_axis / cell − origin[1]).
-//!
-//! gs-slam's `occupancy` returns the cells only; this recomputes its frame from the same
-//! inputs and the same rules (horizontal axes from `up`, obstacle band around the mean camera
-//! height, a margin of cells), and is trusted only when it gives the grid's exact size.
+//! (floor(p·x_axis / cell) − origin[0], floor(p·y_axis / cell) − origin[1]). gs-slam's
+//! `occupancy` reports the placement with the cells; this is its JSON form.
 
-use gs_slam::config::MapConfig;
-use gs_slam::keyframes::KeyFrames;
-use gs_slam::map::ColoredCloud;
-use nalgebra::Vector3;
+use gs_slam::map::OccupancyGrid;
 use serde::Serialize;
 use utoipa::ToSchema;
-
-/// Cells of margin around the map (gs-slam's `GRID_MARGIN`; a change there shows up as a
-/// size mismatch, and the frame is then withheld rather than wrong).
-const GRID_MARGIN: i64 = 2;
-/// Seed axis for the horizontal basis unless `up` is almost along x (gs-slam's rule).
-const SEED_SWITCH: f64 = 0.9;
 
 /// The world frame of an occupancy grid.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
@@ -32,79 +20,15 @@ pub struct GridFrame {
     pub origin: [i64; 2],
 }
 
-fn horizontal_axes(up: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let seed = if up.x.abs() < SEED_SWITCH {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let a = (seed - up * up.dot(&seed)).normalize();
-    (a, up.cross(&a))
-}
-
-/// The frame of the grid `occupancy(map, keyframes, cfg)` made, whose size is `size`; None
-/// when it cannot be recomputed exactly.
-pub fn grid_frame(
-    map: &ColoredCloud,
-    keyframes: &KeyFrames,
-    cfg: &MapConfig,
-    size: (u32, u32),
-) -> Option<GridFrame> {
-    let up = Vector3::from(cfg.up);
-    if up.norm() < f64::EPSILON || cfg.cell <= 0.0 {
-        return None;
+impl From<&OccupancyGrid> for GridFrame {
+    fn from(g: &OccupancyGrid) -> Self {
+        Self {
+            cell: g.cell,
+            x_axis: g.x_axis,
+            y_axis: g.y_axis,
+            origin: g.origin,
+        }
     }
-    let up = up.normalize();
-    let (ax, ay) = horizontal_axes(&up);
-    let cams: Vec<Vector3<f64>> = keyframes
-        .iter()
-        .map(|k| k.pose.translation.vector)
-        .collect();
-    if cams.is_empty() {
-        return None;
-    }
-    let h = cams.iter().map(|c| c.dot(&up)).sum::<f64>() / cams.len() as f64;
-    let to_cell = |v: &Vector3<f64>| {
-        (
-            (v.dot(&ax) / cfg.cell).floor() as i64,
-            (v.dot(&ay) / cfg.cell).floor() as i64,
-        )
-    };
-    let cells: Vec<(i64, i64)> = map
-        .points
-        .iter()
-        .map(|p| p.coords)
-        .filter(|p| {
-            let z = p.dot(&up);
-            z >= h - cfg.band_below && z <= h + cfg.band_above
-        })
-        .chain(cams.iter().copied())
-        .map(|v| to_cell(&v))
-        .collect();
-    let (min_x, max_x) = min_max(cells.iter().map(|c| c.0))?;
-    let (min_y, max_y) = min_max(cells.iter().map(|c| c.1))?;
-    let (w, hgt) = (
-        max_x - min_x + 1 + 2 * GRID_MARGIN,
-        max_y - min_y + 1 + 2 * GRID_MARGIN,
-    );
-    if (w, hgt) != (i64::from(size.0), i64::from(size.1)) {
-        tracing::warn!(
-            ?size,
-            computed = ?(w, hgt),
-            "occupancy grid frame does not match the grid; not served"
-        );
-        return None;
-    }
-    Some(GridFrame {
-        cell: cfg.cell,
-        x_axis: ax.into(),
-        y_axis: ay.into(),
-        origin: [min_x - GRID_MARGIN, min_y - GRID_MARGIN],
-    })
-}
-
-fn min_max(v: impl Iterator<Item = i64> + Clone) -> Option<(i64, i64)> {
-    Some((v.clone().min()?, v.max()?))
 }
 
 #[cfg(test)]
@@ -113,10 +37,10 @@ mod tests {
     use gs_core::{KeyFrameId, Pose};
     use gs_slam::cloud::Cloud;
     use gs_slam::features::Features;
-    use gs_slam::keyframes::KeyFrame;
+    use gs_slam::keyframes::{KeyFrame, KeyFrames};
     use gs_slam::map::{fuse_keyframes, occupancy};
     use gs_slam::SlamConfig;
-    use nalgebra::{Point3, Translation3, UnitQuaternion};
+    use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
     use std::sync::Arc;
 
     /// Occupied and free grey values of gs-slam's grid.
@@ -172,7 +96,7 @@ mod tests {
             }
             let map = fuse_keyframes(&kfs, &cfg);
             let grid = occupancy(&map, &kfs, &cfg).expect("grid");
-            let f = grid_frame(&map, &kfs, &cfg, (grid.width, grid.height)).expect("frame");
+            let f = GridFrame::from(&grid);
             let at = |p: &Vector3<f64>| {
                 let (c, r) = pixel(&f, p);
                 assert!(c >= 0 && r >= 0 && c < grid.width as i64 && r < grid.height as i64);
@@ -184,8 +108,6 @@ mod tests {
             for k in kfs.iter() {
                 assert_eq!(at(&k.pose.translation.vector), FREE, "camera (up {up:?})");
             }
-            // A size that is not the grid's gives no frame instead of a wrong one.
-            assert!(grid_frame(&map, &kfs, &cfg, (grid.width + 1, grid.height)).is_none());
         }
     }
 }

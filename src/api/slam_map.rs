@@ -2,7 +2,7 @@
 //! the stored keyframes at their latest poses, pose-graph re-optimisation over the stored edges,
 //! and the trajectory at the latest keyframe poses.
 
-use super::occupancy_frame::{grid_frame, GridFrame};
+use super::occupancy_frame::GridFrame;
 use crate::pipeline::stages::slam::{pose_moved, tum};
 use crate::pipeline::stages::slam_codec::{decode_color, decode_depth};
 use crate::store::{EdgeRecord, KeyframeImages, KeyframeMeta, KeyframePose, TrajectoryRow};
@@ -107,10 +107,7 @@ pub fn build_products(
     let map = fuse_keyframes(&arena, &cfg.map);
     let grid = occupancy(&map, &arena, &cfg.map).map_err(|e| e.to_string());
     let size = grid.as_ref().map(|g| (g.width, g.height)).unwrap_or((0, 0));
-    let frame = grid
-        .as_ref()
-        .ok()
-        .and_then(|_| grid_frame(&map, &arena, &cfg.map, size));
+    let frame = grid.as_ref().ok().map(GridFrame::from);
     let png = grid.and_then(|g| g.to_png().map_err(|e| e.to_string()));
     Ok(MapProducts {
         ply: to_ply(&map),

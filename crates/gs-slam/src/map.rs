@@ -82,6 +82,13 @@ pub struct OccupancyGrid {
     pub cell: f64,
     /// Grey value per cell (0 occupied, 255 free, 128 unknown), row-major.
     pub cells: Vec<u8>,
+    /// World direction of the columns (unit); with `y_axis`, where world points land: cell
+    /// (col, row) of p is (floor(p·x_axis / cell) − origin[0], floor(p·y_axis / cell) − origin[1]).
+    pub x_axis: [f64; 3],
+    /// World direction of the rows (unit).
+    pub y_axis: [f64; 3],
+    /// Cell index along each axis of the top-left cell.
+    pub origin: [i64; 2],
 }
 
 fn horizontal_axes(up: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
@@ -179,6 +186,9 @@ pub fn occupancy(
         height: hgt as u32,
         cell: cfg.cell,
         cells,
+        x_axis: ax.into(),
+        y_axis: ay.into(),
+        origin: [min_x, min_y],
     })
 }
 
