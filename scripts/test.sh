@@ -30,4 +30,6 @@ export GS_TEST_PYTHON="$root/.venv/bin/python"
 export GS_SHARED_DATA="${GS_SHARED_DATA:-$root/../shared/data}"
 export GS_TEST_CHROMIUM="${GS_TEST_CHROMIUM:-/usr/bin/chromium}"
 
+# One-shot runs gain nothing from incremental caches, which would double the target folder.
+export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
 cargo test --workspace --no-fail-fast
