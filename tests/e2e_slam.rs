@@ -201,6 +201,15 @@ async fn streamed_flight_gives_a_trajectory_near_the_truth_and_a_map() {
             .await;
         let kfs = kfs["keyframes"].as_array().expect("keyframes").clone();
         assert_eq!(kfs.len(), made);
+        // The backend extracted every keyframe's features off the frame path and the service
+        // wrote them into the rows stored with the frames.
+        let store = groundstation::store::Store::connect(&db.url)
+            .await
+            .expect("store");
+        for kf in kfs.iter().filter_map(|k| k["kf_id"].as_u64()) {
+            let row = store.get_keyframe(&id, kf).await.expect("kf").expect("row");
+            assert!(!row.features.is_empty(), "keyframe {kf} without features");
+        }
         let last = kfs.last().and_then(|k| k["kf_id"].as_u64()).expect("kf id");
         let jpg = get(
             &srv,

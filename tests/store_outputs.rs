@@ -3,8 +3,8 @@
 mod store_support;
 
 use groundstation::store::{
-    DetectionRecord, EdgeRecord, FrameQuery, KeyframeRecord, StageOutputs, Store, TrackStateRecord,
-    TrackUpsert,
+    DetectionRecord, EdgeRecord, FrameQuery, KeyframeFeatures, KeyframeRecord, SlamOutputs,
+    StageOutputs, Store, TrackStateRecord, TrackUpsert,
 };
 use store_support::{frame, new_session};
 
@@ -235,3 +235,54 @@ async fn backfilled_states_land_on_their_frames(store: Store) {
     assert!(states.iter().all(|s| s.state.backfill_seq.is_none()));
 }
 on_both!(backfilled_states_land_on_their_frames);
+
+/// Features the SLAM backend extracts after a keyframe's row was stored fill that row, from a
+/// later frame or as late outputs; other keyframes keep theirs.
+async fn keyframe_features_fill_stored_rows(store: Store) {
+    store
+        .create_session(&new_session("k", "d", 0))
+        .await
+        .expect("create");
+    let mut f1 = frame("k", 1);
+    f1.outputs.keyframe = outputs(1).keyframe.map(|k| KeyframeRecord {
+        features: Vec::new(),
+        ..k
+    });
+    let mut f3 = frame("k", 3);
+    f3.outputs.keyframe = outputs(3).keyframe;
+    store.commit_frames(&[f1, f3]).await.expect("commit 1, 3");
+    let features = |kf_id: u64, b: u8| KeyframeFeatures {
+        kf_id,
+        features: vec![b; 8],
+    };
+    let mut f4 = frame("k", 4);
+    f4.outputs.slam.keyframe_features = vec![features(10, 0xaa)];
+    store.commit_frames(&[f4]).await.expect("commit 4");
+    let got = |kf| {
+        let store = store.clone();
+        async move {
+            store
+                .get_keyframe("k", kf)
+                .await
+                .expect("kf")
+                .expect("present")
+                .features
+        }
+    };
+    assert_eq!(got(10).await, vec![0xaa; 8]);
+    assert_eq!(got(30).await, outputs(3).keyframe.expect("kf").features);
+    let late = StageOutputs {
+        slam: SlamOutputs {
+            keyframe_features: vec![features(30, 0xbb)],
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    store
+        .commit_late_outputs("k", 4, chrono::Utc::now(), &late)
+        .await
+        .expect("late");
+    assert_eq!(got(30).await, vec![0xbb; 8]);
+    assert_eq!(got(10).await, vec![0xaa; 8]);
+}
+on_both!(keyframe_features_fill_stored_rows);

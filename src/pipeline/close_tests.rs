@@ -184,6 +184,7 @@ async fn late_outputs_refuse_frame_fields_and_unstored_frames() {
                 kf_id: 1,
                 pose: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
             }],
+            ..Default::default()
         },
         ..Default::default()
     };

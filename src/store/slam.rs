@@ -63,6 +63,14 @@ macro_rules! insert_slam_outputs {
             .execute(&mut *$tx)
             .await?;
         }
+        for k in &slam.keyframe_features {
+            sqlx::query("UPDATE keyframes SET features = $1 WHERE session_id = $2 AND kf_id = $3")
+                .bind(&k.features)
+                .bind(&f.session_id)
+                .bind($crate::store::to_i64(k.kf_id, "kf_id")?)
+                .execute(&mut *$tx)
+                .await?;
+        }
         if !slam.map_update.is_empty() {
             $crate::store::slam::insert_map_version!(
                 $tx,

@@ -210,6 +210,18 @@ pub struct SlamOutputs {
     /// Keyframe poses the pose-graph optimisation moved since the last frame; stored as a new
     /// map version when not empty.
     pub map_update: Vec<KeyframePose>,
+    /// Features the backend extracted for keyframes stored earlier without them (SIFT is kept
+    /// off the frame path); written into those keyframes' rows.
+    pub keyframe_features: Vec<KeyframeFeatures>,
+}
+
+/// The serialized features of a stored keyframe, filled in after its row was written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeyframeFeatures {
+    /// Keyframe id.
+    pub kf_id: u64,
+    /// Serialized features (the SLAM crate's format).
+    pub features: Vec<u8>,
 }
 
 /// A frame's reference keyframe.
@@ -317,7 +329,8 @@ pub struct KeyframeRecord {
     pub color_jpeg: Vec<u8>,
     /// Depth image, 16-bit PNG.
     pub depth_png: Vec<u8>,
-    /// Serialized features (the SLAM crate's format).
+    /// Serialized features (the SLAM crate's format); empty until the backend has extracted
+    /// them (see [`SlamOutputs::keyframe_features`]).
     pub features: Vec<u8>,
 }
 

@@ -192,12 +192,17 @@ impl Frontend {
     /// Applies what the backend sent back: optimised poses and extracted features.
     pub fn apply_update(&mut self, up: &BackendUpdate) -> Result<()> {
         if let Some((id, f)) = &up.features {
-            self.keyframes.set_features(*id, f.clone());
+            self.set_keyframe_features(*id, f.clone());
         }
         match &up.optimised {
             Some(p) => self.apply_optimised(p),
             None => Ok(()),
         }
+    }
+
+    /// Takes the features the backend extracted for a deferred keyframe.
+    pub fn set_keyframe_features(&mut self, id: KeyFrameId, features: Arc<Features>) {
+        self.keyframes.set_features(id, features);
     }
 
     /// Extracts a deferred keyframe's features here (for a caller that needs them at once)

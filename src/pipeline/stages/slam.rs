@@ -3,7 +3,8 @@
 //! keyframe channel. Each frame stores its pose, tracking state and reference keyframe; a
 //! keyframe frame stores the keyframe; the backend's edges and moved keyframe poses (a new map
 //! version) are stored with the next frame after they arrive, and the optimised poses are fed
-//! back to the frontend then; at session close, `finish_session` drains the backend (bounded)
+//! back to the frontend then. A keyframe's SIFT features are extracted by the backend too (off
+//! the frame path) and written into its stored row when they come back; at session close, `finish_session` drains the backend (bounded)
 //! so the last keyframes' edges and map version are stored too.
 
 use super::slam_codec::{color_jpeg, depth_png, encode_features};
@@ -11,7 +12,7 @@ pub use super::slam_convert::{edge_kind_name, finite, pose_moved, tracking_names
 use super::slam_convert::{edge_record, proto_pose};
 use crate::metrics::{LOST_BACKEND_STOPPED, LOST_CLOSE_TIMEOUT};
 use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
-use crate::store::{KeyframePose, KeyframeRecord, KeyframeRef};
+use crate::store::{KeyframeFeatures, KeyframePose, KeyframeRecord, KeyframeRef};
 use gs_core::{Pose, RgbdFrame};
 use gs_slam::backend::{Backend, BackendUpdate};
 use gs_slam::frontend::Frontend;
@@ -276,6 +277,15 @@ impl SlamStage {
                     ctx.outputs
                         .edges
                         .extend(u.edges.iter().filter_map(|e| edge_record(e, ids)));
+                    if let Some((id, f)) = &u.features {
+                        self.frontend.set_keyframe_features(*id, f.clone());
+                        if let Some((_, kf_id)) = self.stored.get(id.0 as usize) {
+                            ctx.outputs.slam.keyframe_features.push(KeyframeFeatures {
+                                kf_id: *kf_id,
+                                features: encode_features(f),
+                            });
+                        }
+                    }
                     if u.optimised.is_some() {
                         latest = u.optimised;
                     }
@@ -388,11 +398,10 @@ impl SlamStage {
                 relative: tum(&rel),
             })
         });
-        if let Some(mut kf) = out.new_keyframe {
-            // The keyframe row is written with its frame, features included: extract them here
-            // (the backend then has nothing left to do for it). Deferring the row to the
-            // backend's answer would take this off the frame path too.
-            self.frontend.complete_keyframe(&mut kf).map_err(err)?;
+        if let Some(kf) = out.new_keyframe {
+            // The keyframe row (pose, images) is written with its frame so an acknowledged
+            // keyframe is stored even if the backend never answers; its features follow from
+            // the backend (`take_backend_results`) unless the frontend extracted them itself.
             if diverged {
                 // The backend still gets it so its ids stay those of the frontend; the store
                 // never sees a non-finite pose.
@@ -408,7 +417,11 @@ impl SlamStage {
                 pose: tum(&kf.pose),
                 color_jpeg: color_jpeg(&frame.color).map_err(err)?,
                 depth_png: depth_png(depth).map_err(err)?,
-                features: encode_features(&kf.features),
+                features: if kf.pending.is_some() {
+                    Vec::new()
+                } else {
+                    encode_features(&kf.features)
+                },
             });
             ctx.live.keyframe = true;
             self.queue_keyframe(kf);

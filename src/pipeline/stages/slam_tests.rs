@@ -37,6 +37,7 @@ fn tracks_the_simulator_and_stores_keyframes_edges_and_map_versions() {
     assert!(stage.needs_depth());
     let first = sim.pose(0);
     let (mut keyframes, mut edges, mut versions) = (Vec::new(), Vec::new(), 0);
+    let mut features = Vec::new();
     for i in 0..FRAMES {
         let f = sim.render(i).expect("render");
         let mut ctx = StageContext::new(info.clone());
@@ -59,6 +60,7 @@ fn tracks_the_simulator_and_stores_keyframes_edges_and_map_versions() {
             assert_eq!(k.kf_id, f.frame.seq, "keyframe ids are their frames' seqs");
         }
         keyframes.extend(ctx.outputs.keyframe);
+        features.extend(ctx.outputs.slam.keyframe_features);
         edges.extend(ctx.outputs.edges);
         versions += usize::from(!ctx.outputs.slam.map_update.is_empty());
         // Waiting keyframes are those made and not mapped: never more than were made.
@@ -66,6 +68,7 @@ fn tracks_the_simulator_and_stores_keyframes_edges_and_map_versions() {
     }
     let mut ctx = StageContext::new(info.clone());
     assert!(stage.finish(&mut ctx, BACKEND_WAIT).expect("finish"));
+    features.extend(ctx.outputs.slam.keyframe_features);
     edges.extend(ctx.outputs.edges);
     versions += usize::from(!ctx.outputs.slam.map_update.is_empty());
     assert!(keyframes.len() >= 2, "{} keyframes", keyframes.len());
@@ -79,7 +82,13 @@ fn tracks_the_simulator_and_stores_keyframes_edges_and_map_versions() {
     );
     let depth = decode_depth(&kf.depth_png, info.depth_scale).expect("png");
     assert_eq!(depth.width, info.intrinsics.width);
-    let feats = decode_features(&kf.features).expect("features");
+    // SIFT stays off the frame path: the rows go without features, the backend's come after,
+    // once per keyframe.
+    assert!(keyframes.iter().all(|k| k.features.is_empty()));
+    let ids: Vec<u64> = features.iter().map(|f| f.kf_id).collect();
+    let kf_ids: Vec<u64> = keyframes.iter().map(|k| k.kf_id).collect();
+    assert_eq!(ids, kf_ids, "features for each keyframe, in order");
+    let feats = decode_features(&features[1].features).expect("features");
     assert!(!feats.points.is_empty());
     // Every keyframe after the first is tied to an earlier one by odometry.
     for to in keyframes.iter().skip(1).map(|k| k.kf_id) {
