@@ -28,6 +28,8 @@ pub const SESSIONS_OPEN: &str = "groundstation_sessions_open";
 pub const SLAM_BACKLOG: &str = "groundstation_slam_backend_backlog";
 /// Metric name: keyframes the SLAM backend never mapped, by reason.
 pub const SLAM_KEYFRAMES_LOST: &str = "groundstation_slam_backend_keyframes_lost_total";
+/// Metric name: time the SLAM backend spent on one keyframe, by phase.
+pub const SLAM_BACKEND_SECONDS: &str = "groundstation_slam_backend_seconds";
 /// `SLAM_KEYFRAMES_LOST` reason: the backend worker stopped (an error or a panic).
 pub const LOST_BACKEND_STOPPED: &str = "backend_stopped";
 /// `SLAM_KEYFRAMES_LOST` reason: the session closed before the backend caught up
@@ -43,6 +45,7 @@ struct Metrics {
     sessions_open: IntGaugeVec,
     slam_backlog: IntGaugeVec,
     slam_lost: IntCounterVec,
+    slam_backend: HistogramVec,
 }
 
 static METRICS: LazyLock<Metrics> = LazyLock::new(Metrics::new);
@@ -88,6 +91,15 @@ impl Metrics {
             ),
             &["reason"],
         );
+        let slam_backend = HistogramVec::new(
+            HistogramOpts::new(
+                SLAM_BACKEND_SECONDS,
+                "Time the SLAM backend spent on one keyframe, by phase (features, odometry, \
+                 loop_search, loop_verify, places, optimise).",
+            )
+            .buckets(LATENCY_BUCKETS.to_vec()),
+            &["phase"],
+        );
         // The options above are constants: a failure here is a programming error caught by tests.
         let (frames, queue_depth, stage_latency, commit_latency, sessions_open) = match (
             frames,
@@ -99,8 +111,9 @@ impl Metrics {
             (Ok(a), Ok(b), Ok(c), Ok(d), Ok(e)) => (a, b, c, d, e),
             _ => unreachable!("metric options are valid constants"),
         };
-        let (slam_backlog, slam_lost) = match (slam_backlog, slam_lost) {
-            (Ok(a), Ok(b)) => (a, b),
+        let (slam_backlog, slam_lost, slam_backend) = match (slam_backlog, slam_lost, slam_backend)
+        {
+            (Ok(a), Ok(b), Ok(c)) => (a, b, c),
             _ => unreachable!("metric options are valid constants"),
         };
         // Shown as 0 from the start, so an alert on its rate needs no first loss.
@@ -115,6 +128,7 @@ impl Metrics {
             Box::new(sessions_open.clone()),
             Box::new(slam_backlog.clone()),
             Box::new(slam_lost.clone()),
+            Box::new(slam_backend.clone()),
         ] {
             if let Err(e) = registry.register(c) {
                 tracing::error!(error = %e, "registering a metric failed");
@@ -129,6 +143,7 @@ impl Metrics {
             sessions_open,
             slam_backlog,
             slam_lost,
+            slam_backend,
         }
     }
 }
@@ -165,6 +180,23 @@ pub fn slam_backlog(session: &str, n: u64) {
 /// Counts `n` keyframes the SLAM backend never mapped, for `reason` (a `LOST_*` constant).
 pub fn slam_keyframes_lost(reason: &str, n: u64) {
     METRICS.slam_lost.with_label_values(&[reason]).inc_by(n);
+}
+
+/// Records where the SLAM backend's time on one keyframe went.
+pub fn slam_backend_timing(t: &gs_slam::backend::BackendTiming) {
+    for (phase, secs) in [
+        ("features", t.features),
+        ("odometry", t.odometry),
+        ("loop_search", t.loop_search),
+        ("loop_verify", t.loop_verify),
+        ("places", t.places),
+        ("optimise", t.optimise),
+    ] {
+        METRICS
+            .slam_backend
+            .with_label_values(&[phase])
+            .observe(secs);
+    }
 }
 
 /// Records the time a stage ("decode", "mtdt2d", "mtdt3d", "slam", ...) took on one frame.

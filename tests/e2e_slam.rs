@@ -201,6 +201,23 @@ async fn streamed_flight_gives_a_trajectory_near_the_truth_and_a_map() {
             .await;
         let kfs = kfs["keyframes"].as_array().expect("keyframes").clone();
         assert_eq!(kfs.len(), made);
+        // Every keyframe the backend mapped is timed once per phase (this server ran one session).
+        let text = get(&srv, "/metrics").await.text().await.expect("metrics");
+        for phase in [
+            "features",
+            "odometry",
+            "loop_search",
+            "loop_verify",
+            "places",
+            "optimise",
+        ] {
+            let n = sample(
+                &text,
+                "groundstation_slam_backend_seconds_count",
+                &format!("phase=\"{phase}\""),
+            );
+            assert_eq!(n, Some(made as f64), "{phase}");
+        }
         // The backend extracted every keyframe's features off the frame path and the service
         // wrote them into the rows stored with the frames.
         let store = groundstation::store::Store::connect(&db.url)

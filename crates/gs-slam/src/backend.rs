@@ -10,12 +10,14 @@ use crate::icp::{gicp_anchored, renormalise, Anchors};
 use crate::keyframes::{KeyFrame, KeyFrames};
 use crate::loop_closure::{candidates, verify};
 use crate::matching::matched_points;
-use crate::pose_graph::{optimise, Edge, EdgeKind};
+use crate::places::PlaceIndex;
+use crate::pose_graph::{optimise_from, Edge, EdgeKind};
 use crate::rigid::ransac;
 use crate::Result;
 use gs_core::{KeyFrameId, Pose};
 use nalgebra::Matrix6;
 use std::sync::Arc;
+use std::time::Instant;
 
 /// Information of the fallback edge that keeps the graph connected when no alignment works.
 const FALLBACK_INFORMATION: f64 = 1.0;
@@ -31,6 +33,36 @@ pub struct BackendUpdate {
     pub optimised: Option<Vec<(KeyFrameId, Pose)>>,
     /// The features the backend extracted for a keyframe the frontend deferred them for.
     pub features: Option<(KeyFrameId, Arc<Features>)>,
+    /// The place index's vocabulary and the keyframes newly indexed (for the frontend's
+    /// relocalisation; merge with [`PlaceIndex::merge`]).
+    pub places: PlaceIndex,
+    /// Where the time went.
+    pub timing: BackendTiming,
+}
+
+/// Seconds one keyframe spent in each part of the backend (wall clock).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BackendTiming {
+    /// Deferred feature extraction.
+    pub features: f64,
+    /// Odometry edges to the previous keyframes.
+    pub odometry: f64,
+    /// Loop candidates (descriptor votes and proximity).
+    pub loop_search: f64,
+    /// Geometric verification of the candidates.
+    pub loop_verify: f64,
+    /// Place index: the new keyframe's words (learning the vocabulary once).
+    pub places: f64,
+    /// Pose-graph optimisation.
+    pub optimise: f64,
+}
+
+/// Seconds since `t`, restarting it.
+fn lap(t: &mut Instant) -> f64 {
+    let now = Instant::now();
+    let s = now.duration_since(*t).as_secs_f64();
+    *t = now;
+    s
 }
 
 /// Pose graph over keyframes.
@@ -42,6 +74,8 @@ pub struct Backend {
     /// Made on the first deferred keyframe (OpenCV objects are created on the thread that uses
     /// them).
     extractor: Option<FeatureExtractor>,
+    /// Bags of words of the keyframes (loop candidate shortlist).
+    places: PlaceIndex,
 }
 
 impl Backend {
@@ -53,6 +87,7 @@ impl Backend {
             edges: Vec::new(),
             loops: 0,
             extractor: None,
+            places: PlaceIndex::default(),
         }
     }
 
@@ -83,6 +118,7 @@ impl Backend {
         }
         let idx = self.keyframes.len();
         let mut update = BackendUpdate::default();
+        let mut t = Instant::now();
         if kf.pending.is_some() {
             let ex = match self.extractor.as_mut() {
                 Some(ex) => ex,
@@ -94,6 +130,7 @@ impl Backend {
                 update.features = Some((kf.id, kf.features.clone()));
             }
         }
+        update.timing.features = lap(&mut t);
         for prev in self.keyframes.recent(self.cfg.backend.odometry_edges) {
             if let (Some(a), Some(b)) = (&kf.dense, &prev.dense) {
                 let init = prev.pose.inverse() * kf.pose;
@@ -158,11 +195,23 @@ impl Backend {
                 });
             }
         }
+        update.timing.odometry = lap(&mut t);
+        let bag = match self.places.vocabulary() {
+            Some(v) => Some(Arc::new(v.quantise(&kf.features.descriptors)?)),
+            None => None,
+        };
         let cands = if self.cfg.backend.loop_closure {
-            candidates(&kf, &self.keyframes, &self.cfg)?
+            candidates(
+                &kf,
+                bag.as_deref(),
+                &self.keyframes,
+                &self.places,
+                &self.cfg,
+            )?
         } else {
             Vec::new()
         };
+        update.timing.loop_search = lap(&mut t);
         for c in cands {
             let Some(old) = self.keyframes.get(c.id) else {
                 continue;
@@ -178,19 +227,42 @@ impl Backend {
                 update.loops += 1;
             }
         }
+        update.timing.loop_verify = lap(&mut t);
         self.loops += update.loops;
-        self.keyframes.push(kf);
+        let id = self.keyframes.push(kf);
+        let indexed = match bag {
+            Some(b) => {
+                self.places.insert(id, b);
+                vec![id]
+            }
+            // Learns the vocabulary once enough keyframes have features, then indexes them all.
+            None => self.places.update(&self.keyframes, &self.cfg.places)?,
+        };
+        update.places = self.places.delta(&indexed);
+        update.timing.places = lap(&mut t);
         self.edges.extend(update.edges.iter().cloned());
         if idx > 0 {
-            update.optimised = Some(self.optimise()?);
+            let w = self.cfg.pose_graph.local_window;
+            let fixed = if update.loops > 0 || w == 0 {
+                1
+            } else {
+                self.keyframes.len().saturating_sub(w)
+            };
+            update.optimised = Some(self.optimise_window(fixed)?);
         }
+        update.timing.optimise = lap(&mut t);
         Ok(update)
     }
 
     /// Optimises the whole graph; returns every keyframe's new pose.
     pub fn optimise(&mut self) -> Result<Vec<(KeyFrameId, Pose)>> {
+        self.optimise_window(1)
+    }
+
+    /// Optimises keyframes `fixed..` with the older ones held; returns every keyframe's pose.
+    fn optimise_window(&mut self, fixed: usize) -> Result<Vec<(KeyFrameId, Pose)>> {
         let mut nodes: Vec<Pose> = self.keyframes.iter().map(|k| k.pose).collect();
-        optimise(&mut nodes, &self.edges, &self.cfg.pose_graph)?;
+        optimise_from(&mut nodes, &self.edges, &self.cfg.pose_graph, fixed)?;
         let ids: Vec<KeyFrameId> = self.keyframes.iter().map(|k| k.id).collect();
         let out: Vec<(KeyFrameId, Pose)> = ids.into_iter().zip(nodes).collect();
         for (id, p) in &out {

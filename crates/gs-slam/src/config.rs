@@ -345,6 +345,9 @@ pub struct PoseGraphConfig {
     pub information_floor: [f64; 2],
     /// Largest per-node update of one LM step (metres / radians); larger steps are damped.
     pub max_step: f64,
+    /// A keyframe that closes no loop re-optimises only the newest this many keyframes (the
+    /// rest held); a loop re-optimises the whole graph. 0: always the whole graph.
+    pub local_window: usize,
 }
 
 impl Default for PoseGraphConfig {
@@ -358,6 +361,7 @@ impl Default for PoseGraphConfig {
             // A loop that corrects a metre of drift needs metre-sized steps: 0.5 made LM raise
             // its damping until it stalled before the drift was spread.
             max_step: 2.0,
+            local_window: 20,
         }
     }
 }
@@ -389,6 +393,38 @@ impl Default for MapConfig {
     }
 }
 
+/// Place recognition (crate::places): the vocabulary and the candidate shortlist.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PlaceConfig {
+    /// Words in the vocabulary.
+    pub words: usize,
+    /// The vocabulary is learned from the descriptors of the first this many keyframes.
+    pub train_keyframes: usize,
+    /// k-means iterations ...
+    pub kmeans_iterations: usize,
+    /// ... or until centres move less than this (descriptor units).
+    pub kmeans_epsilon: f64,
+    /// Appearance candidates fully matched per loop search or relocalisation (the best scored);
+    /// 0 matches every keyframe (the cost then grows with the map).
+    pub shortlist: usize,
+    /// Relocalisation uses the shortlist only in maps of more keyframes than this (it votes
+    /// over every keyframe below).
+    pub relocalise_shortlist_above: usize,
+}
+
+impl Default for PlaceConfig {
+    fn default() -> Self {
+        Self {
+            words: 256,
+            train_keyframes: 10,
+            kmeans_iterations: 10,
+            kmeans_epsilon: 0.5,
+            shortlist: 8,
+            relocalise_shortlist_above: 200,
+        }
+    }
+}
+
 /// The whole SLAM configuration.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct SlamConfig {
@@ -410,4 +446,6 @@ pub struct SlamConfig {
     pub pose_graph: PoseGraphConfig,
     /// Map.
     pub map: MapConfig,
+    /// Place recognition.
+    pub places: PlaceConfig,
 }

@@ -12,7 +12,9 @@ use crate::dense::{align, DenseResult};
 use crate::features::{FeatureExtractor, Features};
 use crate::icp::renormalise;
 use crate::keyframes::{KeyFrame, KeyFrameSource, KeyFrames};
+use crate::loop_closure::shortlist;
 use crate::matching::match_descriptors;
+use crate::places::PlaceIndex;
 use crate::pyramid::Pyramid;
 use crate::rigid::ransac;
 use crate::{Result, SlamError};
@@ -56,6 +58,8 @@ pub struct Frontend {
     intrinsics: Intrinsics,
     extractor: FeatureExtractor,
     keyframes: KeyFrames,
+    /// The backend's bags of words of the keyframes (relocalisation shortlist).
+    places: PlaceIndex,
     last_pose: Option<Pose>,
     velocity: Pose,
     /// While lost: the last tracked pose and the frames since (the drone keeps flying, so
@@ -85,6 +89,7 @@ impl Frontend {
             intrinsics: intrinsics.clone(),
             extractor: FeatureExtractor::new(&cfg.features)?,
             keyframes: KeyFrames::default(),
+            places: PlaceIndex::default(),
             last_pose: None,
             velocity: Pose::identity(),
             lost_since: None,
@@ -194,10 +199,16 @@ impl Frontend {
         if let Some((id, f)) = &up.features {
             self.set_keyframe_features(*id, f.clone());
         }
+        self.merge_places(&up.places);
         match &up.optimised {
             Some(p) => self.apply_optimised(p),
             None => Ok(()),
         }
+    }
+
+    /// Takes the backend's vocabulary and keyframe bags of words (relocalisation shortlist).
+    pub fn merge_places(&mut self, places: &PlaceIndex) {
+        self.places.merge(places);
     }
 
     /// Takes the features the backend extracted for a deferred keyframe.
@@ -373,8 +384,18 @@ impl Frontend {
             }
         }
         let f = self.features(frame, depth, features)?.clone();
+        // A map larger than `relocalise_shortlist_above` keyframes votes over the place index's
+        // shortlist only; a smaller one over every keyframe (a shortlist of 8 lost 79 of the
+        // loop flight's frames against 7).
+        let bag = match self.places.vocabulary() {
+            Some(v) if self.keyframes.len() > self.cfg.places.relocalise_shortlist_above => {
+                Some(v.quantise(&f.descriptors)?)
+            }
+            _ => None,
+        };
+        let pool: Vec<&KeyFrame> = self.keyframes.iter().collect();
         let mut votes = Vec::new();
-        for kf in self.keyframes.iter() {
+        for kf in shortlist(pool, bag.as_ref(), &self.places, &self.cfg) {
             let m = match_descriptors(
                 &f.descriptors,
                 &kf.features.descriptors,

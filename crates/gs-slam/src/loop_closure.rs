@@ -1,12 +1,13 @@
-//! Loop closure: candidates by appearance (descriptor votes) and by geometry (keyframes whose
-//! estimated pose is near, which finds loops in texture-poor scenes), verified by RANSAC-seeded
-//! and pose-seeded GICP.
+//! Loop closure: candidates by appearance (descriptor votes over a shortlist of the keyframes
+//! that look alike, crate::places) and by geometry (keyframes whose estimated pose is near,
+//! which finds loops in texture-poor scenes), verified by RANSAC-seeded and pose-seeded GICP.
 
 use crate::config::SlamConfig;
 use crate::dense::align;
 use crate::icp::{gicp_anchored, Anchors, IcpResult};
 use crate::keyframes::{KeyFrame, KeyFrames};
 use crate::matching::match_descriptors;
+use crate::places::{BagOfWords, PlaceIndex};
 use crate::rigid::ransac;
 use crate::Result;
 use gs_core::KeyFrameId;
@@ -20,10 +21,37 @@ pub struct Candidate {
     pub matches: Vec<(usize, usize)>,
 }
 
-/// Candidates for `kf` among keyframes at least `loop_min_separation` older.
+/// The keyframes among `pool` worth a full descriptor match against a query with words
+/// `bag`: the `cfg.places.shortlist` best scored by `places`, or all of them while there is
+/// no vocabulary (or no shortlist is configured).
+pub fn shortlist<'a>(
+    pool: Vec<&'a KeyFrame>,
+    bag: Option<&BagOfWords>,
+    places: &PlaceIndex,
+    cfg: &SlamConfig,
+) -> Vec<&'a KeyFrame> {
+    let n = cfg.places.shortlist;
+    let Some(bag) = bag.filter(|_| n > 0 && places.vocabulary().is_some()) else {
+        return pool;
+    };
+    if pool.len() <= n {
+        return pool;
+    }
+    let ids: std::collections::HashSet<KeyFrameId> = pool.iter().map(|k| k.id).collect();
+    let ranked = places.rank(bag, n, |id| ids.contains(&id));
+    ranked
+        .iter()
+        .filter_map(|(id, _)| pool.iter().find(|k| k.id == *id).copied())
+        .collect()
+}
+
+/// Candidates for `kf` (with words `bag`, when the index has a vocabulary) among keyframes at
+/// least `loop_min_separation` older.
 pub fn candidates(
     kf: &KeyFrame,
+    bag: Option<&BagOfWords>,
     keyframes: &KeyFrames,
+    places: &PlaceIndex,
     cfg: &SlamConfig,
 ) -> Result<Vec<Candidate>> {
     let b = &cfg.backend;
@@ -52,10 +80,11 @@ pub fn candidates(
         out.push(Candidate { id: o.id, matches });
     }
     let mut voted = Vec::new();
-    for o in old {
-        if out.iter().any(|c| c.id == o.id) {
-            continue;
-        }
+    let pool: Vec<&KeyFrame> = old
+        .into_iter()
+        .filter(|o| !out.iter().any(|c| c.id == o.id))
+        .collect();
+    for o in shortlist(pool, bag, places, cfg) {
         let matches = match_descriptors(
             &kf.features.descriptors,
             &o.features.descriptors,

@@ -98,7 +98,20 @@ pub fn optimise(
     edges: &[Edge],
     cfg: &PoseGraphConfig,
 ) -> Result<OptimiseReport> {
+    optimise_from(nodes, edges, cfg, 1)
+}
+
+/// Like [`optimise`] with nodes `0..fixed` held fixed (at least node 0): a local window over
+/// the newest nodes costs what the window costs, not what the whole graph does. Edges between
+/// fixed nodes are left out (their cost cannot change).
+pub fn optimise_from(
+    nodes: &mut [Pose],
+    edges: &[Edge],
+    cfg: &PoseGraphConfig,
+    fixed: usize,
+) -> Result<OptimiseReport> {
     let n = nodes.len();
+    let fixed = fixed.max(1);
     if let Some(bad) = edges
         .iter()
         .find(|e| e.from >= n || e.to >= n || e.from == e.to)
@@ -108,7 +121,7 @@ pub fn optimise(
             bad.from, bad.to
         )));
     }
-    if n < 2 || edges.is_empty() {
+    if n <= fixed || edges.is_empty() {
         let c = robust_cost(nodes, edges, cfg.huber_delta);
         return Ok(OptimiseReport {
             initial_cost: c,
@@ -123,6 +136,7 @@ pub fn optimise(
     }
     let edges: Vec<Edge> = edges
         .iter()
+        .filter(|e| e.from.max(e.to) >= fixed)
         .map(|e| Edge {
             information: e.information + floor,
             ..e.clone()
@@ -135,7 +149,7 @@ pub fn optimise(
     let mut iterations = 0;
     for _ in 0..cfg.iterations {
         iterations += 1;
-        let mut sys = BlockSystem::new(n - 1);
+        let mut sys = BlockSystem::new(n - fixed);
         for e in edges {
             let r = edge_error(nodes, e);
             let chi2 = (r.transpose() * e.information * r)[0].max(0.0);
@@ -153,16 +167,16 @@ pub fn optimise(
             }
             let ids = [e.from, e.to];
             for a in 0..2 {
-                if ids[a] == 0 {
+                if ids[a] < fixed {
                     continue;
                 }
                 let ja_t_o = jac[a].transpose() * omega;
-                sys.add_gradient(ids[a] - 1, &(ja_t_o * r));
+                sys.add_gradient(ids[a] - fixed, &(ja_t_o * r));
                 for b in 0..2 {
-                    if ids[b] == 0 {
+                    if ids[b] < fixed {
                         continue;
                     }
-                    sys.add_block(ids[a] - 1, ids[b] - 1, &(ja_t_o * jac[b]));
+                    sys.add_block(ids[a] - fixed, ids[b] - fixed, &(ja_t_o * jac[b]));
                 }
             }
         }
@@ -177,8 +191,8 @@ pub fn optimise(
                 continue;
             }
             let mut trial = nodes.to_vec();
-            for i in 1..n {
-                let d = Vector6::from_iterator(delta.rows(6 * (i - 1), 6).iter().copied());
+            for i in fixed..n {
+                let d = Vector6::from_iterator(delta.rows(6 * (i - fixed), 6).iter().copied());
                 trial[i] = renormalise(&(exp_left(&d) * nodes[i]));
             }
             let c = robust_cost(&trial, edges, cfg.huber_delta);
@@ -263,6 +277,38 @@ mod tests {
         // The bias is spread around the loop: the worst error shrinks a lot, node 0 stays.
         assert!(after < before * 0.35, "before {before} after {after}");
         assert!((nodes[0].to_matrix() - truth[0].to_matrix()).norm() < 1e-12);
+    }
+
+    /// A window over the newest nodes moves only them, onto their exact odometry.
+    #[test]
+    fn a_local_window_holds_the_older_nodes() {
+        let truth: Vec<Pose> = (0..10)
+            .map(|i| Pose::new(Vector3::new(i as f64 * 0.2, 0.0, 0.0), Vector3::zeros()))
+            .collect();
+        let edges: Vec<Edge> = (0..9)
+            .map(|i| Edge {
+                from: i,
+                to: i + 1,
+                measurement: truth[i].inverse() * truth[i + 1],
+                information: Matrix6::identity() * 1e4,
+                kind: EdgeKind::Odometry,
+            })
+            .collect();
+        let shift = Pose::new(Vector3::new(0.0, 0.05, 0.0), Vector3::zeros());
+        let mut nodes: Vec<Pose> = truth.iter().map(|p| shift * p).collect();
+        nodes[0] = truth[0];
+        let before = nodes.clone();
+        optimise_from(&mut nodes, &edges, &PoseGraphConfig::default(), 6).expect("optimise");
+        assert_eq!(&nodes[..6], &before[..6], "held nodes moved");
+        for i in 6..10 {
+            // Each free node sits on node 5 plus the exact odometry.
+            let want = nodes[5] * (truth[5].inverse() * truth[i]);
+            let d = (nodes[i].translation.vector - want.translation.vector).norm();
+            assert!(d < 1e-3, "node {i}: {d}");
+        }
+        let mut all = before.clone();
+        optimise(&mut all, &edges, &PoseGraphConfig::default()).expect("optimise");
+        assert!((all[5].translation.vector - truth[5].translation.vector).norm() < 1e-3);
     }
 
     #[test]

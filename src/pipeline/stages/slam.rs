@@ -86,6 +86,7 @@ fn run_backend(
         let id = kf.id.0;
         let out = backend.add_keyframe(kf).map_err(|e| e.to_string());
         if let Ok(u) = &out {
+            crate::metrics::slam_backend_timing(&u.timing);
             if u.loops > 0 {
                 tracing::info!(session = %session, kf = id, loops = u.loops, "SLAM loop closed");
             }
@@ -277,6 +278,7 @@ impl SlamStage {
                     ctx.outputs
                         .edges
                         .extend(u.edges.iter().filter_map(|e| edge_record(e, ids)));
+                    self.frontend.merge_places(&u.places);
                     if let Some((id, f)) = &u.features {
                         self.frontend.set_keyframe_features(*id, f.clone());
                         if let Some((_, kf_id)) = self.stored.get(id.0 as usize) {
