@@ -89,7 +89,10 @@ impl Default for PipelineConfig {
             batch_size: 32,
             batch_latency_ms: 2,
             // Several pose-graph optimisations of a release build; a drain never hangs longer.
-            finish_wait_ms: 5000,
+            // The cabinet replayed as fast as acks come (every frame a keyframe) leaves the
+            // backend ~6 s behind at close: 5 s lost 3 of 56 keyframes and the ATE went from
+            // 0.022 to 0.086 m. A landed drone can wait for its map.
+            finish_wait_ms: 30_000,
         }
     }
 }
