@@ -8,9 +8,7 @@ use clap::Args;
 use gs_eval::readers::{read_rgbd_folder, StampedPose};
 use gs_eval::{evaluate_trajectory, TrajectoryConfig};
 use gs_sim::{SimConfig, Simulator};
-use gs_slam::backend::Backend;
-use gs_slam::frontend::Frontend;
-use gs_slam::SlamConfig;
+use gs_slam::{Slam, SlamConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -57,8 +55,7 @@ fn run_ours(dir: &Path) -> anyhow::Result<Value> {
     let (k, _) = crate::cli::eval_people3d::read_intrinsics(dir)?
         .context("the rendered folder has no intrinsics.txt")?;
     let cfg = SlamConfig::default();
-    let mut fe = Frontend::new(&cfg, &k)?;
-    let mut be = Backend::new(&cfg);
+    let mut slam = Slam::new(&cfg, &k)?;
     let frames: Vec<_> = seq
         .frames
         .iter()
@@ -73,7 +70,7 @@ fn run_ours(dir: &Path) -> anyhow::Result<Value> {
     let mut poses = Vec::new();
     for (f, src) in frames.iter().zip(&seq.frames) {
         let (t0, c0) = (Instant::now(), thread_cpu_seconds());
-        let out = fe.track(f)?;
+        let out = slam.track(f)?;
         wall += t0.elapsed().as_secs_f64();
         cpu += thread_cpu_seconds().zip(c0).map_or(0.0, |(a, b)| a - b);
         match out.pose {
@@ -85,8 +82,7 @@ fn run_ours(dir: &Path) -> anyhow::Result<Value> {
         }
         if let Some(kf) = out.new_keyframe {
             let t1 = Instant::now();
-            let up = be.add_keyframe(kf)?;
-            fe.apply_update(&up)?;
+            slam.map_keyframe(kf)?;
             back += t1.elapsed().as_secs_f64();
             kfs += 1;
         }

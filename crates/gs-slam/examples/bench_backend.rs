@@ -9,13 +9,12 @@
 
 use gs_core::Pose;
 use gs_sim::{SimConfig, Simulator};
-use gs_slam::backend::{Backend, BackendTiming};
-use gs_slam::frontend::Frontend;
+use gs_slam::backend::BackendTiming;
 use gs_slam::keyframes::{KeyFrame, KeyFrames};
 use gs_slam::loop_closure::candidates;
 use gs_slam::places::PlaceIndex;
 use gs_slam::pose_graph::{optimise, optimise_from, Edge, EdgeKind};
-use gs_slam::SlamConfig;
+use gs_slam::{Slam, SlamConfig};
 use nalgebra::{Matrix6, Translation3, UnitQuaternion, Vector3};
 use std::time::Instant;
 
@@ -40,17 +39,15 @@ fn ms(s: f64) -> f64 {
 
 fn flight(n: usize, cfg: &SlamConfig) -> Result<Vec<KeyFrame>, Box<dyn std::error::Error>> {
     let sim = Simulator::new(SimConfig::loop_flight())?;
-    let mut fe = Frontend::new(cfg, &sim.config().intrinsics)?;
-    let mut be = Backend::new(cfg);
+    let mut slam = Slam::new(cfg, &sim.config().intrinsics)?;
     let mut rows: Vec<BackendTiming> = Vec::new();
     for i in 0..n.min(sim.len()) {
         let f = sim.render(i)?.frame;
-        let out = fe.track(&f)?;
+        let out = slam.track(&f)?;
         if let Some(kf) = out.new_keyframe {
             let t = Instant::now();
-            let up = be.add_keyframe(kf)?;
+            let up = slam.map_keyframe(kf)?;
             let total = t.elapsed().as_secs_f64();
-            fe.apply_update(&up)?;
             rows.push(up.timing);
             if rows.len().is_multiple_of(BUCKET) || i + 1 == n.min(sim.len()) {
                 let b = &rows[rows.len().saturating_sub(BUCKET)..];
@@ -60,7 +57,7 @@ fn flight(n: usize, cfg: &SlamConfig) -> Result<Vec<KeyFrame>, Box<dyn std::erro
                 println!(
                     "{{\"part\": \"flight\", \"keyframes\": {}, \"loops\": {}, \"features_ms\": {}, \"odometry_ms\": {}, \"loop_search_ms\": {}, \"loop_verify_ms\": {}, \"places_ms\": {}, \"optimise_ms\": {}, \"last_total_ms\": {}}}",
                     rows.len(),
-                    be.loops(),
+                    slam.backend().loops(),
                     mean(|t| t.features),
                     mean(|t| t.odometry),
                     mean(|t| t.loop_search),
@@ -72,7 +69,7 @@ fn flight(n: usize, cfg: &SlamConfig) -> Result<Vec<KeyFrame>, Box<dyn std::erro
             }
         }
     }
-    Ok(be.keyframes().iter().cloned().collect())
+    Ok(slam.backend().keyframes().iter().cloned().collect())
 }
 
 fn loop_search(real: &[KeyFrame], cfg: &SlamConfig) -> Result<(), Box<dyn std::error::Error>> {

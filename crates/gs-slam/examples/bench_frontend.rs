@@ -7,9 +7,7 @@
 //! machine inflates far less.
 
 use gs_sim::{SimConfig, Simulator};
-use gs_slam::backend::Backend;
-use gs_slam::frontend::Frontend;
-use gs_slam::SlamConfig;
+use gs_slam::{Slam, SlamConfig};
 use std::time::Instant;
 
 /// This thread's time on a CPU so far, seconds (0 where schedstat is unavailable).
@@ -35,19 +33,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|i| sim.render(i).map(|f| f.frame))
         .collect::<Result<_, _>>()?;
     let cfg = SlamConfig::default();
-    let mut fe = Frontend::new(&cfg, &sim.config().intrinsics)?;
-    let mut be = Backend::new(&cfg);
+    let mut slam = Slam::new(&cfg, &sim.config().intrinsics)?;
     let (mut front, mut front_cpu, mut back, mut kfs, mut lost) = (0.0, 0.0, 0.0, 0usize, 0usize);
     for f in &frames {
         let (t0, c0) = (Instant::now(), cpu_seconds());
-        let out = fe.track(f)?;
+        let out = slam.track(f)?;
         front += t0.elapsed().as_secs_f64();
         front_cpu += cpu_seconds() - c0;
         lost += usize::from(out.pose.is_none());
         if let Some(kf) = out.new_keyframe {
             let t1 = Instant::now();
-            let up = be.add_keyframe(kf)?;
-            fe.apply_update(&up)?;
+            slam.map_keyframe(kf)?;
             back += t1.elapsed().as_secs_f64();
             kfs += 1;
         }

@@ -126,17 +126,36 @@ pub fn match_descriptors(
         }
         _ => opencv_matches(query, train, ratio, mutual)?,
     };
-    Ok(fwd
-        .iter()
+    Ok(pairs(&fwd, back.as_deref()))
+}
+
+/// Forward matches kept where the reverse one (when given) points back: (query, train).
+fn pairs(fwd: &[Option<usize>], back: Option<&[Option<usize>]>) -> Vec<(usize, usize)> {
+    fwd.iter()
         .enumerate()
         .filter_map(|(qi, ti)| {
             let ti = (*ti)?;
-            match &back {
+            match back {
                 Some(b) if b.get(ti).copied().flatten() != Some(qi) => None,
                 _ => Some((qi, ti)),
             }
         })
-        .collect())
+        .collect()
+}
+
+/// For each row of `q`, the index of the nearest row of `t` (L2; both row-major, `cols` wide,
+/// `t` not empty).
+pub fn nearest_rows(q: &[f32], t: &[f32], cols: usize) -> Vec<usize> {
+    let d = squared_distances(q, t, cols);
+    let mut best = vec![(0usize, f32::INFINITY); d.nrows()];
+    for j in 0..d.ncols() {
+        for (i, b) in best.iter_mut().enumerate() {
+            if d[(i, j)] < b.1 {
+                *b = (j, d[(i, j)]);
+            }
+        }
+    }
+    best.into_iter().map(|(j, _)| j).collect()
 }
 
 /// Both directions through OpenCV's brute-force matcher (binary descriptors; float ones of
@@ -246,17 +265,7 @@ mod tests {
         for mutual in [false, true] {
             let ours = match_descriptors(&a, &b, 0.8, mutual).expect("ours");
             let (fwd, back) = opencv_matches(&a, &b, 0.8, mutual).expect("opencv");
-            let theirs: Vec<(usize, usize)> = fwd
-                .iter()
-                .enumerate()
-                .filter_map(|(qi, ti)| {
-                    let ti = (*ti)?;
-                    match &back {
-                        Some(bk) if bk.get(ti).copied().flatten() != Some(qi) => None,
-                        _ => Some((qi, ti)),
-                    }
-                })
-                .collect();
+            let theirs = pairs(&fwd, back.as_deref());
             assert!(ours.len() >= 150, "{} matches", ours.len());
             assert_eq!(ours, theirs, "mutual {mutual}");
         }

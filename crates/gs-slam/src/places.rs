@@ -7,13 +7,10 @@
 use crate::config::PlaceConfig;
 use crate::features::{Descriptors, Features};
 use crate::keyframes::KeyFrames;
+use crate::matching::nearest_rows;
 use crate::Result;
 use gs_core::KeyFrameId;
-use opencv::core::{
-    kmeans, set_rng_seed, DMatch, Mat, TermCriteria, TermCriteria_Type, Vector, KMEANS_PP_CENTERS,
-    NORM_L2,
-};
-use opencv::features2d::BFMatcher;
+use opencv::core::{kmeans, set_rng_seed, Mat, TermCriteria, TermCriteria_Type, KMEANS_PP_CENTERS};
 use opencv::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -24,22 +21,17 @@ const KMEANS_SEED: i32 = 0x5eed;
 /// A keyframe's words: (word, count), sorted by word.
 pub type BagOfWords = Vec<(u32, u32)>;
 
-/// The learned words (one row per word, SIFT-like float descriptors).
+/// The learned words: one row per word, as wide as the float descriptors they came from.
 #[derive(Debug)]
 pub struct Vocabulary {
-    words: Mat,
-    len: usize,
+    cols: usize,
+    words: Vec<f32>,
 }
-
-// SAFETY: the Mat is written once (k-means) and only read afterwards; OpenCV's matchers only
-// read their train matrices.
-unsafe impl Send for Vocabulary {}
-unsafe impl Sync for Vocabulary {}
 
 impl Vocabulary {
     /// Learns `cfg.words` words from `descriptors` (float rows); `None` when there are too few.
     pub fn train(descriptors: &Descriptors, cfg: &PlaceConfig) -> Result<Option<Self>> {
-        let Descriptors::Float { .. } = descriptors else {
+        let Descriptors::Float { cols, .. } = descriptors else {
             return Ok(None);
         };
         if descriptors.len() < cfg.words.max(1) {
@@ -63,33 +55,33 @@ impl Vocabulary {
             KMEANS_PP_CENTERS,
             &mut centers,
         )?;
-        Ok(Some(Self {
-            len: centers.rows().max(0) as usize,
-            words: centers,
-        }))
+        // k-means gives a continuous CV_32F matrix, one centre per row.
+        let words = centers.data_typed::<f32>()?.to_vec();
+        Ok(Some(Self { cols: *cols, words }))
     }
 
     /// Words in the vocabulary.
     pub fn len(&self) -> usize {
-        self.len
+        self.words.len() / self.cols.max(1)
     }
 
     /// True when it has no words.
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.len() == 0
     }
 
-    /// The bag of words of `descriptors` (nearest word of each); empty for binary ones.
+    /// The bag of words of `descriptors` (nearest word of each); empty for binary ones or
+    /// another width.
     pub fn quantise(&self, descriptors: &Descriptors) -> Result<BagOfWords> {
-        if descriptors.is_empty() || !matches!(descriptors, Descriptors::Float { .. }) {
+        let Descriptors::Float { cols, data } = descriptors else {
+            return Ok(Vec::new());
+        };
+        if *cols != self.cols || self.is_empty() {
             return Ok(Vec::new());
         }
-        let matcher = BFMatcher::create(NORM_L2, false)?;
-        let mut m = Vector::<DMatch>::new();
-        matcher.train_match_def(&descriptors.to_mat()?, &self.words, &mut m)?;
         let mut counts: BTreeMap<u32, u32> = BTreeMap::new();
-        for d in m.iter() {
-            *counts.entry(d.train_idx.max(0) as u32).or_insert(0) += 1;
+        for w in nearest_rows(data, &self.words, self.cols) {
+            *counts.entry(w as u32).or_insert(0) += 1;
         }
         Ok(counts.into_iter().collect())
     }

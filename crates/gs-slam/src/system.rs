@@ -2,7 +2,7 @@
 //! backend on its own worker instead. Keeps each frame's pose relative to its keyframe so the
 //! trajectory follows the optimised map.
 
-use crate::backend::Backend;
+use crate::backend::{Backend, BackendUpdate};
 use crate::config::SlamConfig;
 use crate::frontend::{Frontend, TrackOutput, TrackingState};
 use crate::Result;
@@ -59,10 +59,12 @@ impl Slam {
         Ok(out)
     }
 
-    /// The backend half of [`Slam::process`].
-    pub fn map_keyframe(&mut self, kf: crate::keyframes::KeyFrame) -> Result<()> {
+    /// The backend half of [`Slam::process`]; returns what the backend changed (applied to
+    /// the frontend already).
+    pub fn map_keyframe(&mut self, kf: crate::keyframes::KeyFrame) -> Result<BackendUpdate> {
         let up = self.backend.add_keyframe(kf)?;
-        self.frontend.apply_update(&up)
+        self.frontend.apply_update(&up)?;
+        Ok(up)
     }
 
     /// The backend (keyframes at optimised poses, edges, loops).
