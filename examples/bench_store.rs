@@ -89,6 +89,7 @@ async fn main() -> anyhow::Result<()> {
             pipelines: Vec::new(),
             store_frames: true,
             detector_2d: None,
+            wait_for_perception: false,
             started_at: Utc::now(),
         })
         .await?;

@@ -2,7 +2,7 @@
 # Runs every test of groundstation on a fresh Debian 12 machine, as root: installs the
 # packages, starts a throwaway PostgreSQL on loopback, makes the Python venv the
 # interoperability tests use (and Debian's OpenCV-Python for the classical 2D peer), then runs
-# the whole cargo test suite.
+# cargo fmt --check, clippy with warnings as errors, and the whole cargo test suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
@@ -32,4 +32,7 @@ export GS_TEST_CHROMIUM="${GS_TEST_CHROMIUM:-/usr/bin/chromium}"
 
 # One-shot runs gain nothing from incremental caches, which would double the target folder.
 export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
+# Style and lints first: a commit that does not pass them does not pass CI.
+cargo fmt --all --check
+cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace --no-fail-fast

@@ -25,6 +25,30 @@ pub struct Config {
     pub ingest: IngestConfig,
     /// Per-session pipeline sizing.
     pub pipeline: PipelineConfig,
+    /// The batch job runner (re-optimisation, map rebuilds).
+    pub jobs: JobsConfig,
+}
+
+/// The bounded runner of batch jobs.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct JobsConfig {
+    /// Jobs running at once; the others wait as `queued`.
+    pub concurrency: usize,
+    /// How long shutdown waits for running and queued jobs, milliseconds; those still
+    /// unfinished then are marked failed with the reason.
+    pub shutdown_grace_ms: u64,
+}
+
+impl Default for JobsConfig {
+    fn default() -> Self {
+        Self {
+            // A job is CPU work (a pose-graph solve, a map build) beside live sessions on a
+            // small ground station: one at a time leaves the cores to the drones.
+            concurrency: 1,
+            shutdown_grace_ms: 10_000,
+        }
+    }
 }
 
 /// Limits checked on every frame and defaults for new sessions.
@@ -46,8 +70,13 @@ pub struct IngestConfig {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PipelineConfig {
-    /// Frames waiting for the stages; beyond this the oldest queued frame is dropped.
+    /// Frames waiting to be decoded and stored; beyond this (the store itself overloaded) the
+    /// oldest queued frame is dropped. Perception never holds this queue up.
     pub queue_len: usize,
+    /// Frames the SLAM stage's input holds: SLAM takes every frame while it keeps up; when
+    /// this many wait, it skips them and goes on from the newest. The 2D and 3D stages hold
+    /// one (the newest frame wins).
+    pub slam_queue_len: usize,
     /// Most frames committed in one transaction.
     pub batch_size: usize,
     /// How long the writer waits to fill a batch once it holds a frame, milliseconds.
@@ -65,6 +94,7 @@ impl Default for Config {
             database_url: DEFAULT_DATABASE_URL.into(),
             ingest: IngestConfig::default(),
             pipeline: PipelineConfig::default(),
+            jobs: JobsConfig::default(),
         }
     }
 }
@@ -86,6 +116,9 @@ impl Default for PipelineConfig {
         Self {
             // About one second of a 30 Hz camera.
             queue_len: 32,
+            // A quarter second at 30 Hz: a keyframe's encoding or a backend catch-up passes
+            // without a skip, a stage that is really slower than the camera jumps ahead.
+            slam_queue_len: 8,
             batch_size: 32,
             batch_latency_ms: 2,
             // Several pose-graph optimisations of a release build; a drain never hangs longer.
@@ -148,14 +181,21 @@ impl Config {
             &mut self.pipeline.batch_latency_ms,
         )?;
         parse_env(&get, "GS_FINISH_WAIT_MS", &mut self.pipeline.finish_wait_ms)?;
+        parse_env(&get, "GS_SLAM_QUEUE_LEN", &mut self.pipeline.slam_queue_len)?;
+        parse_env(&get, "GS_JOB_CONCURRENCY", &mut self.jobs.concurrency)?;
         self.validate()
     }
 
     /// Refuses values the service cannot run with.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if self.pipeline.queue_len == 0 || self.pipeline.batch_size == 0 {
+        if self.pipeline.queue_len == 0
+            || self.pipeline.batch_size == 0
+            || self.pipeline.slam_queue_len == 0
+            || self.jobs.concurrency == 0
+        {
             return Err(ConfigError(
-                "queue_len and batch_size must be at least 1".into(),
+                "queue_len, batch_size, slam_queue_len and jobs.concurrency must be at least 1"
+                    .into(),
             ));
         }
         let s = self.ingest.default_depth_scale;

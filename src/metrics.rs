@@ -30,6 +30,12 @@ pub const SLAM_BACKLOG: &str = "groundstation_slam_backend_backlog";
 pub const SLAM_KEYFRAMES_LOST: &str = "groundstation_slam_backend_keyframes_lost_total";
 /// Metric name: time the SLAM backend spent on one keyframe, by phase.
 pub const SLAM_BACKEND_SECONDS: &str = "groundstation_slam_backend_seconds";
+/// Metric name: frames a stage skipped because it was still busy with an earlier one.
+pub const STAGE_SKIPPED: &str = "groundstation_stage_skipped_total";
+/// Metric name: frames whose stage results were lost to a stage error.
+pub const STAGE_ERRORS: &str = "groundstation_stage_errors_total";
+/// Metric name: stages turned off for a session after a failure (a panic, or no start).
+pub const STAGE_FAILURES: &str = "groundstation_stage_failures_total";
 /// `SLAM_KEYFRAMES_LOST` reason: the backend worker stopped (an error or a panic).
 pub const LOST_BACKEND_STOPPED: &str = "backend_stopped";
 /// `SLAM_KEYFRAMES_LOST` reason: the session closed before the backend caught up
@@ -46,6 +52,7 @@ struct Metrics {
     slam_backlog: IntGaugeVec,
     slam_lost: IntCounterVec,
     slam_backend: HistogramVec,
+    stage_counts: [IntCounterVec; 3],
 }
 
 static METRICS: LazyLock<Metrics> = LazyLock::new(Metrics::new);
@@ -116,7 +123,21 @@ impl Metrics {
             (Ok(a), Ok(b), Ok(c)) => (a, b, c),
             _ => unreachable!("metric options are valid constants"),
         };
+        let stage_counts = [
+            (STAGE_SKIPPED, "Frames a stage skipped because it was still busy with an earlier one (the newest frame wins; SLAM goes on from the newest when its input is full)."),
+            (STAGE_ERRORS, "Frames whose stage results were lost to an error of that stage (the frame is stored)."),
+            (STAGE_FAILURES, "Stages turned off for a session after a panic or a failed start (the session goes on)."),
+        ]
+        .map(|(name, help)| {
+            IntCounterVec::new(Opts::new(name, help), &["stage"])
+                .unwrap_or_else(|_| unreachable!("metric options are valid constants"))
+        });
         // Shown as 0 from the start, so an alert on its rate needs no first loss.
+        for c in &stage_counts {
+            for k in crate::pipeline::PipelineKind::ALL {
+                c.with_label_values(&[k.as_str()]).inc_by(0);
+            }
+        }
         for reason in [LOST_BACKEND_STOPPED, LOST_CLOSE_TIMEOUT] {
             slam_lost.with_label_values(&[reason]).inc_by(0);
         }
@@ -129,6 +150,9 @@ impl Metrics {
             Box::new(slam_backlog.clone()),
             Box::new(slam_lost.clone()),
             Box::new(slam_backend.clone()),
+            Box::new(stage_counts[0].clone()),
+            Box::new(stage_counts[1].clone()),
+            Box::new(stage_counts[2].clone()),
         ] {
             if let Err(e) = registry.register(c) {
                 tracing::error!(error = %e, "registering a metric failed");
@@ -144,6 +168,7 @@ impl Metrics {
             slam_backlog,
             slam_lost,
             slam_backend,
+            stage_counts,
         }
     }
 }
@@ -205,6 +230,23 @@ pub fn stage_latency(stage: &str, secs: f64) {
         .stage_latency
         .with_label_values(&[stage])
         .observe(secs);
+}
+
+/// Counts `n` frames `stage` skipped.
+pub fn stage_skipped(stage: &str, n: u64) {
+    METRICS.stage_counts[0]
+        .with_label_values(&[stage])
+        .inc_by(n);
+}
+
+/// Counts one frame whose `stage` results were lost to an error.
+pub fn stage_error(stage: &str) {
+    METRICS.stage_counts[1].with_label_values(&[stage]).inc();
+}
+
+/// Counts one stage turned off for a session.
+pub fn stage_failed(stage: &str) {
+    METRICS.stage_counts[2].with_label_values(&[stage]).inc();
 }
 
 /// Records the time of one store commit on `backend` ("sqlite" or "postgres").

@@ -150,6 +150,8 @@ async fn live_tracks_reach_sse_subscribers_while_frames_stream() {
         let mut c = server.client().await;
         let mut open = e2e_support::open_req(W, H);
         open.pipelines = vec![PipelineKind::Mtdt2d.to_proto() as i32];
+        // Every frame tracked (the count of "updated" events below relies on it).
+        open.wait_for_perception = Some(true);
         let id = c
             .open_session(open)
             .await

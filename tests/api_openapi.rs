@@ -62,6 +62,9 @@ fn spec_is_openapi_3_1_with_the_contract_paths() {
         "frames_duplicate",
         "frames_dropped",
         "frames_rejected",
+        "frames_processed",
+        "frames_skipped",
+        "failed_stages",
     ] {
         assert!(session[f].is_object(), "SessionRecord lacks {f}");
     }

@@ -40,6 +40,7 @@ fn recorded() -> &'static Vec<FrameRecord> {
             pipelines: vec![PipelineKind::Slam],
             store_frames: false,
             detector_2d: None,
+            wait_for_perception: false,
         });
         let mut stage = SlamStage::new(&info).expect("stage");
         let mut out = Vec::new();
@@ -76,6 +77,7 @@ async fn record_session(store: &Store) {
             pipelines: vec!["slam".into()],
             store_frames: false,
             detector_2d: None,
+            wait_for_perception: false,
             started_at: at(0),
         })
         .await

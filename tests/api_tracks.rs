@@ -58,6 +58,7 @@ async fn record_session(store: &Store) {
         pipelines: vec![PipelineKind::Mtdt2d],
         store_frames: false,
         detector_2d: None,
+        wait_for_perception: false,
     });
     let mut stage = Mtdt2dStage::new(&info).expect("stage");
     let (w, h) = (640, 480);

@@ -5,7 +5,7 @@
 
 mod e2e_support;
 
-use e2e_support::{for_session, frames, open, open_sim, stream, Server};
+use e2e_support::{for_session, frames, open, open_sim, stream, wait_processed, Server};
 use groundstation::ingest::synth::encode_rgbd;
 use groundstation::proto;
 use gs_sim::{SimConfig, Simulator};
@@ -150,6 +150,8 @@ async fn slam_session(
     assert!(acks
         .iter()
         .all(|a| a.status == proto::AckStatus::AckStored as i32));
+    // SLAM runs after the acks.
+    wait_processed(server, &id, "slam", SLAM_FRAMES as u64).await;
     let traj = server
         .get_json(&format!("/api/v1/sessions/{id}/trajectory"))
         .await;

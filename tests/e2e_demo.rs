@@ -1,34 +1,77 @@
-//! `groundstation demo --exit` flies the simulated drone into a fresh SQLite database over
-//! real gRPC and stores every frame.
+//! The README's first command, `groundstation demo`, shows every capability from a fresh
+//! start: the real binary flies the simulated drone into an empty SQLite database, and the
+//! stored session has a SLAM map tracked over most frames, keyframes, 2D and 3D people, and
+//! per-stage counts; its output ends with the URLs to look at.
 
-#[test]
-fn demo_flies_the_simulator_and_stores_every_frame() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let db = format!("sqlite://{}/demo.db", dir.path().display());
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_groundstation"))
-        .args([
-            "demo",
-            "--exit",
-            "--frames",
-            "8",
-            "--scale",
-            "0.25",
-            "--database-url",
-            &db,
-        ])
+use groundstation::store::Store;
+use std::process::Command;
+
+/// The whole demo flight at its VGA (the 2D stage's people appear in its second half).
+const FRAMES: u64 = 150;
+/// Fraction of frames SLAM must track (not `lost`).
+const MIN_TRACKED: f64 = 0.8;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn demo_shows_a_map_keyframes_and_people() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let url = format!("sqlite://{}/demo.db", dir.path().display());
+    let out = Command::new(env!("CARGO_BIN_EXE_groundstation"))
+        .args(["demo", "--exit", "--frames"])
+        .arg(FRAMES.to_string())
+        .args(["--database-url", &url])
         .args(["--grpc-addr", "127.0.0.1:0", "--http-addr", "127.0.0.1:0"])
         .env("RUST_LOG", "warn")
         .output()
         .expect("run demo");
-    let text = String::from_utf8_lossy(&out.stdout);
+    let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
-        "{text}\n{}",
+        "demo failed: {stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(text.contains("stored 8 of 8 frames"), "{text}");
     assert!(
-        text.contains("/api/v1/sessions/") && text.contains("/docs"),
-        "{text}"
+        stdout.contains(&format!("stored {FRAMES} of {FRAMES} frames")),
+        "{stdout}"
     );
+    for what in ["dashboard", "trajectory", "map.ply", "tracks.csv"] {
+        assert!(
+            stdout.contains(what),
+            "the demo does not point at {what}: {stdout}"
+        );
+    }
+
+    let store = Store::connect(&url).await.expect("store");
+    let sessions = store.list_sessions(10, 0).await.expect("sessions");
+    assert_eq!(sessions.len(), 1);
+    let s = &sessions[0];
+    assert_eq!(s.frames_stored, FRAMES);
+    for stage in ["slam", "mtdt2d", "mtdt3d"] {
+        assert_eq!(
+            s.frames_processed.get(stage),
+            Some(&FRAMES),
+            "{stage}: {:?}",
+            s.frames_processed
+        );
+    }
+    assert!(s.failed_stages.is_empty(), "{:?}", s.failed_stages);
+
+    let traj = store.trajectory(&s.id).await.expect("trajectory");
+    let tracked = traj.iter().filter(|r| r.pose.is_some()).count();
+    assert!(
+        tracked as f64 >= MIN_TRACKED * FRAMES as f64,
+        "SLAM tracked {tracked} of {FRAMES} frames"
+    );
+    let keyframes = store.list_keyframes(&s.id).await.expect("keyframes");
+    assert!(keyframes.len() >= 3, "{} keyframes", keyframes.len());
+
+    let tracks = store.list_tracks(&s.id).await.expect("tracks");
+    let people_3d = tracks.iter().filter(|t| t.kind == "3d").count();
+    let people_2d = tracks.iter().filter(|t| t.kind == "2d").count();
+    assert!(people_3d >= 2, "3D people: {tracks:?}");
+    assert!(people_2d >= 1, "2D people: {tracks:?}");
+    // Track fields agree: length is the span from the first to the last detection.
+    for t in &tracks {
+        assert!(t.first_seq <= t.last_seq, "{t:?}");
+        assert_eq!(t.length, t.last_seq - t.first_seq + 1, "{t:?}");
+    }
 }

@@ -40,6 +40,7 @@ async fn jobs_of_a_dead_process_are_failed_at_start_up() {
                 pipelines: vec!["slam".into()],
                 store_frames: false,
                 detector_2d: None,
+                wait_for_perception: false,
                 started_at: Utc::now(),
             })
             .await

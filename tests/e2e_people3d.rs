@@ -194,13 +194,15 @@ async fn streamed_people_are_tracked_in_3d_and_rest_matches_the_truth() {
             .map(|a| (a.seq, a.status, a.reason.clone()))
             .collect();
         assert!(bad.is_empty(), "not stored: {bad:?}");
-        // Live people in the acks lie on real people too.
+        // Live people in the acks (the newest of the 3D stage, of frame `people_seq`) lie on
+        // real people too.
         let live: Vec<(u64, Vector3<f64>)> = acks
             .iter()
+            .filter(|a| a.people_seq > 0)
             .flat_map(|a| {
                 a.people
                     .iter()
-                    .map(move |p| (a.seq, Vector3::new(p.x, p.y, p.z)))
+                    .map(move |p| (a.people_seq, Vector3::new(p.x, p.y, p.z)))
             })
             .collect();
         assert!(live.len() > FRAMES, "few live people: {}", live.len());
@@ -218,6 +220,7 @@ async fn streamed_people_are_tracked_in_3d_and_rest_matches_the_truth() {
             live.len()
         );
 
+        wait_processed(&srv, &id, "mtdt3d", FRAMES as u64).await;
         let states = visible_states(&srv, &id).await;
         let s = score(&truth, &states);
         eprintln!(

@@ -8,7 +8,7 @@ mod e2e_support;
 
 use e2e_support::*;
 use groundstation::ingest::synth::encode_rgbd;
-use groundstation::proto::{self, AckStatus, TrackingState};
+use groundstation::proto::{self, AckStatus};
 use gs_eval::readers::tum::parse_tum;
 use gs_eval::readers::StampedPose;
 use gs_eval::{evaluate_trajectory, TrajectoryConfig};
@@ -134,17 +134,22 @@ async fn streamed_flight_gives_a_trajectory_near_the_truth_and_a_map() {
         let acks = stream(&mut c, batch).await.expect("stream");
         assert_eq!(acks.len(), FRAMES, "{}", db.backend);
         assert!(statuses(&acks).iter().all(|s| *s == AckStatus::AckStored));
+        // SLAM runs after storage: an ack's pose is the newest one, of the frame it names.
         for a in &acks {
-            let want = if a.seq == 1 {
-                TrackingState::TrackingInitializing
-            } else {
-                TrackingState::TrackingOk
-            };
-            assert_eq!(a.tracking, want as i32, "frame {}", a.seq);
-            assert!(a.pose.is_some(), "frame {} without a pose", a.seq);
+            assert!(
+                a.pose_seq < a.seq,
+                "frame {} acked with the pose of {}",
+                a.seq,
+                a.pose_seq
+            );
+            if a.pose_seq > 0 {
+                assert!(a.pose.is_some(), "pose of frame {} missing", a.pose_seq);
+            }
         }
-        let made = acks.iter().filter(|a| a.keyframe).count();
-        assert!(made >= 2, "{made} keyframes");
+        assert!(
+            acks.iter().any(|a| a.pose_seq > 0),
+            "no live pose in any ack"
+        );
         check_backlog_metrics(&srv, &id).await;
 
         // Closing drains the backend; the operator hears of each map version it stored.
@@ -153,6 +158,25 @@ async fn streamed_flight_gives_a_trajectory_near_the_truth_and_a_map() {
         })
         .await
         .expect("close");
+        // Every frame was tracked (a replay session: SLAM skipped none), as stored.
+        let page = srv
+            .get_json(&format!("/api/v1/sessions/{id}/frames?limit={FRAMES}"))
+            .await;
+        let stored = page["frames"].as_array().expect("frames");
+        assert_eq!(stored.len(), FRAMES);
+        for f in stored {
+            let want = if f["seq"] == 1 { "initializing" } else { "ok" };
+            assert_eq!(f["tracking_state"], want, "{f}");
+            assert!(f["pose"].is_array(), "{f}");
+            assert_eq!(f["stages"], serde_json::json!(["slam"]), "{f}");
+        }
+        let made = srv
+            .get_json(&format!("/api/v1/sessions/{id}/keyframes"))
+            .await["keyframes"]
+            .as_array()
+            .expect("keyframes")
+            .len();
+        assert!(made >= 2, "{made} keyframes");
         let events = tokio::time::timeout(JOB_WAIT, live)
             .await
             .expect("closed event arrives")

@@ -34,7 +34,14 @@ async fn a_resumed_slam_session_reports_its_fresh_map() {
         let batch = for_session(&frames[..BEFORE], &id);
         let acks = stream(&mut c, batch).await.expect("stream");
         assert!(statuses(&acks).iter().all(|s| *s == AckStatus::AckStored));
-        let made = acks.iter().filter(|a| a.keyframe).count() as u64;
+        // SLAM runs after the acks: the kill below comes once it has tracked every frame.
+        wait_processed(&srv, &id, "slam", BEFORE as u64).await;
+        let made = srv
+            .get_json(&format!("/api/v1/sessions/{id}/keyframes"))
+            .await["keyframes"]
+            .as_array()
+            .expect("keyframes")
+            .len() as u64;
         assert!(made >= 1);
         let traj = srv
             .get_json(&format!("/api/v1/sessions/{id}/trajectory"))
@@ -48,11 +55,7 @@ async fn a_resumed_slam_session_reports_its_fresh_map() {
         let batch = for_session(&frames[BEFORE..], &id);
         let acks = stream(&mut c, batch).await.expect("stream");
         assert!(statuses(&acks).iter().all(|s| *s == AckStatus::AckStored));
-        assert_eq!(
-            acks[0].tracking,
-            proto::TrackingState::TrackingInitializing as i32,
-            "the first frame after the restart starts a map"
-        );
+        wait_processed(&srv, &id, "slam", (BEFORE + AFTER) as u64).await;
         let traj = srv
             .get_json(&format!("/api/v1/sessions/{id}/trajectory"))
             .await;

@@ -119,6 +119,7 @@ async fn replay_clip(db: &str, clip: &Path, (w, h): (u32, u32), gt: &[MotRow]) {
         }),
         frame_rate: CLIP_FPS as f32,
         pipelines: vec![PipelineKind::Mtdt2d.to_proto() as i32],
+        wait_for_perception: Some(true),
         ..Default::default()
     };
     let id = c

@@ -2,7 +2,7 @@
 //! `pipeline::events`, where the session writers publish on it after each commit).
 
 pub use crate::pipeline::events::{
-    Event, EventBus, FrameEvent, MapEvent, SessionEvent, EVENT_BUFFER,
+    Event, EventBus, FrameEvent, MapEvent, SessionEvent, StageFailedEvent, EVENT_BUFFER,
 };
 pub use crate::pipeline::track_events::{EventBox, TrackChange, TrackEvent};
 
@@ -50,8 +50,11 @@ pub fn session_stream(
 ///   first frame without a detection; the box is now predicted) or `deleted` (it ended);
 ///   with `kind` ("2d" or "3d"), `track_id`, `seq`, `bbox` {left, top, width, height}
 ///   (null when deleted), `velocity`, `head` (3D, metres) and `state`.
-/// - `frame` (payload FrameEvent): a frame was stored; `seq`, `detections`, `tracks`,
-///   `people`, `keyframe`.
+/// - `frame` (payload FrameEvent): a frame was stored; `seq`, and the newest live results
+///   when it was: `tracks`, `people`, `keyframe` with the frames they belong to
+///   (`tracks_seq`, `people_seq`, `pose_seq`; perception runs after storage).
+/// - `stage_failed` (payload StageFailedEvent): a stage failed and was turned off for the
+///   session; `stage`, `reason`. The session, its other stages and storage go on.
 /// - `session` (payload SessionEvent): the session was closed; `status`, `frames_stored`.
 /// - `map` (payload MapEvent): a new map version (optimised keyframe poses) was stored, by the
 ///   SLAM backend's live optimisation (e.g. after a loop closed, or its last keyframes at

@@ -13,18 +13,20 @@ mod query;
 pub mod sessions;
 pub mod slam;
 pub mod slam_jobs;
-mod slam_map;
+pub mod slam_map;
 pub mod tracks;
 
 pub use events::{Event, EventBus};
 pub use query::ApiQuery;
 
+use crate::service::products::ProductCache;
 use crate::store::Store;
 use axum::http::Method;
 use axum::Router;
 use serde::Serialize;
 use std::future::Future;
 use std::net::SocketAddr;
+use std::sync::Arc;
 use tower_http::compression::CompressionLayer;
 use tower_http::cors::{Any, CorsLayer};
 use tower_http::trace::TraceLayer;
@@ -45,14 +47,29 @@ pub struct ApiState {
     pub store: Store,
     /// Live events (frames, tracks, poses) for SSE subscribers.
     pub events: EventBus,
+    /// Map products of open sessions, built once per map state.
+    pub products: Arc<ProductCache<slam_map::VersionedProducts>>,
+    /// The bounded job runner.
+    pub jobs: Arc<crate::service::jobs::JobRunner>,
 }
 
 impl ApiState {
-    /// State over a store with a fresh event bus.
+    /// State over a store with a fresh event bus and product cache.
     pub fn new(store: Store) -> Self {
+        let jobs = crate::service::jobs::JobRunner::new(
+            store.clone(),
+            crate::config::JobsConfig::default().concurrency,
+            std::time::Duration::from_millis(
+                crate::config::JobsConfig::default().shutdown_grace_ms,
+            ),
+            // No live sessions without the service.
+            Arc::new(|_: &str| false),
+        );
         Self {
             store,
             events: EventBus::default(),
+            products: Arc::default(),
+            jobs: Arc::new(jobs),
         }
     }
 }
@@ -92,7 +109,8 @@ pub struct ErrorDetail {
         events::TrackEvent,
         events::FrameEvent,
         events::SessionEvent,
-        events::MapEvent
+        events::MapEvent,
+        events::StageFailedEvent
     ))
 )]
 struct ApiDoc;

@@ -321,8 +321,9 @@ fn occupancy_info(
         .map_err(|e| crate::Error::Internal(format!("encoding the occupancy frame: {e}")))
 }
 
-/// One map product: from the cache when the session is no longer recording (its map changes
-/// only through jobs, which make new versions), else freshly built.
+/// One map product: from the store's cache when the session is no longer recording (its map
+/// changes only through jobs, which make new versions); for an open session from the memory
+/// cache, built at most once per map state (version, keyframes), concurrent GETs sharing it.
 async fn map_product(state: &ApiState, id: &str, format: &'static str) -> crate::Result<Response> {
     let session = require_session(state, id).await?;
     let settled = session.status != SessionStatus::Open;
@@ -332,16 +333,24 @@ async fn map_product(state: &ApiState, id: &str, format: &'static str) -> crate:
             return Ok(([(header::CONTENT_TYPE, b.mime)], b.data).into_response());
         }
     }
-    let (version, p) = make_products(state, &session).await?;
-    if settled {
-        cache_products(state, id, version, &p).await?;
-    }
+    let m = state.store.map_summary(id).await?;
+    let built = state
+        .products
+        .get_or_build(id, (m.version, m.keyframes), || async {
+            let (version, p) = make_products(state, &session).await?;
+            if settled {
+                cache_products(state, id, version, &p).await?;
+            }
+            Ok((version, p))
+        })
+        .await?;
+    let (version, p) = (built.0, &built.1);
     let (mime, data) = match format {
-        PLY => ("application/x-ply", p.ply),
-        PCD => ("application/x-pcd", p.pcd),
+        PLY => ("application/x-ply", p.ply.clone()),
+        PCD => ("application/x-pcd", p.pcd.clone()),
         OCCUPANCY_FRAME => (
             "application/json",
-            occupancy_info(id, version, &p)?.ok_or_else(|| {
+            occupancy_info(id, version, p)?.ok_or_else(|| {
                 crate::Error::FailedPrecondition(format!(
                     "no occupancy grid frame for this map: {}",
                     p.occupancy
@@ -353,7 +362,7 @@ async fn map_product(state: &ApiState, id: &str, format: &'static str) -> crate:
         ),
         _ => (
             "image/png",
-            p.occupancy.map_err(|e| {
+            p.occupancy.clone().map_err(|e| {
                 crate::Error::FailedPrecondition(format!("no occupancy grid for this map: {e}"))
             })?,
         ),

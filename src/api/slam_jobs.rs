@@ -1,8 +1,9 @@
 //! SLAM jobs: `POST /api/v1/sessions/{id}/jobs` re-optimises a session's pose graph over its
 //! stored edges (a new map version) or rebuilds its map products; `GET /api/v1/jobs/{id}`
-//! reports them. A job runs on a task of this process, its CPU work on a blocking thread; it
-//! beats a heartbeat while it runs, so a restarted service marks a dead process's job failed
-//! (`service::job_recovery`).
+//! reports them. Jobs go through the service's bounded runner (`service::jobs`: a few at a
+//! time, the others `queued`; one per session; no reoptimize while the session's live SLAM
+//! backend runs); the CPU work runs on a blocking thread; a running job beats a heartbeat, so a
+//! restarted service marks a dead process's job failed (`service::job_recovery`).
 
 use super::slam::{cache_products, make_products, require_session};
 use super::slam_map::reoptimise;
@@ -57,6 +58,8 @@ pub struct JobRequest {
         (status = 202, description = "The job, queued; poll GET /api/v1/jobs/{id}", body = JobRecord),
         (status = 400, description = "Malformed body or unknown kind", body = ErrorBody),
         (status = 404, description = "Unknown session", body = ErrorBody),
+        (status = 409, description = "A job of this session is queued or running, or a reoptimize while the session streams (its live SLAM backend writes the map)", body = ErrorBody),
+        (status = 503, description = "The service is shutting down", body = ErrorBody),
     )
 )]
 pub async fn create_job(
@@ -67,6 +70,10 @@ pub async fn create_job(
     let req: JobRequest = serde_json::from_slice(&body)
         .map_err(|e| crate::Error::InvalidArgument(format!("body: {e}")))?;
     require_session(&state, &id).await?;
+    // A re-optimisation writes a new map version over the stored graph: not while the live
+    // backend writes its own; a rebuild reads a snapshot of the latest version.
+    let rewrites_map = req.kind == JobKind::Reoptimize;
+    state.jobs.check(&id, rewrites_map)?;
     let now = chrono::Utc::now();
     let job = JobRecord {
         id: uuid::Uuid::new_v4().to_string(),
@@ -79,12 +86,24 @@ pub async fn create_job(
         updated_at: now,
     };
     state.store.create_job(&job).await?;
-    tokio::spawn(run(
+    let work = run(
         state.clone(),
         job.id.clone(),
         job.session_id.clone(),
         req.kind,
-    ));
+    );
+    if let Err(e) = state
+        .jobs
+        .submit(&job.session_id, &job.id, rewrites_map, work)
+    {
+        // Another request got in between the check and here: the stored job never runs.
+        let r = Err(e.to_string());
+        state
+            .store
+            .set_job_status(&job.id, JobStatus::Failed, Some(r), chrono::Utc::now())
+            .await?;
+        return Err(e);
+    }
     Ok((StatusCode::ACCEPTED, Json(job)))
 }
 

@@ -39,6 +39,9 @@ pub struct MapProducts {
     pub frame: Option<GridFrame>,
 }
 
+/// Map products with the map version they were built from.
+pub type VersionedProducts = (u64, MapProducts);
+
 /// A TUM pose as a `Pose`; a stored pose that is not one is a corrupt row.
 pub fn pose_of(p: &[f64; 7]) -> crate::Result<Pose> {
     pose_from_tum([p[0], p[1], p[2]], [p[3], p[4], p[5], p[6]])

@@ -182,7 +182,9 @@ fn run_motion(video: &Path, limit: u64) -> anyhow::Result<RunResult> {
 /// what tracks.csv would serve: states of confirmed tracks up to their last detection.
 fn run_stage(video: &Path, limit: u64) -> anyhow::Result<RunResult> {
     let mut stage: Option<(Mtdt2dStage, Arc<SessionInfo>)> = None;
-    let mut states: Vec<(u64, u64, gs_core::BBox, bool)> = Vec::new();
+    // (frame, track) -> (box, predicted); a back-filled state replaces what was stored for
+    // its earlier frame, as the store's upsert does.
+    let mut states: BTreeMap<(u64, u64), (gs_core::BBox, bool)> = BTreeMap::new();
     let mut clock = Clock::default();
     let frames = for_each_frame(video, limit, "rust 2D stage", |seq, f| {
         let color = gs_core::cv::bgr_mat_to_color(f)?;
@@ -202,6 +204,7 @@ fn run_stage(video: &Path, limit: u64) -> anyhow::Result<RunResult> {
                     pipelines: vec![PipelineKind::Mtdt2d],
                     store_frames: false,
                     detector_2d: None,
+                    wait_for_perception: false,
                 });
                 stage.insert((Mtdt2dStage::new(&info)?, info))
             }
@@ -217,21 +220,25 @@ fn run_stage(video: &Path, limit: u64) -> anyhow::Result<RunResult> {
         clock.time(|| st.process(&frame, &mut ctx))?;
         for s in &ctx.outputs.track_states {
             if let Some(b) = s.bbox {
-                states.push((seq, s.track_id, b, s.predicted));
+                states.insert(
+                    (s.backfill_seq.unwrap_or(seq), s.track_id),
+                    (b, s.predicted),
+                );
             }
         }
         Ok(())
     })?;
     let mut last_seen: HashMap<u64, u64> = HashMap::new();
-    for &(seq, id, _, predicted) in &states {
+    for (&(seq, id), &(_, predicted)) in &states {
         if !predicted {
-            last_seen.insert(id, seq);
+            let l = last_seen.entry(id).or_insert(seq);
+            *l = (*l).max(seq);
         }
     }
     let rows = states
         .into_iter()
-        .filter(|(seq, id, _, _)| last_seen.get(id).is_some_and(|l| seq <= l))
-        .map(|(seq, id, bbox, _)| MotRow {
+        .filter(|((seq, id), _)| last_seen.get(id).is_some_and(|l| seq <= l))
+        .map(|((seq, id), (bbox, _))| MotRow {
             frame: seq as i64,
             id: id as i64,
             bbox,

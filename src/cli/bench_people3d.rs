@@ -42,6 +42,9 @@ pub enum BenchCommand {
     /// 2D MTDT speed: motion path vs an OpenCV-Python peer, the whole stage, tracking alone
     /// (src/cli/bench_mtdt2d.rs).
     Mtdt2d(super::bench_mtdt2d::BenchMtdt2dArgs),
+    /// The whole service under load: N drones streaming VGA RGB-D by the clock over real
+    /// gRPC (src/cli/bench_load.rs).
+    Load(super::bench_load::LoadBench),
     /// SLAM frontend speed at 640x480 against Open3D's RGB-D odometry on the same frames
     /// (src/cli/bench_slam.rs).
     Slam(super::bench_slam::BenchSlamArgs),
@@ -74,6 +77,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     match a.command {
         BenchCommand::People3d(b) => run_people3d(b),
         BenchCommand::Ingest(b) => super::bench::ingest(b),
+        BenchCommand::Load(b) => super::bench_load::run(b),
         BenchCommand::Mtdt2d(b) => super::bench_mtdt2d::run(b),
         BenchCommand::Slam(b) => super::bench_slam::run(b),
     }

@@ -39,7 +39,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     cfg.database_url = args.database_url.clone();
     cfg.grpc_addr = args.grpc_addr.clone();
     cfg.http_addr = args.http_addr.clone();
-    let mut sim_cfg = gs_sim::SimConfig::demo().scaled(args.scale);
+    let mut sim_cfg = gs_sim::SimConfig::demo_flight().scaled(args.scale);
     if let Some(n) = args.frames {
         sim_cfg.frames = n;
     }
@@ -65,6 +65,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             depth_scale: sim_cfg.depth_scale,
             frame_rate: sim_cfg.fps as f32,
             store_frames: Some(true),
+            // A simulator flown as fast as it renders: every pipeline sees every frame.
+            wait_for_perception: Some(true),
             ..Default::default()
         };
         let pb = ProgressBar::new(sim.len() as u64);

@@ -7,5 +7,7 @@ pub fn router(sessions: Sessions) -> axum::Router {
     crate::api::router(crate::api::ApiState {
         store: sessions.store().clone(),
         events: sessions.events().clone(),
+        products: std::sync::Arc::clone(sessions.products()),
+        jobs: std::sync::Arc::clone(sessions.jobs()),
     })
 }

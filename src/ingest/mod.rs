@@ -37,9 +37,11 @@ const MESSAGE_HEADROOM: usize = 1 << 20;
 
 /// Converts the proto request into the service's form.
 pub fn open_request(r: proto::OpenSessionRequest) -> Result<OpenRequest, Error> {
+    let storage_only = r.pipelines == [proto::Pipeline::None as i32];
     let pipelines = r
         .pipelines
         .iter()
+        .filter(|_| !storage_only)
         .map(|&p| {
             PipelineKind::from_proto(p)
                 .ok_or_else(|| Error::InvalidArgument(format!("unknown pipeline value {p}")))
@@ -53,8 +55,10 @@ pub fn open_request(r: proto::OpenSessionRequest) -> Result<OpenRequest, Error> 
         depth_scale: r.depth_scale,
         frame_rate: r.frame_rate,
         pipelines,
+        storage_only,
         resume_session_id: r.resume_session_id,
         store_frames: r.store_frames,
+        wait_for_perception: r.wait_for_perception.unwrap_or(false),
         detector_2d: detector_2d.map(str::to_string),
     })
 }

@@ -31,6 +31,7 @@ async fn session(store: &Store, k: gs_core::Intrinsics, pipelines: Vec<String>) 
             pipelines,
             store_frames: false,
             detector_2d: None,
+            wait_for_perception: false,
             started_at: chrono::Utc::now(),
         })
         .await
@@ -111,7 +112,9 @@ async fn late_outputs_are_stored_with_the_last_frame_and_published_after_commit(
         height: H,
         ..gs_core::Intrinsics::kinect()
     };
-    let info = session(&store, k, vec![]).await;
+    let mut info = session(&store, k, vec![]).await;
+    // Every frame gets its pose (checked below): the acks wait for the stages.
+    info.wait_for_perception = true;
     let bus = EventBus::default();
     let mut rx = bus.subscribe();
     let p = Pipeline::start_with(
@@ -198,7 +201,8 @@ async fn closing_a_slam_session_stores_the_backends_last_edges_and_map_version()
     let sim = Simulator::new(SimConfig::loop_flight().scaled(SIM_SCALE)).expect("sim");
     let dir = tempfile::tempdir().expect("tmp");
     let store = sqlite(&dir).await;
-    let info = session(&store, sim.config().intrinsics.clone(), vec!["slam".into()]).await;
+    let mut info = session(&store, sim.config().intrinsics.clone(), vec!["slam".into()]).await;
+    info.wait_for_perception = true;
     let cfg = PipelineConfig {
         // Every frame is kept: the test is about the backend, not the drop policy.
         queue_len: SIM_FRAMES,
@@ -221,13 +225,34 @@ async fn closing_a_slam_session_stores_the_backends_last_edges_and_map_version()
     let mut keyframes_acked = 0;
     for i in 0..SIM_FRAMES {
         let mut f = sim.render(i).expect("render").frame;
-        f.seq = i as u64 + 1;
+        let seq = i as u64 + 1;
+        f.seq = seq;
         let mut frame = synth::encode_rgbd(&f);
         frame.session_id = info.id.clone();
         let a = p.submit(frame).await.await.expect("ack");
         assert_eq!(a.status, AckStatus::AckStored as i32, "{}", a.reason);
-        keyframes_acked += usize::from(a.keyframe);
-        if a.keyframe && keyframes_acked >= MIN_KEYFRAMES {
+        // SLAM runs after the ack: wait for its results of this frame.
+        let t0 = std::time::Instant::now();
+        while store
+            .stage_progress(&info.id)
+            .await
+            .expect("progress")
+            .processed
+            .get("slam")
+            .copied()
+            .unwrap_or(0)
+            < seq
+        {
+            assert!(
+                t0.elapsed() < Duration::from_secs(60),
+                "SLAM never took frame {seq}"
+            );
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+        let kfs = store.list_keyframes(&info.id).await.expect("keyframes");
+        keyframes_acked = kfs.len();
+        let is_keyframe = kfs.last().is_some_and(|k| k.seq == seq);
+        if is_keyframe && keyframes_acked >= MIN_KEYFRAMES {
             break;
         }
     }

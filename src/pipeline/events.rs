@@ -17,6 +17,8 @@ pub const KIND_FRAME: &str = "frame";
 pub const KIND_SESSION: &str = "session";
 /// Event kind of a new stored map version.
 pub const KIND_MAP: &str = "map";
+/// Event kind of a stage turned off for a session after it failed.
+pub const KIND_STAGE_FAILED: &str = "stage_failed";
 
 /// One live event of a session.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
@@ -24,7 +26,7 @@ pub struct Event {
     /// The session it belongs to.
     pub session_id: String,
     /// What happened: "track" (payload: TrackEvent), "frame" (FrameEvent), "session"
-    /// (SessionEvent), "map" (MapEvent).
+    /// (SessionEvent), "map" (MapEvent), "stage_failed" (StageFailedEvent).
     pub kind: String,
     /// The event's data.
     #[schema(value_type = Object)]
@@ -85,19 +87,35 @@ impl EventBus {
     }
 }
 
-/// Payload of a "frame" event: a frame was stored with these results.
+/// Payload of a "frame" event: a frame was stored (and acked). Perception runs after storage,
+/// so the counts are those of the newest results of each stage, of the frames named by the
+/// `*_seq` fields (0: none yet); a stage's own results come as "track" and "map" events.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct FrameEvent {
-    /// The frame's sequence number.
+    /// The stored frame's sequence number.
     pub seq: u64,
-    /// Detections stored with it (all stages).
-    pub detections: usize,
-    /// Confirmed 2D tracks live in it.
+    /// Confirmed 2D tracks live in frame `tracks_seq`.
     pub tracks: usize,
-    /// 3D people live in it.
+    /// 3D people live in frame `people_seq`.
     pub people: usize,
-    /// It became a SLAM keyframe.
+    /// Frame `pose_seq` became a SLAM keyframe.
     pub keyframe: bool,
+    /// The frame the 2D tracks belong to.
+    pub tracks_seq: u64,
+    /// The frame the 3D people belong to.
+    pub people_seq: u64,
+    /// The frame the SLAM pose belongs to.
+    pub pose_seq: u64,
+}
+
+/// Payload of a "stage_failed" event: a stage of the session failed and was turned off; the
+/// session and its other stages go on, and frames are still stored.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct StageFailedEvent {
+    /// The stage: "mtdt2d", "mtdt3d" or "slam".
+    pub stage: String,
+    /// Why.
+    pub reason: String,
 }
 
 /// Payload of a "session" event.

@@ -47,7 +47,7 @@ impl PipelineKind {
             proto::Pipeline::Mtdt2d => Some(PipelineKind::Mtdt2d),
             proto::Pipeline::Mtdt3d => Some(PipelineKind::Mtdt3d),
             proto::Pipeline::Slam => Some(PipelineKind::Slam),
-            proto::Pipeline::Unspecified => None,
+            proto::Pipeline::Unspecified | proto::Pipeline::None => None,
         }
     }
 

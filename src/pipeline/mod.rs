@@ -1,16 +1,22 @@
-//! One session = one pipeline: a bounded drop-oldest queue, a worker thread that decodes and
-//! runs the stages, and a store writer task that commits in batches and only then acks.
+//! One session = one pipeline: a bounded drop-oldest queue, an ingest thread that decodes, a
+//! store writer task that commits in batches and only then acks, and one thread per stage
+//! that reads the committed stream through its own bounded input (SLAM: every frame while it
+//! keeps up, else the newest; 2D and 3D: the newest frame wins). Storage never waits for
+//! perception; stage results are stored with their frame after it.
 //!
 //! Every submitted frame resolves exactly one ack: `ACK_REJECTED` (bad frame),
 //! `ACK_DUPLICATE` (seq already stored, or a resend of a frame in flight once that one is
-//! stored), `ACK_DROPPED` (evicted from a full queue, or the store failed), `ACK_STORED`
-//! (after `Store::commit_frames` returned).
+//! stored), `ACK_DROPPED` (the store is overloaded: evicted from a full queue, or the store
+//! failed), `ACK_STORED` (after `Store::commit_frames` returned).
 
 pub mod detector2d;
+mod dispatch;
 pub mod events;
 mod kind;
+pub mod live;
 pub mod map_events;
 pub mod queue;
+mod runner;
 pub mod stage;
 pub mod stages;
 pub mod track_events;
@@ -56,6 +62,8 @@ struct Shared {
     state: Mutex<State>,
     /// Where committed frames' events are published.
     events: EventBus,
+    /// The stages' newest live results.
+    board: Arc<live::LiveBoard>,
 }
 
 /// An ack with a status and reason and no live results.
@@ -138,13 +146,14 @@ pub struct Pipeline {
     queue: Arc<DropOldestQueue<Job>>,
     /// Highest seq stored when the pipeline started: resends at or below it ask the store.
     loaded_max: Option<u64>,
-    worker: Mutex<Option<std::thread::JoinHandle<()>>>,
+    /// The ingest thread and the stage threads.
+    threads: Mutex<Vec<std::thread::JoinHandle<()>>>,
     writer: Mutex<Option<tokio::task::JoinHandle<()>>>,
 }
 
 impl Pipeline {
-    /// Starts the worker thread and the writer task of one session, with the registered
-    /// stages of its pipelines; committed frames' events go to `events`.
+    /// Starts the ingest thread, the writer task and a thread for each registered stage of the
+    /// session's pipelines; committed frames' events go to `events`.
     pub async fn start(
         info: SessionInfo,
         store: Store,
@@ -166,38 +175,75 @@ impl Pipeline {
     ) -> crate::Result<Arc<Pipeline>> {
         let loaded_max = store.max_stored_seq(&info.id).await?;
         let info = Arc::new(info);
+        let board = Arc::new(live::LiveBoard::default());
         let shared = Arc::new(Shared {
             spec: FrameSpec {
                 intrinsics: info.intrinsics.clone(),
                 depth_scale: info.depth_scale,
                 store_frames: info.store_frames,
             },
-            info,
+            info: Arc::clone(&info),
             limits,
             state: Mutex::new(State::default()),
             events,
+            board: Arc::clone(&board),
         });
         let queue = Arc::new(DropOldestQueue::new(cfg.queue_len));
         let (tx, rx) = tokio::sync::mpsc::channel(cfg.batch_size.max(1) * 2);
-        let writer = tokio::spawn(writer::run(
+        let sources: Vec<runner::Source> = match stages {
+            Some(given) => given.into_iter().map(runner::Source::Given).collect(),
+            None => info
+                .pipelines
+                .iter()
+                .map(|k| runner::Source::Kind(*k))
+                .collect(),
+        };
+        let env = runner::RunnerEnv {
+            info: Arc::clone(&info),
+            tx: tx.clone(),
+            board,
+            finish_wait: std::time::Duration::from_millis(cfg.finish_wait_ms),
+            slam_queue_len: cfg.slam_queue_len,
+        };
+        let mut threads = Vec::new();
+        let mut inputs = Vec::new();
+        for src in sources {
+            match runner::spawn(env.clone(), src) {
+                Ok((input, thread)) => {
+                    inputs.push(input);
+                    threads.push(thread);
+                }
+                Err(e) => {
+                    // The threads started so far end once their inputs are closed.
+                    inputs.iter().for_each(runner::StageInput::close);
+                    return Err(e);
+                }
+            }
+        }
+        drop(env);
+        let inputs = Arc::new(inputs);
+        let dispatcher = if info.wait_for_perception {
+            let (d, t) = dispatch::Dispatcher::spawn(Arc::clone(&shared), Arc::clone(&inputs))?;
+            threads.push(t);
+            Some(d)
+        } else {
+            None
+        };
+        threads.push(worker::spawn(Arc::clone(&shared), Arc::clone(&queue), tx)?);
+        let w = writer::Writer::new(
             Arc::clone(&shared),
             store.clone(),
-            rx,
-            cfg.clone(),
-        ));
-        let worker = worker::spawn(
-            Arc::clone(&shared),
-            Arc::clone(&queue),
-            tx,
-            stages,
-            std::time::Duration::from_millis(cfg.finish_wait_ms),
-        )?;
+            inputs,
+            dispatcher,
+            cfg.queue_len,
+        );
+        let writer = tokio::spawn(w.run(rx, cfg.clone()));
         Ok(Arc::new(Pipeline {
             shared,
             store,
             queue,
             loaded_max,
-            worker: Mutex::new(Some(worker)),
+            threads: Mutex::new(threads),
             writer: Mutex::new(Some(writer)),
         }))
     }
@@ -269,8 +315,9 @@ impl Pipeline {
                     old.frame.seq,
                     AckStatus::AckDropped,
                     format!(
-                        "session queue full ({} frames): the pipeline is behind, the oldest \
-                         queued frame was dropped",
+                        "store overloaded: {} frames wait to be decoded and stored, the oldest \
+                         was dropped (perception never holds storage up; this is the disk or \
+                         the database falling behind)",
                         self.queue_capacity()
                     ),
                 ),
@@ -292,19 +339,24 @@ impl Pipeline {
         let _ = tx.send(a);
     }
 
-    /// Stops taking frames, processes and commits everything queued, runs the stages' finish
-    /// hooks (bounded by `finish_wait_ms`) and stores their late outputs, writes the counters.
+    /// Stops taking frames, commits everything queued, lets the stages finish what they hold,
+    /// runs their finish hooks (bounded by `finish_wait_ms`) and stores their late outputs,
+    /// writes the counters.
     pub async fn shutdown(&self) {
         self.queue.close();
-        let worker = self.worker.lock().unwrap_or_else(|p| p.into_inner()).take();
-        if let Some(w) = worker {
-            // The worker drops the writer's sender when done, which ends the writer.
-            let _ = tokio::task::spawn_blocking(move || w.join()).await;
-        }
+        // The writer ends once the ingest thread and every stage thread dropped their senders.
         let writer = self.writer.lock().unwrap_or_else(|p| p.into_inner()).take();
         if let Some(w) = writer {
             let _ = w.await;
         }
+        let threads = std::mem::take(&mut *self.threads.lock().unwrap_or_else(|p| p.into_inner()));
+        let _ = tokio::task::spawn_blocking(move || {
+            for t in threads {
+                // A thread's panic was contained and reported where it happened.
+                let _ = t.join();
+            }
+        })
+        .await;
         crate::metrics::forget_session(&self.shared.info.id);
     }
 }

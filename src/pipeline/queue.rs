@@ -9,6 +9,8 @@ use std::sync::{Condvar, Mutex, MutexGuard};
 pub struct DropOldestQueue<T> {
     inner: Mutex<Inner<T>>,
     ready: Condvar,
+    /// Signalled when an item leaves or the queue closes (for `push_wait`).
+    room: Condvar,
     cap: usize,
 }
 
@@ -37,6 +39,7 @@ impl<T> DropOldestQueue<T> {
                 closed: false,
             }),
             ready: Condvar::new(),
+            room: Condvar::new(),
             cap: cap.max(1),
         }
     }
@@ -63,11 +66,48 @@ impl<T> DropOldestQueue<T> {
         evicted.map_or(Push::Queued, Push::Evicted)
     }
 
+    /// Enqueues; when full, evicts every queued item first, so the consumer goes on from the
+    /// newest (the SLAM stage's policy: every frame while it keeps up, else the newest).
+    /// Returns the evicted items, oldest first, or the item itself when closed.
+    pub fn push_restarting(&self, item: T) -> Result<Vec<T>, T> {
+        let mut g = self.lock();
+        if g.closed {
+            return Err(item);
+        }
+        let evicted = if g.items.len() >= self.cap {
+            g.items.drain(..).collect()
+        } else {
+            Vec::new()
+        };
+        g.items.push_back(item);
+        drop(g);
+        self.ready.notify_one();
+        Ok(evicted)
+    }
+
+    /// Enqueues, waiting while the queue is full (a replay's lossless hand-over); the item
+    /// comes back when the queue is or gets closed.
+    pub fn push_wait(&self, item: T) -> Result<(), T> {
+        let mut g = self.lock();
+        while !g.closed && g.items.len() >= self.cap {
+            g = self.room.wait(g).unwrap_or_else(|p| p.into_inner());
+        }
+        if g.closed {
+            return Err(item);
+        }
+        g.items.push_back(item);
+        drop(g);
+        self.ready.notify_one();
+        Ok(())
+    }
+
     /// Blocks until an item is there; `None` once closed and drained.
     pub fn pop(&self) -> Option<T> {
         let mut g = self.lock();
         loop {
             if let Some(it) = g.items.pop_front() {
+                drop(g);
+                self.room.notify_one();
                 return Some(it);
             }
             if g.closed {
@@ -81,6 +121,7 @@ impl<T> DropOldestQueue<T> {
     pub fn close(&self) {
         self.lock().closed = true;
         self.ready.notify_all();
+        self.room.notify_all();
     }
 
     /// The most items it holds.
@@ -113,6 +154,37 @@ mod tests {
         assert_eq!(q.len(), 2);
         assert_eq!(q.pop(), Some(2));
         assert_eq!(q.pop(), Some(3));
+    }
+
+    #[test]
+    fn restarting_push_goes_on_from_the_newest_when_full() {
+        let q = DropOldestQueue::new(3);
+        for i in 1..=3 {
+            assert_eq!(q.push_restarting(i), Ok(vec![]));
+        }
+        assert_eq!(q.push_restarting(4), Ok(vec![1, 2, 3]));
+        assert_eq!(q.pop(), Some(4));
+        q.close();
+        assert_eq!(q.push_restarting(5), Err(5));
+    }
+
+    #[test]
+    fn waiting_push_waits_for_room_and_gives_up_on_close() {
+        let q = Arc::new(DropOldestQueue::new(1));
+        assert_eq!(q.push_wait(1), Ok(()));
+        let c = Arc::clone(&q);
+        let producer = std::thread::spawn(move || c.push_wait(2));
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        assert_eq!(q.len(), 1, "the second push waits while the queue is full");
+        assert_eq!(q.pop(), Some(1));
+        assert_eq!(producer.join().expect("thread"), Ok(()));
+        assert_eq!(q.pop(), Some(2));
+        let c = Arc::clone(&q);
+        q.push_wait(3).expect("room");
+        let producer = std::thread::spawn(move || c.push_wait(4));
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        q.close();
+        assert_eq!(producer.join().expect("thread"), Err(4));
     }
 
     #[test]

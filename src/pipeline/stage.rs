@@ -2,6 +2,7 @@
 //! for each frame.
 
 use crate::pipeline::events::StageEvent;
+use crate::pipeline::live::LiveParts;
 use crate::pipeline::PipelineKind;
 use crate::proto;
 use crate::store::StageOutputs;
@@ -27,6 +28,8 @@ pub struct SessionInfo {
     pub store_frames: bool,
     /// The built-in 2D detector the session chose (`None` = the default).
     pub detector_2d: Option<gs_mtdt::DetectorKind>,
+    /// A replay: acks wait until every stage took the frame, so no stage skips one.
+    pub wait_for_perception: bool,
 }
 
 /// Live results sent back in the frame's ack.
@@ -44,8 +47,9 @@ pub struct LiveResults {
     pub keyframe: bool,
 }
 
-/// Per-frame scratch a stage reads and writes; earlier stages' results are visible to later
-/// ones (SLAM runs first, so `live.pose` is there for the 3D people stage).
+/// Per-frame scratch a stage reads and writes. Each stage runs on its own thread; the one
+/// thing it sees of another is `live.pose`, set before `process` to the SLAM pose of the same
+/// frame when SLAM has already tracked it (the 3D stage's map-frame heads).
 #[derive(Debug)]
 pub struct StageContext {
     /// The session.
@@ -84,14 +88,19 @@ pub struct StageError {
     pub message: String,
 }
 
-/// One perception step of a session pipeline. It runs on the session's own thread (CPU work,
-/// never on the async runtime) and keeps its state (trackers, map) between frames.
+/// One perception step of a session pipeline. It runs on a thread of its own (CPU work, never
+/// on the async runtime), reads committed frames and keeps its state (trackers, map) between
+/// frames.
 pub trait Stage: Send {
     /// Short name for logs and metrics, e.g. "mtdt2d".
     fn name(&self) -> &'static str;
     /// True when the stage cannot use colour-only frames (they are then skipped for it).
     fn needs_depth(&self) -> bool {
         false
+    }
+    /// Which parts of `ctx.live` this stage fills in (the acks show the newest of each part).
+    fn live_parts(&self) -> LiveParts {
+        LiveParts::NONE
     }
     /// Processes one frame, writing into `ctx.outputs`, `ctx.live` and `ctx.events`.
     fn process(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError>;

@@ -1,31 +1,22 @@
-//! Pipeline behaviour with a real SQLite store: drop policy, one ack per frame, stage
-//! outputs stored with the frame, live results in the ack, isolation between sessions.
+//! Pipeline behaviour with a real SQLite store: storage never waits for perception, stages run
+//! side by side with their skip policies, stage results land with their frame, live results
+//! in the ack name their frame, a panicking stage is contained.
 
 use super::*;
 use crate::ingest::synth;
-use crate::store::{FrameQuery, NewSession};
-use std::time::Duration;
+use crate::store::{FrameMeta, FrameQuery, NewSession};
+use std::sync::{Condvar, Mutex as StdMutex};
+use std::time::{Duration, Instant};
 
 const W: u32 = 32;
 const H: u32 = 24;
+/// Longest a test waits for something that should take milliseconds.
+const PATIENCE: Duration = Duration::from_secs(20);
 
-/// A stage that takes its time and reports a pose, like a slow SLAM.
-struct Slow(Duration);
-
-impl Stage for Slow {
-    fn name(&self) -> &'static str {
-        "slow"
-    }
-    fn process(
-        &mut self,
-        f: &gs_core::RgbdFrame,
-        ctx: &mut StageContext,
-    ) -> Result<(), StageError> {
-        std::thread::sleep(self.0);
-        ctx.outputs.pose = Some([f.seq as f64, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
-        ctx.live.keyframe = true;
-        Ok(())
-    }
+async fn sqlite(dir: &tempfile::TempDir) -> Store {
+    Store::connect(&format!("sqlite://{}/p.db", dir.path().display()))
+        .await
+        .expect("store")
 }
 
 async fn session(store: &Store) -> SessionInfo {
@@ -44,6 +35,7 @@ async fn session(store: &Store) -> SessionInfo {
             pipelines: vec![],
             store_frames: false,
             detector_2d: None,
+            wait_for_perception: false,
             started_at: chrono::Utc::now(),
         })
         .await
@@ -51,112 +43,272 @@ async fn session(store: &Store) -> SessionInfo {
     crate::service::info_from_record(&rec)
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn full_queue_drops_the_oldest_with_a_reason_and_other_sessions_go_on() {
-    let dir = tempfile::tempdir().expect("tmp");
-    let store = Store::connect(&format!("sqlite://{}/p.db", dir.path().display()))
-        .await
-        .expect("store");
+async fn start(store: &Store, info: &SessionInfo, stages: Vec<Box<dyn Stage>>) -> Arc<Pipeline> {
     let cfg = PipelineConfig {
-        queue_len: 2,
-        batch_size: 4,
-        batch_latency_ms: 0,
+        slam_queue_len: 3,
         ..PipelineConfig::default()
     };
-    let slow_info = session(&store).await;
-    let fast_info = session(&store).await;
-    let slow = Pipeline::start_with(
-        slow_info.clone(),
+    let bus = EventBus::default();
+    Pipeline::start_with(
+        info.clone(),
         store.clone(),
         IngestConfig::default(),
         &cfg,
-        EventBus::default(),
-        Some(vec![Box::new(Slow(Duration::from_millis(40)))]),
+        bus,
+        Some(stages),
     )
     .await
-    .expect("start");
-    let fast = Pipeline::start_with(
-        fast_info.clone(),
-        store.clone(),
-        IngestConfig::default(),
-        &cfg,
-        EventBus::default(),
-        Some(vec![]),
-    )
-    .await
-    .expect("start");
-    let mut slow_rx = vec![];
-    for seq in 1..=12 {
-        slow_rx.push(
-            slow.submit(synth::rgbd_frame(&slow_info.id, seq, W, H))
-                .await,
-        );
+    .expect("start")
+}
+
+async fn frames(store: &Store, id: &str) -> Vec<FrameMeta> {
+    let q = FrameQuery {
+        from_seq: None,
+        to_seq: None,
+        limit: 1000,
+    };
+    store.list_frames(id, &q).await.expect("frames")
+}
+
+/// A gate the test opens; stages wait at it.
+#[derive(Default)]
+struct Gate {
+    open: StdMutex<bool>,
+    cv: Condvar,
+    /// Stage calls that reached the gate.
+    entered: std::sync::atomic::AtomicUsize,
+}
+
+impl Gate {
+    fn wait(&self) {
+        self.entered
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        let mut g = self.open.lock().expect("gate");
+        while !*g {
+            g = self.cv.wait(g).expect("gate");
+        }
     }
-    // The other session is not held up by the slow one's full queue.
-    for seq in 1..=3 {
-        let a = fast
-            .submit(synth::rgbd_frame(&fast_info.id, seq, W, H))
-            .await
-            .await
-            .expect("ack");
-        assert_eq!(a.status, AckStatus::AckStored as i32);
-    }
-    let mut acks = vec![];
-    for rx in slow_rx {
-        acks.push(rx.await.expect("every frame gets an ack"));
-    }
-    let dropped: Vec<_> = acks
-        .iter()
-        .filter(|a| a.status == AckStatus::AckDropped as i32)
-        .collect();
-    let stored: Vec<_> = acks
-        .iter()
-        .filter(|a| a.status == AckStatus::AckStored as i32)
-        .collect();
-    assert!(
-        !dropped.is_empty(),
-        "12 frames into a queue of 2 behind a 40 ms stage must drop"
-    );
-    assert!(
-        dropped.iter().all(|a| a.reason.contains("queue full")),
-        "{dropped:?}"
-    );
-    assert_eq!(dropped.len() + stored.len(), 12);
-    // The newest frame is never the one dropped: the policy evicts the oldest queued.
-    assert_eq!(acks[11].status, AckStatus::AckStored as i32);
-    assert!(
-        stored.iter().all(|a| a.keyframe),
-        "live results come back in the ack"
-    );
-    slow.shutdown().await;
-    fast.shutdown().await;
-    let rec = store
-        .get_session(&slow_info.id)
-        .await
-        .expect("get")
-        .expect("some");
-    assert_eq!(rec.frames_received, 12);
-    assert_eq!(rec.frames_dropped, dropped.len() as u64);
-    assert_eq!(rec.frames_stored, stored.len() as u64);
-    // Stage outputs are stored with the frame.
-    let metas = store
-        .list_frames(
-            &slow_info.id,
-            &FrameQuery {
-                from_seq: None,
-                to_seq: None,
-                limit: 100,
-            },
-        )
-        .await
-        .expect("list");
-    assert_eq!(metas.len(), stored.len());
-    for m in metas {
-        assert_eq!(m.pose.expect("pose")[0], m.seq as f64);
+    fn open(&self) {
+        *self.open.lock().expect("gate") = true;
+        self.cv.notify_all();
     }
 }
 
-/// A stage that emits one track event per frame, naming the frame.
+/// A stage that waits at a gate, then stores a pose naming its frame (a SLAM-like stage when
+/// `pose` is set: every frame while it keeps up) and a detection.
+struct Blocked {
+    name: &'static str,
+    gate: Arc<Gate>,
+    pose: bool,
+}
+
+impl Stage for Blocked {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn live_parts(&self) -> live::LiveParts {
+        if self.pose {
+            live::LiveParts::POSE
+        } else {
+            live::LiveParts::NONE
+        }
+    }
+    fn process(
+        &mut self,
+        f: &gs_core::RgbdFrame,
+        ctx: &mut StageContext,
+    ) -> Result<(), StageError> {
+        self.gate.wait();
+        if self.pose {
+            ctx.outputs.pose = Some([f.seq as f64, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+            ctx.outputs.tracking_state = Some("ok".into());
+            ctx.live.pose = Some(proto::Pose {
+                tx: f.seq as f64,
+                qw: 1.0,
+                ..Default::default()
+            });
+        }
+        ctx.outputs.detections.push(crate::store::DetectionRecord {
+            kind: "2d".into(),
+            source: self.name.into(),
+            bbox: Some(gs_core::BBox::new(1.0, 2.0, 3.0, 4.0)),
+            position: None,
+            confidence: f.seq as f64,
+            attrs: serde_json::json!({}),
+        });
+        Ok(())
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_frame_is_stored_and_acked_while_every_stage_is_blocked() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = sqlite(&dir).await;
+    let info = session(&store).await;
+    let gate = Arc::new(Gate::default());
+    let p = start(
+        &store,
+        &info,
+        vec![
+            Box::new(Blocked {
+                name: "a",
+                gate: Arc::clone(&gate),
+                pose: false,
+            }),
+            Box::new(Blocked {
+                name: "slamlike",
+                gate: Arc::clone(&gate),
+                pose: true,
+            }),
+        ],
+    )
+    .await;
+    const N: u64 = 10;
+    for seq in 1..=N {
+        let a = tokio::time::timeout(
+            PATIENCE,
+            p.submit(synth::rgbd_frame(&info.id, seq, W, H)).await,
+        )
+        .await
+        .expect("acked although every stage is blocked")
+        .expect("ack");
+        assert_eq!(a.status, AckStatus::AckStored as i32, "{}", a.reason);
+        // Nothing processed yet: the live parts name no frame.
+        assert_eq!((a.pose_seq, a.tracks_seq, a.people_seq), (0, 0, 0));
+        assert!(a.pose.is_none());
+        if seq == 1 {
+            // Both stages hold frame 1 before the next one comes (the counts below rely on it).
+            let t0 = Instant::now();
+            while gate.entered.load(std::sync::atomic::Ordering::SeqCst) < 2 {
+                assert!(t0.elapsed() < PATIENCE, "the stages never took frame 1");
+                tokio::time::sleep(Duration::from_millis(2)).await;
+            }
+        }
+    }
+    assert_eq!(frames(&store, &info.id).await.len(), N as usize);
+    gate.open();
+    p.shutdown().await;
+
+    let rec = store
+        .get_session(&info.id)
+        .await
+        .expect("get")
+        .expect("some");
+    assert_eq!(rec.frames_stored, N);
+    // Newest wins: frame 1 was taken, 2..=9 each replaced by the next, 10 waited.
+    assert_eq!(rec.frames_processed.get("a"), Some(&2));
+    assert_eq!(rec.frames_skipped.get("a"), Some(&(N - 2)));
+    // Every frame while it keeps up, else on from the newest (input of 3): 1 taken; 2, 3, 4
+    // queued; 5 skips 2-4; 6, 7 queued; 8 skips 5-7; 9, 10 queued.
+    assert_eq!(rec.frames_processed.get("slamlike"), Some(&4));
+    assert_eq!(rec.frames_skipped.get("slamlike"), Some(&6));
+    assert!(rec.failed_stages.is_empty());
+
+    // Each stage's results landed with the frame they belong to, and the frames list says
+    // which stages processed each frame.
+    for m in frames(&store, &info.id).await {
+        let want_a = matches!(m.seq, 1 | 10);
+        let want_slam = matches!(m.seq, 1 | 8 | 9 | 10);
+        assert_eq!(m.stages.contains(&"a".to_string()), want_a, "{m:?}");
+        assert_eq!(
+            m.stages.contains(&"slamlike".to_string()),
+            want_slam,
+            "{m:?}"
+        );
+        assert_eq!(m.pose.map(|p| p[0]), want_slam.then_some(m.seq as f64));
+        assert_eq!(m.tracking_state.is_some(), want_slam);
+    }
+    let q = FrameQuery {
+        from_seq: None,
+        to_seq: None,
+        limit: 1000,
+    };
+    let dets = store.list_detections(&info.id, &q).await.expect("dets");
+    assert_eq!(dets.len(), 6);
+    assert!(dets.iter().all(|d| d.detection.confidence == d.seq as f64));
+}
+
+/// When each stage ran: (stage, start, end).
+type Spans = Arc<StdMutex<Vec<(&'static str, Instant, Instant)>>>;
+
+/// A stage that sleeps and records when it ran.
+struct Sleeps {
+    name: &'static str,
+    spans: Spans,
+}
+
+/// How long each `Sleeps` stage takes per frame.
+const SLEEP: Duration = Duration::from_millis(150);
+
+impl Stage for Sleeps {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn process(&mut self, _: &gs_core::RgbdFrame, _: &mut StageContext) -> Result<(), StageError> {
+        let t0 = Instant::now();
+        std::thread::sleep(SLEEP);
+        self.spans
+            .lock()
+            .expect("spans")
+            .push((self.name, t0, Instant::now()));
+        Ok(())
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn two_slow_stages_run_side_by_side() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = sqlite(&dir).await;
+    let info = session(&store).await;
+    let spans = Arc::new(StdMutex::new(Vec::new()));
+    let p = start(
+        &store,
+        &info,
+        vec![
+            Box::new(Sleeps {
+                name: "one",
+                spans: Arc::clone(&spans),
+            }),
+            Box::new(Sleeps {
+                name: "two",
+                spans: Arc::clone(&spans),
+            }),
+        ],
+    )
+    .await;
+    let a = p
+        .submit(synth::rgbd_frame(&info.id, 1, W, H))
+        .await
+        .await
+        .expect("ack");
+    assert_eq!(a.status, AckStatus::AckStored as i32);
+    p.shutdown().await;
+    let spans = spans.lock().expect("spans").clone();
+    assert_eq!(spans.len(), 2, "{spans:?}");
+    let (_, s1, e1) = spans[0];
+    let (_, s2, e2) = spans[1];
+    assert!(
+        s1.max(s2) < e1.min(e2),
+        "the two stages ran one after the other: {spans:?}"
+    );
+}
+
+/// Panics on one frame; counts the others.
+struct PanicsOn(u64);
+
+impl Stage for PanicsOn {
+    fn name(&self) -> &'static str {
+        "fragile"
+    }
+    fn process(&mut self, f: &gs_core::RgbdFrame, _: &mut StageContext) -> Result<(), StageError> {
+        if f.seq == self.0 {
+            panic!("index out of bounds on frame {}", f.seq);
+        }
+        Ok(())
+    }
+}
+
+/// Emits one track event per frame, naming the frame.
 struct Emits;
 
 impl Stage for Emits {
@@ -176,12 +328,17 @@ impl Stage for Emits {
     }
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn stage_events_are_published_only_after_their_frame_is_stored() {
-    let dir = tempfile::tempdir().expect("tmp");
-    let store = Store::connect(&format!("sqlite://{}/p.db", dir.path().display()))
+async fn next_event(rx: &mut tokio::sync::broadcast::Receiver<events::Event>) -> events::Event {
+    tokio::time::timeout(PATIENCE, rx.recv())
         .await
-        .expect("store");
+        .expect("an event arrives")
+        .expect("bus open")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_panicking_stage_is_turned_off_and_the_session_goes_on() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = sqlite(&dir).await;
     let info = session(&store).await;
     let bus = EventBus::default();
     let mut rx = bus.subscribe();
@@ -191,48 +348,168 @@ async fn stage_events_are_published_only_after_their_frame_is_stored() {
         IngestConfig::default(),
         &PipelineConfig::default(),
         bus.clone(),
-        Some(vec![Box::new(Emits)]),
+        Some(vec![Box::new(PanicsOn(3)), Box::new(Emits)]),
     )
     .await
     .expect("start");
-    const N: u64 = 6;
-    let mut acks = vec![];
+    const N: u64 = 8;
+    let mut failed = Vec::new();
     for seq in 1..=N {
-        acks.push(p.submit(synth::rgbd_frame(&info.id, seq, W, H)).await);
-    }
-    // A resend of a stored frame is a duplicate: no second set of events.
-    let first = acks.remove(0).await.expect("ack");
-    assert_eq!(first.status, AckStatus::AckStored as i32);
-    let dup = p.submit(synth::rgbd_frame(&info.id, 1, W, H)).await;
-    let mut kinds = vec![];
-    while kinds.len() < 2 * N as usize {
-        let e = tokio::time::timeout(Duration::from_secs(20), rx.recv())
+        let a = p
+            .submit(synth::rgbd_frame(&info.id, seq, W, H))
             .await
-            .expect("events arrive")
-            .expect("bus open");
-        assert_eq!(e.session_id, info.id);
-        let seq = e.payload["seq"].as_u64().expect("seq");
-        // The frame is in the store by the time its event is seen.
-        assert!(
-            store.frame_exists(&info.id, seq).await.expect("exists"),
-            "event of frame {seq} before its commit"
-        );
-        kinds.push((seq, e.kind));
-    }
-    let want: Vec<(u64, String)> = (1..=N)
-        .flat_map(|s| [(s, "track".to_string()), (s, "frame".to_string())])
-        .collect();
-    assert_eq!(
-        kinds, want,
-        "stage events first, then the frame, in seq order"
-    );
-    assert_eq!(
-        dup.await.expect("ack").status,
-        AckStatus::AckDuplicate as i32
-    );
-    for a in acks {
-        assert_eq!(a.await.expect("ack").status, AckStatus::AckStored as i32);
+            .await
+            .expect("ack");
+        assert_eq!(a.status, AckStatus::AckStored as i32, "{}", a.reason);
+        // Wait for the other stage's event of this frame, so it skips none.
+        loop {
+            let e = next_event(&mut rx).await;
+            if e.kind == events::KIND_STAGE_FAILED {
+                failed.push(e.payload.clone());
+            }
+            if e.kind == events::KIND_TRACK {
+                assert_eq!(e.payload["seq"].as_u64(), Some(seq));
+                // The frame is in the store by the time its stage's event is seen.
+                assert!(store.frame_exists(&info.id, seq).await.expect("exists"));
+                break;
+            }
+        }
     }
     p.shutdown().await;
-    assert!(rx.try_recv().is_err(), "nothing for the duplicate");
+    while let Ok(e) = rx.try_recv() {
+        if e.kind == events::KIND_STAGE_FAILED {
+            failed.push(e.payload.clone());
+        }
+    }
+    assert_eq!(failed.len(), 1, "{failed:?}");
+    assert_eq!(failed[0]["stage"], "fragile");
+    let reason = failed[0]["reason"].as_str().expect("reason");
+    assert!(
+        reason.contains("index out of bounds on frame 3"),
+        "{reason}"
+    );
+    let rec = store
+        .get_session(&info.id)
+        .await
+        .expect("get")
+        .expect("some");
+    assert_eq!(rec.frames_stored, N);
+    assert_eq!(rec.frames_processed.get("emits"), Some(&N));
+    assert_eq!(rec.frames_processed.get("fragile"), Some(&2));
+    let f = rec.failed_stages.get("fragile").expect("reason stored");
+    assert!(f.reason.contains("frame 3"), "{}", f.reason);
+}
+
+/// Reports a pose naming its frame.
+struct Poses;
+
+impl Stage for Poses {
+    fn name(&self) -> &'static str {
+        "poses"
+    }
+    fn live_parts(&self) -> live::LiveParts {
+        live::LiveParts::POSE
+    }
+    fn process(
+        &mut self,
+        f: &gs_core::RgbdFrame,
+        ctx: &mut StageContext,
+    ) -> Result<(), StageError> {
+        ctx.live.pose = Some(proto::Pose {
+            tx: f.seq as f64,
+            qw: 1.0,
+            ..Default::default()
+        });
+        ctx.events.push(events::StageEvent {
+            kind: events::KIND_TRACK,
+            payload: serde_json::json!({"seq": f.seq}),
+        });
+        Ok(())
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn live_results_in_an_ack_name_the_frame_they_belong_to() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = sqlite(&dir).await;
+    let info = session(&store).await;
+    let bus = EventBus::default();
+    let mut rx = bus.subscribe();
+    let p = Pipeline::start_with(
+        info.clone(),
+        store.clone(),
+        IngestConfig::default(),
+        &PipelineConfig::default(),
+        bus.clone(),
+        Some(vec![Box::new(Poses)]),
+    )
+    .await
+    .expect("start");
+    let first = p
+        .submit(synth::rgbd_frame(&info.id, 1, W, H))
+        .await
+        .await
+        .expect("ack");
+    assert_eq!(first.status, AckStatus::AckStored as i32);
+    while next_event(&mut rx).await.kind != events::KIND_TRACK {}
+    let second = p
+        .submit(synth::rgbd_frame(&info.id, 2, W, H))
+        .await
+        .await
+        .expect("ack");
+    assert_eq!(
+        second.pose_seq, 1,
+        "frame 1's pose is the newest when 2 is acked"
+    );
+    assert_eq!(second.pose.map(|q| q.tx), Some(1.0));
+    p.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn resends_are_duplicates_and_sessions_do_not_wait_for_each_other() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = sqlite(&dir).await;
+    let gate = Arc::new(Gate::default());
+    let blocked_info = session(&store).await;
+    let other_info = session(&store).await;
+    let blocked = start(
+        &store,
+        &blocked_info,
+        vec![Box::new(Blocked {
+            name: "a",
+            gate: Arc::clone(&gate),
+            pose: false,
+        })],
+    )
+    .await;
+    let other = start(&store, &other_info, vec![Box::new(Emits)]).await;
+    for seq in 1..=3 {
+        let a = blocked
+            .submit(synth::rgbd_frame(&blocked_info.id, seq, W, H))
+            .await
+            .await
+            .expect("ack");
+        assert_eq!(a.status, AckStatus::AckStored as i32);
+        let b = other
+            .submit(synth::rgbd_frame(&other_info.id, seq, W, H))
+            .await
+            .await
+            .expect("ack");
+        assert_eq!(b.status, AckStatus::AckStored as i32);
+    }
+    let dup = blocked
+        .submit(synth::rgbd_frame(&blocked_info.id, 2, W, H))
+        .await
+        .await
+        .expect("ack");
+    assert_eq!(dup.status, AckStatus::AckDuplicate as i32);
+    gate.open();
+    blocked.shutdown().await;
+    other.shutdown().await;
+    let rec = store
+        .get_session(&blocked_info.id)
+        .await
+        .expect("get")
+        .expect("some");
+    assert_eq!((rec.frames_stored, rec.frames_duplicate), (3, 1));
 }

@@ -3,7 +3,9 @@
 //! restart is resumable: its pipeline is rebuilt from the store on first use.
 
 pub mod job_recovery;
+pub mod jobs;
 mod open;
+pub mod products;
 
 pub use open::{OpenRequest, Opened};
 
@@ -29,17 +31,48 @@ pub struct Sessions {
     cfg: Arc<Config>,
     live: Arc<Mutex<Live>>,
     events: EventBus,
+    products: Arc<products::ProductCache<crate::api::slam_map::VersionedProducts>>,
+    jobs: Arc<jobs::JobRunner>,
 }
 
 impl Sessions {
     /// A manager over `store` with the service configuration and a fresh event bus.
     pub fn new(store: Store, cfg: Arc<Config>) -> Self {
+        let live = Arc::new(Mutex::new(Live::default()));
+        let l = Arc::clone(&live);
+        let live_slam: jobs::LiveSlam = Arc::new(move |id: &str| {
+            l.lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .pipelines
+                .get(id)
+                .is_some_and(|p| p.info().pipelines.contains(&PipelineKind::Slam))
+        });
+        let jobs = Arc::new(jobs::JobRunner::new(
+            store.clone(),
+            cfg.jobs.concurrency,
+            std::time::Duration::from_millis(cfg.jobs.shutdown_grace_ms),
+            live_slam,
+        ));
         Self {
             store,
             cfg,
-            live: Arc::new(Mutex::new(Live::default())),
+            live,
             events: EventBus::default(),
+            products: Arc::default(),
+            jobs,
         }
+    }
+
+    /// The batch job runner.
+    pub fn jobs(&self) -> &Arc<jobs::JobRunner> {
+        &self.jobs
+    }
+
+    /// The map products built for open sessions, once per map state.
+    pub fn products(
+        &self,
+    ) -> &Arc<products::ProductCache<crate::api::slam_map::VersionedProducts>> {
+        &self.products
     }
 
     /// The live event bus every session's pipeline publishes on (the SSE endpoint reads it).
@@ -211,6 +244,7 @@ impl Sessions {
     pub async fn shutdown(&self) {
         let all: Vec<_> = self.lock().pipelines.drain().map(|(_, p)| p).collect();
         futures::future::join_all(all.iter().map(|p| p.shutdown())).await;
+        self.jobs.shutdown().await;
     }
 }
 
@@ -230,6 +264,7 @@ pub fn info_from_record(r: &SessionRecord) -> SessionInfo {
         frame_rate: r.frame_rate,
         pipelines,
         store_frames: r.store_frames,
+        wait_for_perception: r.wait_for_perception,
         detector_2d: r
             .detector_2d
             .as_deref()

@@ -19,10 +19,14 @@ pub struct OpenRequest {
     pub frame_rate: f32,
     /// Requested pipelines; empty = every pipeline the frames allow.
     pub pipelines: Vec<PipelineKind>,
+    /// Run no pipeline at all: the frames are only stored (`PIPELINE_NONE`).
+    pub storage_only: bool,
     /// Resume this session instead of opening a new one.
     pub resume_session_id: Option<String>,
     /// Store every frame's blobs; `None` = the configured default.
     pub store_frames: Option<bool>,
+    /// A replay: acks wait until every stage took the frame.
+    pub wait_for_perception: bool,
     /// The built-in 2D detector's stored name; `None` = the default.
     pub detector_2d: Option<String>,
 }
@@ -85,7 +89,9 @@ impl Sessions {
             )));
         }
         // Empty = all of them; stages that need depth skip colour-only frames at run time.
-        let mut pipelines = if req.pipelines.is_empty() {
+        let mut pipelines = if req.storage_only {
+            Vec::new()
+        } else if req.pipelines.is_empty() {
             PipelineKind::ALL.to_vec()
         } else {
             req.pipelines.clone()
@@ -104,6 +110,7 @@ impl Sessions {
                 store_frames: req
                     .store_frames
                     .unwrap_or(self.config().ingest.store_frames),
+                wait_for_perception: req.wait_for_perception,
                 detector_2d: req.detector_2d.clone(),
                 started_at: chrono::Utc::now(),
             })

@@ -114,7 +114,7 @@ impl Store {
                    AND b.seq = f.seq AND b.kind = 'color') AS has_color_blob, \
                  EXISTS (SELECT 1 FROM frame_blobs b WHERE b.session_id = f.session_id \
                    AND b.seq = f.seq AND b.kind = 'depth') AS has_depth_blob, \
-                 f.pose, f.tracking_state \
+                 f.pose, f.tracking_state, f.stages \
                  FROM frames f WHERE f.session_id = $1 AND f.seq >= $2 AND f.seq <= $3 \
                  ORDER BY f.seq LIMIT $4",
             )

@@ -14,12 +14,14 @@ mod rows;
 mod sessions;
 mod slam;
 mod slam_restarts;
+mod stages;
 mod tracks;
 mod types;
 
 pub use jobs::{JobRecord, JobStatus};
 pub use slam::{KeyframeImages, MapSummary, TrajectoryRow};
 pub use slam_restarts::SlamRestart;
+pub use stages::{StageCommit, StageFailure, StageProgress};
 pub use types::*;
 
 use sqlx::{PgPool, SqlitePool};

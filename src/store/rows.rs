@@ -7,7 +7,7 @@ use chrono::{DateTime, Utc};
 macro_rules! session_columns {
     () => {
         "id, drone_id, status, started_at, ended_at, intrinsics, depth_scale, frame_rate, \
-         pipelines, store_frames, detector_2d, frames_received, frames_stored, \
+         pipelines, store_frames, detector_2d, wait_for_perception, frames_received, frames_stored, \
          frames_duplicate, frames_dropped, frames_rejected"
     };
 }
@@ -27,6 +27,7 @@ pub(crate) struct SessionRow {
     pipelines: String,
     store_frames: bool,
     detector_2d: Option<String>,
+    wait_for_perception: bool,
     frames_received: i64,
     frames_stored: i64,
     frames_duplicate: i64,
@@ -46,11 +47,15 @@ impl SessionRow {
             frame_rate: self.frame_rate as f32,
             store_frames: self.store_frames,
             detector_2d: self.detector_2d,
+            wait_for_perception: self.wait_for_perception,
             frames_received: to_u64(self.frames_received, "frames_received")?,
             frames_stored: to_u64(self.frames_stored, "frames_stored")?,
             frames_duplicate: to_u64(self.frames_duplicate, "frames_duplicate")?,
             frames_dropped: to_u64(self.frames_dropped, "frames_dropped")?,
             frames_rejected: to_u64(self.frames_rejected, "frames_rejected")?,
+            frames_processed: Default::default(),
+            frames_skipped: Default::default(),
+            failed_stages: Default::default(),
             id: self.id,
             drone_id: self.drone_id,
             started_at: self.started_at,
@@ -72,6 +77,7 @@ pub(crate) struct FrameRow {
     has_depth_blob: bool,
     pose: Option<String>,
     tracking_state: Option<String>,
+    stages: String,
 }
 
 impl FrameRow {
@@ -92,6 +98,12 @@ impl FrameRow {
                 .map(|p| from_json(p, "pose"))
                 .transpose()?,
             tracking_state: self.tracking_state,
+            stages: self
+                .stages
+                .split(',')
+                .filter(|s| !s.is_empty())
+                .map(str::to_owned)
+                .collect(),
         })
     }
 }

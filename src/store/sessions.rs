@@ -24,8 +24,8 @@ impl Store {
             .await?;
             let inserted = sqlx::query(
                 "INSERT INTO sessions (id, drone_id, status, started_at, intrinsics, depth_scale, \
-                 frame_rate, pipelines, store_frames, detector_2d) \
-                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10) ON CONFLICT (id) DO NOTHING",
+                 frame_rate, pipelines, store_frames, detector_2d, wait_for_perception) \
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11) ON CONFLICT (id) DO NOTHING",
             )
             .bind(&s.id)
             .bind(&s.drone_id)
@@ -37,6 +37,7 @@ impl Store {
             .bind(&pipelines)
             .bind(s.store_frames)
             .bind(&s.detector_2d)
+            .bind(s.wait_for_perception)
             .execute(&mut *tx)
             .await?
             .rows_affected();
@@ -62,7 +63,11 @@ impl Store {
             .fetch_optional(pool)
             .await?
         });
-        row.map(SessionRow::into_record).transpose()
+        let Some(mut rec) = row.map(SessionRow::into_record).transpose()? else {
+            return Ok(None);
+        };
+        rec.set_progress(self.stage_progress(id).await?);
+        Ok(Some(rec))
     }
 
     /// Sessions newest first (by start time, then id), `limit` of them after skipping `offset`.
@@ -82,7 +87,14 @@ impl Store {
             .fetch_all(pool)
             .await?
         });
-        rows.into_iter().map(SessionRow::into_record).collect()
+        let mut progress = self.stage_progress_page(limit, offset).await?;
+        rows.into_iter()
+            .map(|r| {
+                let mut rec = r.into_record()?;
+                rec.set_progress(progress.remove(&rec.id).unwrap_or_default());
+                Ok(rec)
+            })
+            .collect()
     }
 
     /// How many sessions exist (for paging).

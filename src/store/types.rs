@@ -2,6 +2,7 @@
 
 use chrono::{DateTime, Utc};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use utoipa::ToSchema;
 
 /// What a new session is opened with.
@@ -23,6 +24,8 @@ pub struct NewSession {
     pub store_frames: bool,
     /// The built-in 2D detector ("motion_hog", "classical", "upper_body"); None = default.
     pub detector_2d: Option<String>,
+    /// A replay: acks wait until every stage took the frame (none is skipped).
+    pub wait_for_perception: bool,
     /// When it was opened.
     pub started_at: DateTime<Utc>,
 }
@@ -122,6 +125,8 @@ pub struct SessionRecord {
     pub store_frames: bool,
     /// The built-in 2D detector the session chose; null = the server's default.
     pub detector_2d: Option<String>,
+    /// A replay of recorded data: acks wait until every stage took the frame, none is skipped.
+    pub wait_for_perception: bool,
     /// Frames that arrived on the stream.
     pub frames_received: u64,
     /// Frames committed to the database.
@@ -132,6 +137,21 @@ pub struct SessionRecord {
     pub frames_dropped: u64,
     /// Frames rejected as malformed.
     pub frames_rejected: u64,
+    /// Frames each stage processed (perception reads the stored stream and may skip frames).
+    pub frames_processed: BTreeMap<String, u64>,
+    /// Frames each stage skipped because it was still busy with an earlier one.
+    pub frames_skipped: BTreeMap<String, u64>,
+    /// Stages turned off for this session after they failed, with the reason.
+    pub failed_stages: BTreeMap<String, crate::store::StageFailure>,
+}
+
+impl SessionRecord {
+    /// Fills in the per-stage counts and failures.
+    pub(crate) fn set_progress(&mut self, p: crate::store::StageProgress) {
+        self.frames_processed = p.processed;
+        self.frames_skipped = p.skipped;
+        self.failed_stages = p.failed;
+    }
 }
 
 /// Increments of a session's counters.
@@ -287,7 +307,8 @@ pub struct TrackUpsert {
     pub first_seq: u64,
     /// Last frame it was seen in.
     pub last_seq: u64,
-    /// Frames it has lived.
+    /// Frames from its first to its last detection, `last_seq - first_seq + 1` (bridged gaps
+    /// and frames a stage skipped included; predictions after `last_seq` are not).
     pub length: u64,
 }
 
@@ -392,6 +413,8 @@ pub struct FrameMeta {
     pub pose: Option<[f64; 7]>,
     /// SLAM tracking state.
     pub tracking_state: Option<String>,
+    /// The stages that processed this frame, in the order they finished.
+    pub stages: Vec<String>,
 }
 
 /// A stored detection with its frame.

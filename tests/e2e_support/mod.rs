@@ -209,6 +209,8 @@ pub async fn open_sim(
         depth_scale: cam.depth_scale,
         frame_rate: cam.fps as f32,
         pipelines: vec![pipeline as i32],
+        // These tests score perception: every frame is processed (acks wait for it).
+        wait_for_perception: Some(true),
         ..Default::default()
     })
     .await
@@ -251,6 +253,24 @@ pub async fn stream(
         out.push(a);
     }
     Ok(out)
+}
+
+/// Waits until `stage` of the session has processed `n` frames (perception runs after the
+/// acks); panics after a minute and a half.
+pub async fn wait_processed(srv: &Server, session: &str, stage: &str, n: u64) {
+    let t0 = std::time::Instant::now();
+    loop {
+        let s = srv.get_json(&format!("/api/v1/sessions/{session}")).await;
+        let done = s["frames_processed"][stage].as_u64().unwrap_or(0);
+        if done >= n {
+            return;
+        }
+        assert!(
+            t0.elapsed() < std::time::Duration::from_secs(90),
+            "{stage} processed {done} of {n} frames: {s}"
+        );
+        tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    }
 }
 
 /// The ack status of each ack.

@@ -47,6 +47,7 @@ pub fn new_session(id: &str, drone: &str, start: i64) -> NewSession {
         pipelines: vec!["mtdt2d".into(), "slam".into()],
         store_frames: true,
         detector_2d: None,
+        wait_for_perception: false,
         started_at: at(start),
     }
 }

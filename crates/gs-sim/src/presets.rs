@@ -126,4 +126,22 @@ impl SimConfig {
         };
         base(traj, 150, people, 3)
     }
+
+    /// The flight `groundstation demo` flies (150 frames): the camera glides sideways 3.5 m
+    /// from the far wall, inside the range the SLAM frontend trusts (4 m), while three people
+    /// cross between it and the wall. (`demo()` looks down the whole room, 6-7 m to the walls:
+    /// SLAM had only the floor and the walking people to track and was lost.)
+    pub fn demo_flight() -> Self {
+        let people = vec![
+            person(1, 1.80, 1.1, &[[1.8, -2.6], [1.8, 2.6]], 1.0),
+            person(2, 1.62, 0.9, &[[2.6, 2.6], [2.6, -2.6]], 1.5),
+            person(3, 1.70, 1.3, &[[1.6, 1.8], [3.4, -1.6]], 0.5),
+        ];
+        let traj = Trajectory::Dolly {
+            from: [0.4, -0.9, 1.5],
+            to: [0.7, 0.9, 1.35],
+            look_at: [4.0, 0.0, 1.0],
+        };
+        base(traj, 150, people, 3)
+    }
 }

@@ -227,6 +227,42 @@ fn main() {
             );
         }
     }
+    if what.contains("demo") {
+        // The demo flight (`groundstation demo`): a sideways glide past three walking people.
+        let sim = Simulator::new(SimConfig::demo()).unwrap();
+        let frames: Vec<RgbdFrame> = (0..sim.len())
+            .map(|i| sim.render(i).unwrap().frame)
+            .collect();
+        let gt: Vec<StampedPose> = (0..sim.len())
+            .map(|i| StampedPose {
+                timestamp: frames[i].timestamp_ns as f64 * 1e-9,
+                pose: sim.pose(i),
+            })
+            .collect();
+        let mut slam = Slam::new(&cfg, &sim.config().intrinsics).unwrap();
+        let mut states = String::new();
+        for f in &frames {
+            let out = slam.track(f).unwrap();
+            states.push(match (out.pose.is_some(), out.new_keyframe.is_some()) {
+                (false, _) => 'L',
+                (true, true) => 'K',
+                (true, false) => '.',
+            });
+            if let Some(kf) = out.new_keyframe.clone() {
+                slam.map_keyframe(kf).unwrap();
+            }
+        }
+        println!("  states {states}");
+        let est = traj(&slam);
+        let lost = gt.len() - est.len();
+        let ate = evaluate_trajectory(&gt, &est, &TrajectoryConfig::default())
+            .map(|m| m.ate_rmse)
+            .unwrap_or(f64::NAN);
+        println!(
+            "DEMO ate {ate:.4} lost {lost} kfs {}",
+            slam.backend().keyframes().len()
+        );
+    }
     if what.contains("bench") {
         let sim = Simulator::new(SimConfig::loop_flight()).unwrap();
         let frames: Vec<RgbdFrame> = (0..90).map(|i| sim.render(i).unwrap().frame).collect();

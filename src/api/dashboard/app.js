@@ -66,7 +66,7 @@ function connectEvents(id) {
   if (!liveBox.checked) return;
   source = new EventSource(`/api/v1/sessions/${id}/events`);
   source.onmessage = (m) => addEvent(m.data);
-  for (const kind of ["track", "frame", "session"]) source.addEventListener(kind, (m) => addEvent(`${kind}: ${m.data}`));
+  for (const kind of ["track", "frame", "session", "stage_failed"]) source.addEventListener(kind, (m) => addEvent(`${kind}: ${m.data}`));
   // A new map version moves keyframes (and so the trajectory) and changes the grid.
   source.addEventListener("map", (m) => { addEvent(`map: ${m.data}`); scheduleMap(); });
 }
@@ -144,6 +144,15 @@ async function refreshDetail() {
     counts.replaceChildren();
     for (const k of ["frames_received", "frames_stored", "frames_duplicate", "frames_dropped", "frames_rejected"]) {
       const d = el("div"); d.append(el("b", String(s[k] ?? 0)), el("span", k.replace("frames_", ""))); counts.append(d);
+    }
+    // What each pipeline did: perception runs after storage and may skip frames.
+    for (const [stage, n] of Object.entries(s.frames_processed || {})) {
+      const skipped = (s.frames_skipped || {})[stage] || 0;
+      const failed = (s.failed_stages || {})[stage];
+      const d = el("div");
+      d.append(el("b", String(n)), el("span", `${stage}${skipped ? ` (${skipped} skipped)` : ""}${failed ? " FAILED" : ""}`));
+      if (failed) d.title = failed.reason;
+      counts.append(d);
     }
   } catch (e) { /* session vanished */ }
   let tracks = [];

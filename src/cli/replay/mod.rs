@@ -53,6 +53,15 @@ pub struct ReplayArgs {
     /// Leave the session open at the end (another replay may resume it).
     #[arg(long)]
     pub no_close: bool,
+    /// Every pipeline processes every frame: each ack waits until the stages took the frame
+    /// (the default with `--fast`, an evaluation replay). Without it, as a live camera, the
+    /// frames are stored at the sender's rate and each pipeline skips what it cannot keep up
+    /// with (the default with `--fps` or the recorded rate).
+    #[arg(long, conflicts_with = "live")]
+    pub every_frame: bool,
+    /// Behave as a live camera even with `--fast` (see `--every-frame`).
+    #[arg(long)]
+    pub live: bool,
 }
 
 /// Frame rate of the keyframe layout when neither --fast nor --fps is given.
@@ -130,6 +139,7 @@ fn open_request(
         resume_session_id: args.resume.clone(),
         store_frames: args.store_frames.then_some(true),
         detector_2d: detector_2d_proto(args.detector_2d.as_deref()) as i32,
+        wait_for_perception: Some(args.every_frame || (args.fast && !args.live)),
     })
 }
 

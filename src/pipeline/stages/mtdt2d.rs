@@ -134,6 +134,10 @@ impl Stage for Mtdt2dStage {
         STAGE
     }
 
+    fn live_parts(&self) -> crate::pipeline::live::LiveParts {
+        crate::pipeline::live::LiveParts::TRACKS
+    }
+
     fn process(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError> {
         if !ctx.external.is_empty() {
             self.use_external()?;
@@ -166,12 +170,12 @@ impl Stage for Mtdt2dStage {
             let span = self.spans.entry(t.id.0).or_insert(Span {
                 first_seq,
                 last_seen: seq,
-                length: seq.saturating_sub(first_seq),
+                length: 0,
             });
-            span.length += 1;
             if seen {
                 span.last_seen = seq;
             }
+            span.length = span.last_seen.saturating_sub(span.first_seq) + 1;
             let state = if seen { "visible" } else { "predicted" };
             ctx.outputs.tracks.push(TrackUpsert {
                 track_id: t.id.0,
@@ -236,6 +240,7 @@ mod tests {
             pipelines: vec![PipelineKind::Mtdt2d],
             store_frames: false,
             detector_2d: None,
+            wait_for_perception: false,
         })
     }
 

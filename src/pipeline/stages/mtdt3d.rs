@@ -1,14 +1,13 @@
-//! The `PIPELINE_MTDT_3D` stage: 3D people detection and tracking on each RGB-D frame
-//! (gs-mtdt's people3d), stored with the frame and sent live in the ack.
+//! The `PIPELINE_MTDT_3D` stage: 3D people detection and tracking on each RGB-D frame with
+//! gs-mtdt's `People3d` chain (the same one `eval people3d` and `bench people3d` run), stored
+//! with the frame and sent live in the acks.
 
 use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
 use crate::pipeline::track_events::{Observed, TrackChanges};
 use crate::proto;
 use crate::store::{DetectionRecord, TrackStateRecord, TrackUpsert};
 use gs_core::{Intrinsics, RgbdFrame};
-use gs_mtdt::people3d::{
-    Measurement3d, People3dConfig, PeopleDetector, TrackStatus, Tracker3d, Visibility,
-};
+use gs_mtdt::people3d::{People3d, People3dConfig, TrackStatus, Visibility};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde_json::json;
 use std::collections::HashMap;
@@ -25,8 +24,7 @@ struct Span {
 
 /// The 3D people stage of one session.
 pub struct Mtdt3dStage {
-    detector: PeopleDetector,
-    tracker: Tracker3d,
+    chain: People3d,
     intrinsics: Intrinsics,
     spans: HashMap<u64, Span>,
     /// Track changes for the event bus.
@@ -51,10 +49,8 @@ impl Mtdt3dStage {
         if session.frame_rate > 0.0 {
             cfg.tracker.frame_rate = session.frame_rate as f64;
         }
-        let tracker = Tracker3d::new(cfg.tracker.clone());
         Ok(Self {
-            detector: PeopleDetector::new(cfg).map_err(err)?,
-            tracker,
+            chain: People3d::new(cfg).map_err(err)?,
             intrinsics: session.intrinsics.clone(),
             spans: HashMap::new(),
             changes: TrackChanges::new("3d"),
@@ -77,6 +73,10 @@ impl Stage for Mtdt3dStage {
         STAGE
     }
 
+    fn live_parts(&self) -> crate::pipeline::live::LiveParts {
+        crate::pipeline::live::LiveParts::PEOPLE
+    }
+
     fn needs_depth(&self) -> bool {
         true
     }
@@ -85,9 +85,9 @@ impl Stage for Mtdt3dStage {
         let Some(depth) = frame.depth.as_ref() else {
             return Ok(());
         };
-        let out = self
-            .detector
-            .detect(depth, Some(&frame.color), &self.intrinsics)
+        let (out, tracks) = self
+            .chain
+            .process(depth, Some(&frame.color), &self.intrinsics)
             .map_err(err)?;
         let world = ctx.live.pose.as_ref().map(pose_of);
         for p in &out.people {
@@ -110,16 +110,7 @@ impl Stage for Mtdt3dStage {
                 }),
             });
         }
-        let meas: Vec<Measurement3d> = out
-            .people
-            .iter()
-            .map(|p| Measurement3d {
-                head: p.head,
-                appearance: p.appearance.clone(),
-                confidence: p.confidence,
-            })
-            .collect();
-        for t in self.tracker.update(&meas) {
+        for t in tracks {
             if t.status != TrackStatus::Validated {
                 continue;
             }
@@ -129,10 +120,11 @@ impl Stage for Mtdt3dStage {
                 last_seen: frame.seq,
                 length: 0,
             });
-            span.length += 1;
             if seen {
                 span.last_seen = frame.seq;
             }
+            // The frames from the first to the last detection (as the 2D stage counts).
+            span.length = span.last_seen.saturating_sub(span.first_seq) + 1;
             let head_map = world.map(|w| (w * Point3::from(t.head)).coords);
             let status = match t.visibility {
                 Visibility::Visible | Visibility::Occluded => "confirmed",
@@ -210,6 +202,7 @@ mod tests {
             pipelines: vec![PipelineKind::Mtdt3d],
             store_frames: false,
             detector_2d: None,
+            wait_for_perception: false,
         });
         let mut stage = Mtdt3dStage::new(&session).expect("stage");
         assert!(stage.needs_depth());
@@ -240,6 +233,53 @@ mod tests {
             "no SLAM pose, no map frame"
         );
     }
+
+    /// The stage runs exactly what `eval people3d` measures: the same frames through the
+    /// stage and through gs-mtdt's `People3d` chain give the same validated tracks.
+    #[test]
+    fn the_stage_and_the_eval_chain_give_the_same_tracks() {
+        let sim = Simulator::new(SimConfig::people_crossing()).expect("sim");
+        let session = Arc::new(SessionInfo {
+            id: "s".into(),
+            drone_id: "d".into(),
+            intrinsics: sim.config().intrinsics.clone(),
+            depth_scale: sim.config().depth_scale,
+            frame_rate: sim.config().fps as f32,
+            pipelines: vec![PipelineKind::Mtdt3d],
+            store_frames: false,
+            detector_2d: None,
+            wait_for_perception: false,
+        });
+        let mut cfg = People3dConfig::default();
+        cfg.tracker.frame_rate = sim.config().fps;
+        let mut chain = People3d::new(cfg).expect("chain");
+        let mut stage = Mtdt3dStage::new(&session).expect("stage");
+        let mut compared = 0;
+        for i in 40..70 {
+            let f = sim.render(i).expect("render").frame;
+            let mut ctx = StageContext::new(session.clone());
+            stage.process(&f, &mut ctx).expect("stage");
+            let depth = f.depth.as_ref().expect("depth");
+            let (_, tracks) = chain
+                .process(depth, Some(&f.color), &session.intrinsics)
+                .expect("chain");
+            let want: Vec<(u64, [f64; 3])> = tracks
+                .iter()
+                .filter(|t| t.status == TrackStatus::Validated)
+                .map(|t| (t.id.0, arr(&t.head)))
+                .collect();
+            let got: Vec<(u64, [f64; 3])> = ctx
+                .outputs
+                .track_states
+                .iter()
+                .map(|s| (s.track_id, s.head.expect("head")))
+                .collect();
+            assert_eq!(got, want, "frame {i}");
+            compared += got.len();
+        }
+        assert!(compared > 0, "no validated track to compare");
+    }
+
     /// T_world_cam as the SLAM stage leaves it in `live.pose`.
     fn proto_pose(p: &gs_core::Pose) -> proto::Pose {
         let (t, q) = (p.translation.vector, p.rotation.quaternion());
@@ -266,6 +306,7 @@ mod tests {
             pipelines: vec![PipelineKind::Slam, PipelineKind::Mtdt3d],
             store_frames: false,
             detector_2d: None,
+            wait_for_perception: false,
         });
         let mut stage = Mtdt3dStage::new(&session).expect("stage");
         let mut last = None;

@@ -348,6 +348,10 @@ impl Stage for SlamStage {
         STAGE
     }
 
+    fn live_parts(&self) -> crate::pipeline::live::LiveParts {
+        crate::pipeline::live::LiveParts::POSE
+    }
+
     fn needs_depth(&self) -> bool {
         true
     }

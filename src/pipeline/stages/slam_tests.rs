@@ -26,6 +26,7 @@ fn session(sim: &Simulator) -> Arc<SessionInfo> {
         pipelines: vec![PipelineKind::Slam],
         store_frames: false,
         detector_2d: None,
+        wait_for_perception: false,
     })
 }
 

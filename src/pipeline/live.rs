@@ -1,0 +1,170 @@
+//! The newest live results of a session's stages, for the acks, and the SLAM poses by seq that
+//! the 3D stage joins its frames with.
+
+use super::stage::LiveResults;
+use crate::proto;
+use std::collections::VecDeque;
+use std::sync::{Mutex, MutexGuard};
+
+/// How many recent SLAM poses are kept for the join by seq: enough for a 3D stage that is a
+/// few seconds ahead of or behind SLAM at 30 fps.
+pub const POSE_HISTORY: usize = 256;
+
+/// Which parts of [`LiveResults`] a stage produces (the others are left to their owners).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LiveParts {
+    /// 2D tracks.
+    pub tracks: bool,
+    /// 3D people.
+    pub people: bool,
+    /// Pose, tracking state and keyframe flag.
+    pub pose: bool,
+}
+
+impl LiveParts {
+    /// Produces nothing live.
+    pub const NONE: LiveParts = LiveParts {
+        tracks: false,
+        people: false,
+        pose: false,
+    };
+    /// The 2D stage's part.
+    pub const TRACKS: LiveParts = LiveParts {
+        tracks: true,
+        people: false,
+        pose: false,
+    };
+    /// The 3D stage's part.
+    pub const PEOPLE: LiveParts = LiveParts {
+        tracks: false,
+        people: true,
+        pose: false,
+    };
+    /// The SLAM stage's part.
+    pub const POSE: LiveParts = LiveParts {
+        tracks: false,
+        people: false,
+        pose: true,
+    };
+}
+
+/// The newest results, each with the seq it belongs to (0 = none yet).
+#[derive(Debug, Clone, Default)]
+pub struct LiveSnapshot {
+    /// The results.
+    pub live: LiveResults,
+    /// Seq of `live.tracks`.
+    pub tracks_seq: u64,
+    /// Seq of `live.people`.
+    pub people_seq: u64,
+    /// Seq of `live.pose`, `live.tracking` and `live.keyframe`.
+    pub pose_seq: u64,
+}
+
+#[derive(Default)]
+struct Inner {
+    now: LiveSnapshot,
+    /// (seq, pose) of the newest SLAM results, oldest first; `None` = tracked but lost.
+    poses: VecDeque<(u64, Option<proto::Pose>)>,
+}
+
+/// Shared by the stage runners (writers) and the store writer (reader, for the acks).
+#[derive(Default)]
+pub struct LiveBoard {
+    inner: Mutex<Inner>,
+}
+
+impl LiveBoard {
+    fn lock(&self) -> MutexGuard<'_, Inner> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Takes the `parts` of a stage's results for frame `seq`; an older seq than the one held
+    /// (a late result) does not replace a newer one.
+    pub fn update(&self, seq: u64, parts: LiveParts, live: &LiveResults) {
+        let mut g = self.lock();
+        if parts.tracks && seq >= g.now.tracks_seq {
+            g.now.live.tracks = live.tracks.clone();
+            g.now.tracks_seq = seq;
+        }
+        if parts.people && seq >= g.now.people_seq {
+            g.now.live.people = live.people.clone();
+            g.now.people_seq = seq;
+        }
+        if parts.pose {
+            if seq >= g.now.pose_seq {
+                g.now.live.pose = live.pose;
+                g.now.live.tracking = live.tracking;
+                g.now.live.keyframe = live.keyframe;
+                g.now.pose_seq = seq;
+            }
+            g.poses.push_back((seq, live.pose));
+            while g.poses.len() > POSE_HISTORY {
+                g.poses.pop_front();
+            }
+        }
+    }
+
+    /// The newest results now.
+    pub fn snapshot(&self) -> LiveSnapshot {
+        self.lock().now.clone()
+    }
+
+    /// The SLAM pose of frame `seq`, when SLAM has processed that frame and tracked it.
+    pub fn pose_of(&self, seq: u64) -> Option<proto::Pose> {
+        self.lock()
+            .poses
+            .iter()
+            .rev()
+            .find(|(s, _)| *s == seq)
+            .and_then(|(_, p)| *p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(x: f64) -> proto::Pose {
+        proto::Pose {
+            tx: x,
+            qw: 1.0,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn each_part_keeps_its_own_newest_seq() {
+        let b = LiveBoard::default();
+        let mut l = LiveResults {
+            pose: Some(pose(1.0)),
+            tracks: vec![proto::Track2D::default()],
+            ..Default::default()
+        };
+        b.update(5, LiveParts::POSE, &l);
+        b.update(3, LiveParts::TRACKS, &l);
+        // A late pose result (seq 4 < 5) is kept for the join but not shown as newest.
+        l.pose = Some(pose(2.0));
+        b.update(4, LiveParts::POSE, &l);
+        let s = b.snapshot();
+        assert_eq!((s.pose_seq, s.tracks_seq, s.people_seq), (5, 3, 0));
+        assert_eq!(s.live.pose.map(|p| p.tx), Some(1.0));
+        assert_eq!(s.live.tracks.len(), 1);
+        assert!(s.live.people.is_empty());
+        assert_eq!(b.pose_of(4).map(|p| p.tx), Some(2.0));
+        assert_eq!(b.pose_of(5).map(|p| p.tx), Some(1.0));
+        assert!(b.pose_of(6).is_none());
+    }
+
+    #[test]
+    fn pose_history_is_bounded() {
+        let b = LiveBoard::default();
+        let mut l = LiveResults::default();
+        for seq in 1..=(POSE_HISTORY as u64 + 10) {
+            l.pose = Some(pose(seq as f64));
+            b.update(seq, LiveParts::POSE, &l);
+        }
+        assert!(b.pose_of(1).is_none());
+        assert!(b.pose_of(POSE_HISTORY as u64 + 10).is_some());
+    }
+}

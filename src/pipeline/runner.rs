@@ -1,0 +1,243 @@
+//! One perception stage of a session on a thread of its own, reading the committed stream
+//! through a bounded input with a stated policy, contained: an error skips the frame, a panic
+//! turns the stage off for the session (reported to the writer), never the session itself.
+
+use super::live::{LiveBoard, LiveParts};
+use super::queue::{DropOldestQueue, Push};
+use super::stage::{SessionInfo, Stage, StageContext};
+use super::stages::build_stage;
+use super::writer::{Late, StageResult, ToWriter};
+use super::PipelineKind;
+use gs_core::{Detection2D, RgbdFrame};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tokio::sync::mpsc;
+
+/// A committed frame offered to a stage.
+pub(super) struct StageFrame {
+    /// The decoded frame.
+    pub frame: Arc<RgbdFrame>,
+    /// Boxes the drone sent with it.
+    pub external: Arc<Vec<Detection2D>>,
+}
+
+/// What a stage's input does when the stage is behind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Policy {
+    /// One frame waits; a newer one replaces it (2D, 3D).
+    NewestWins,
+    /// Every frame while the input has room; when full, the waiting frames are skipped and
+    /// the stage goes on from the newest (SLAM: its motion model wants consecutive frames).
+    EveryFrameThenNewest(usize),
+}
+
+/// Where a stage comes from.
+pub(super) enum Source {
+    /// Built in its thread from the registry (building may load models).
+    Kind(PipelineKind),
+    /// Already built (tests).
+    Given(Box<dyn Stage>),
+}
+
+/// The writer's handle on a stage: its input and what it takes.
+pub(super) struct StageInput {
+    /// The stage's name.
+    pub name: &'static str,
+    /// Colour-only frames are not offered to it (not counted as skipped).
+    pub needs_depth: bool,
+    policy: Policy,
+    queue: Arc<DropOldestQueue<StageFrame>>,
+}
+
+impl StageInput {
+    /// Offers a committed frame; returns how many frames the stage now skips for it.
+    pub fn offer(&self, f: StageFrame) -> u64 {
+        match self.policy {
+            Policy::NewestWins => match self.queue.push(f) {
+                Push::Evicted(_) => 1,
+                Push::Queued | Push::Closed(_) => 0,
+            },
+            Policy::EveryFrameThenNewest(_) => match self.queue.push_restarting(f) {
+                Ok(skipped) => skipped.len() as u64,
+                Err(_) => 0,
+            },
+        }
+    }
+
+    /// Hands a committed frame over without skipping any: waits while the input is full
+    /// (replay sessions). False when the stage is turned off.
+    pub fn offer_wait(&self, f: StageFrame) -> bool {
+        self.queue.push_wait(f).is_ok()
+    }
+
+    /// No more frames: the stage drains what waits, runs its finish hook and ends.
+    pub fn close(&self) {
+        self.queue.close();
+    }
+}
+
+/// What every runner of a session shares.
+#[derive(Clone)]
+pub(super) struct RunnerEnv {
+    /// The session.
+    pub info: Arc<SessionInfo>,
+    /// Where results go.
+    pub tx: mpsc::Sender<ToWriter>,
+    /// The newest live results and the SLAM poses by seq.
+    pub board: Arc<LiveBoard>,
+    /// How long the finish hook may wait at close.
+    pub finish_wait: Duration,
+    /// Capacity of the SLAM input.
+    pub slam_queue_len: usize,
+}
+
+/// Starts the thread of one stage; returns its input and the thread.
+pub(super) fn spawn(
+    env: RunnerEnv,
+    source: Source,
+) -> crate::Result<(StageInput, std::thread::JoinHandle<()>)> {
+    let (name, needs_depth, pose) = match &source {
+        Source::Kind(k) => (k.as_str(), k.needs_depth(), *k == PipelineKind::Slam),
+        Source::Given(s) => (s.name(), s.needs_depth(), s.live_parts().pose),
+    };
+    let policy = if pose {
+        Policy::EveryFrameThenNewest(env.slam_queue_len.max(1))
+    } else {
+        Policy::NewestWins
+    };
+    let cap = match policy {
+        Policy::NewestWins => 1,
+        Policy::EveryFrameThenNewest(n) => n,
+    };
+    let queue = Arc::new(DropOldestQueue::new(cap));
+    let q = Arc::clone(&queue);
+    let id = env.info.id.get(..8).unwrap_or(&env.info.id).to_owned();
+    let thread = std::thread::Builder::new()
+        .name(format!("gs-{name}-{id}"))
+        .spawn(move || run(&env, name, source, &q))
+        .map_err(crate::Error::Io)?;
+    let input = StageInput {
+        name,
+        needs_depth,
+        policy,
+        queue,
+    };
+    Ok((input, thread))
+}
+
+/// The text of a panic's payload.
+pub(super) fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        (*s).to_owned()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "a panic without a message".to_owned()
+    }
+}
+
+fn build(info: &SessionInfo, source: Source) -> Result<Box<dyn Stage>, String> {
+    match source {
+        Source::Given(s) => Ok(s),
+        Source::Kind(k) => match catch_unwind(AssertUnwindSafe(|| build_stage(k, info))) {
+            Ok(Ok(Some(s))) => Ok(s),
+            Ok(Ok(None)) => Err("not available in this build".into()),
+            Ok(Err(e)) => Err(format!("could not start: {e}")),
+            Err(p) => Err(format!("panicked while starting: {}", panic_message(&*p))),
+        },
+    }
+}
+
+/// Reports a failure and turns the stage off: what waits is dropped, nothing more comes.
+fn turn_off(
+    env: &RunnerEnv,
+    name: &'static str,
+    queue: &DropOldestQueue<StageFrame>,
+    reason: String,
+) {
+    tracing::error!(session = %env.info.id, stage = name, "stage turned off: {reason}");
+    crate::metrics::stage_failed(name);
+    queue.close();
+    while queue.pop().is_some() {}
+    // A closed writer means the session is gone; nothing is left to tell.
+    let _ = env.tx.blocking_send(ToWriter::Failed {
+        stage: name,
+        reason,
+    });
+}
+
+fn run(env: &RunnerEnv, name: &'static str, source: Source, queue: &DropOldestQueue<StageFrame>) {
+    let mut stage = match build(&env.info, source) {
+        Ok(s) => s,
+        Err(reason) => return turn_off(env, name, queue, reason),
+    };
+    let parts = stage.live_parts();
+    while let Some(sf) = queue.pop() {
+        let seq = sf.frame.seq;
+        let mut ctx = StageContext::new(Arc::clone(&env.info));
+        ctx.external = sf.external.as_ref().clone();
+        // The join with SLAM by seq: there when SLAM already tracked this frame, else not.
+        ctx.live.pose = env.board.pose_of(seq);
+        let t = Instant::now();
+        let res = catch_unwind(AssertUnwindSafe(|| stage.process(&sf.frame, &mut ctx)));
+        match res {
+            Ok(Ok(())) => {
+                crate::metrics::stage_latency(name, t.elapsed().as_secs_f64());
+                if parts != LiveParts::NONE {
+                    env.board.update(seq, parts, &ctx.live);
+                }
+                let r = StageResult {
+                    stage: name,
+                    seq,
+                    outputs: ctx.outputs,
+                    events: ctx.events,
+                };
+                if env.tx.blocking_send(ToWriter::Output(Box::new(r))).is_err() {
+                    return;
+                }
+            }
+            Ok(Err(e)) => {
+                // This frame's results are lost; the frame is stored and the stage goes on.
+                crate::metrics::stage_error(name);
+                tracing::warn!(session = %env.info.id, seq, "{e}");
+            }
+            Err(p) => {
+                let reason = format!("panicked on frame {seq}: {}", panic_message(&*p));
+                return turn_off(env, name, queue, reason);
+            }
+        }
+    }
+    finish(env, name, stage.as_mut());
+}
+
+/// Runs the stage's finish hook (bounded by `finish_wait`) and hands its results to the writer,
+/// which stores them with the session's last stored frame.
+fn finish(env: &RunnerEnv, name: &'static str, stage: &mut dyn Stage) {
+    let mut ctx = StageContext::new(Arc::clone(&env.info));
+    let res = catch_unwind(AssertUnwindSafe(|| {
+        stage.finish_session(&mut ctx, env.finish_wait)
+    }));
+    match res {
+        Ok(Ok(())) => {}
+        // The frames are stored; only the late results are lost.
+        Ok(Err(e)) => tracing::warn!(session = %env.info.id, "finishing: {e}"),
+        Err(p) => {
+            let reason = format!("panicked at close: {}", panic_message(&*p));
+            tracing::error!(session = %env.info.id, stage = name, "{reason}");
+            crate::metrics::stage_failed(name);
+            return;
+        }
+    }
+    if ctx.outputs == Default::default() && ctx.events.is_empty() {
+        return;
+    }
+    let late = Box::new(Late {
+        stage: name,
+        outputs: ctx.outputs,
+        events: ctx.events,
+    });
+    if env.tx.blocking_send(ToWriter::Late(late)).is_err() {
+        tracing::error!(session = %env.info.id, "the store writer stopped: late stage results lost");
+    }
+}
