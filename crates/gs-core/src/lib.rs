@@ -6,6 +6,8 @@ pub mod camera;
 pub mod cv;
 pub mod detection;
 pub mod error;
+#[cfg(any(test, feature = "proptest"))]
+pub mod hostile;
 pub mod ids;
 pub mod image;
 pub mod pose;

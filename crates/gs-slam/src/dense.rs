@@ -148,13 +148,16 @@ fn run_levels(
             l if l + 1 == top => 1,
             _ => cfg.intermediate_stride,
         };
-        let src = source_points(&source.levels[lvl], stride);
-        let tgt = &target.levels[lvl];
-        if !source.levels[lvl].is_usable() || !tgt.is_usable() {
+        let (Some(s), Some(tgt)) = (source.levels.get(lvl), target.levels.get(lvl)) else {
+            return Err(SlamError::InvalidInput(format!("no pyramid level {lvl}")));
+        };
+        // Checked before reading pixels: a freed level has no images to index.
+        if !s.is_usable() || !tgt.is_usable() {
             return Err(SlamError::InvalidInput(format!(
                 "pyramid level {lvl} was not built"
             )));
         }
+        let src = source_points(s, stride);
         for it in 0..cfg.iterations.max(1) {
             let n = linearise(&src, tgt, &pose, cfg);
             // Coarse levels have 4^l fewer pixels: scale the minimum with them.

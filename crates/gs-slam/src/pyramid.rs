@@ -58,13 +58,14 @@ impl Level {
     /// image, on invalid depth, or when the four depths disagree by more than `max_jump`.
     #[inline]
     pub fn sample(&self, x: f64, y: f64, max_jump: f32) -> Option<Sample> {
-        if x < 0.0 || y < 0.0 {
+        // Compared as floats before the cast: a projection through extreme intrinsics is huge
+        // or NaN, and `as usize` would saturate it into an index that overflows.
+        let inside =
+            x >= 0.0 && y >= 0.0 && x + 1.0 < self.width as f64 && y + 1.0 < self.height as f64;
+        if !inside || !self.is_usable() {
             return None;
         }
         let (x0, y0) = (x as usize, y as usize);
-        if x0 + 1 >= self.width || y0 + 1 >= self.height {
-            return None;
-        }
         let (ax, ay) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
         let i = y0 * self.width + x0;
         let idx = [i, i + 1, i + self.width, i + self.width + 1];
@@ -114,7 +115,7 @@ fn gradients(gray: &[f32], depth: &[f32], w: usize, h: usize, jump: f32, needed:
     let mut grad = vec![[0.0f32; 2]; n];
     let mut dgrad = vec![[f32::NAN; 2]; n];
     for y in 1..if needed { h.saturating_sub(1) } else { 0 } {
-        for x in 1..w - 1 {
+        for x in 1..w.saturating_sub(1) {
             let i = y * w + x;
             grad[i] = [
                 0.5 * (gray[i + 1] - gray[i - 1]),
@@ -185,6 +186,14 @@ impl Pyramid {
                 color.width, color.height, depth.width, depth.height, k.width, k.height
             )));
         }
+        // The fields are public: a buffer shorter than its size would be indexed past its end.
+        if color.data.len() != w * h * 3 || depth.data.len() != w * h {
+            return Err(SlamError::InvalidInput(format!(
+                "{w}x{h} frame with {} colour bytes and {} depth values",
+                color.data.len(),
+                depth.data.len()
+            )));
+        }
         let gray: Vec<f32> = color
             .data
             .chunks_exact(3)
@@ -224,6 +233,15 @@ impl Pyramid {
                 (pk[3] + 0.5) * 0.5 - 0.5,
             ];
             levels.push(l);
+        }
+        // Too small an image for the configured finest level: alignment would have no level
+        // with images to work on.
+        if levels.len() <= cfg.finest_level {
+            return Err(SlamError::InvalidInput(format!(
+                "a {w}x{h} image has {} pyramid levels, the dense finest level is {}",
+                levels.len(),
+                cfg.finest_level
+            )));
         }
         // Levels finer than the finest aligned one are only stepping stones: free them.
         for l in levels.iter_mut().take(cfg.finest_level) {
