@@ -70,7 +70,7 @@ impl FrameSpec {
             ColorFill::Noise => (0..n * 3).map(|_| splitmix(&mut s) as u8).collect(),
             ColorFill::Bars => (0..n)
                 .flat_map(|i| {
-                    let v = if (i % self.width as usize / 3) % 2 == 0 {
+                    let v = if (i % self.width as usize / 3).is_multiple_of(2) {
                         30
                     } else {
                         220
@@ -98,7 +98,7 @@ impl FrameSpec {
             DepthFill::Slope => (0..w * h)
                 .map(|i| {
                     let (x, y) = ((i % w) as f64, (i / w) as f64);
-                    let hole = splitmix(&mut s) % 16 == 0;
+                    let hole = splitmix(&mut s).is_multiple_of(16);
                     let metres = 1.0 + 2.0 * x / w as f64 + y / h as f64;
                     if hole {
                         0

@@ -18,6 +18,25 @@ pub struct Assignment {
     pub unassigned_detections: Vec<usize>,
 }
 
+/// Indices of the `max` highest `scores` (NaN lowest), in their original order: the trackers
+/// cap what they associate, as the padded assignment problem grows with the square of it.
+pub fn strongest(scores: &[f64], max: usize) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..scores.len()).collect();
+    if scores.len() > max {
+        let key = |i: usize| {
+            if scores[i].is_nan() {
+                f64::NEG_INFINITY
+            } else {
+                scores[i]
+            }
+        };
+        idx.sort_by(|&a, &b| key(b).total_cmp(&key(a)));
+        idx.truncate(max);
+        idx.sort_unstable();
+    }
+    idx
+}
+
 /// Assigns detections (columns) to tracks (rows) minimising the total cost, where leaving a
 /// track and a detection both unassigned costs `cost_of_non_assignment` together.
 ///

@@ -3,7 +3,7 @@
 //! management (age, total visible count, consecutive invisible count).
 
 use crate::appearance::{AppearanceCost, Histogram};
-use crate::assign::assign;
+use crate::assign::{assign, strongest};
 use crate::kalman::{ConstantVelocityKalman, KalmanParams};
 use crate::reid::{LostTracks, ReidConfig};
 use gs_core::{BBox, Detection2D, TrackId};
@@ -19,6 +19,11 @@ pub enum CostKind {
     /// Mahalanobis plus a penalty for poor overlap with the predicted box.
     MahalanobisIou,
 }
+
+/// Default [`TrackerConfig::max_detections`]: the door's limit of drone boxes per frame.
+pub const DEFAULT_MAX_DETECTIONS: usize = 1000;
+/// Default [`TrackerConfig::max_tracks`].
+pub const DEFAULT_MAX_TRACKS: usize = 1000;
 
 /// Tracker parameters; `Default` is the thesis's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -46,6 +51,11 @@ pub struct TrackerConfig {
     pub appearance: AppearanceCost,
     /// Re-identification of recently deleted tracks by appearance.
     pub reid: ReidConfig,
+    /// Detections associated per frame; beyond it the highest-scoring are kept (the
+    /// assignment costs memory in the square of detections plus tracks).
+    pub max_detections: usize,
+    /// Live tracks at most; detections left unmatched beyond it start none.
+    pub max_tracks: usize,
 }
 
 impl Default for TrackerConfig {
@@ -62,6 +72,8 @@ impl Default for TrackerConfig {
             size_smoothing: 1.0,
             appearance: AppearanceCost::default(),
             reid: ReidConfig::default(),
+            max_detections: DEFAULT_MAX_DETECTIONS,
+            max_tracks: DEFAULT_MAX_TRACKS,
         }
     }
 }
@@ -255,12 +267,16 @@ impl Tracker2d {
     ) -> (Vec<TrackState>, Vec<TrackEvent>) {
         self.frame += 1;
         let now = self.frame;
-        let (dets, hists): (Vec<Detection2D>, Vec<Option<Histogram>>) = detections
-            .iter()
-            .enumerate()
-            .filter(|(_, d)| d.bbox.is_valid())
-            .map(|(i, d)| (d.clone(), appearance.get(i).cloned().flatten()))
-            .unzip();
+        let valid: Vec<usize> = (0..detections.len())
+            .filter(|&i| detections[i].bbox.is_valid())
+            .collect();
+        let scores: Vec<f64> = valid.iter().map(|&i| detections[i].score).collect();
+        let (dets, hists): (Vec<Detection2D>, Vec<Option<Histogram>>) =
+            strongest(&scores, self.cfg.max_detections)
+                .into_iter()
+                .map(|k| valid[k])
+                .map(|i| (detections[i].clone(), appearance.get(i).cloned().flatten()))
+                .unzip();
         for t in &mut self.tracks {
             t.kf.predict();
         }
@@ -338,7 +354,8 @@ impl Tracker2d {
             .map(|&di| (dets[di].bbox, hists[di].as_ref()))
             .collect();
         let reborn = self.lost.reidentify(now, &candidates, &self.cfg.reid);
-        for (&di, old) in a.unassigned_detections.iter().zip(reborn) {
+        let room = self.cfg.max_tracks.saturating_sub(self.tracks.len());
+        for (&di, old) in a.unassigned_detections.iter().zip(reborn).take(room) {
             let d = &dets[di];
             let id = old.unwrap_or_else(|| {
                 self.next_id += 1;

@@ -69,7 +69,7 @@ proptest! {
 fn flat(width: u32, height: u32, depth: u16) -> RgbdFrame {
     let n = (width * height) as usize;
     let bars = (0..n).flat_map(|i| {
-        let v = if (i % width as usize / 4) % 2 == 0 {
+        let v = if (i % width as usize / 4).is_multiple_of(2) {
             40
         } else {
             200

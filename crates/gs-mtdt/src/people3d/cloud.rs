@@ -14,6 +14,10 @@ pub struct CloudPoint {
     pub rgb: [u8; 3],
 }
 
+/// Largest |x/z| or |y/z| of a usable ray (89.94 degrees off axis): extreme intrinsics give
+/// rays beyond it or NaN, whose points would land at voxel keys near the i32 limits.
+const MAX_RAY_SLOPE: f32 = 1e3;
+
 /// Normalised rays of the sampled pixels, computed once per camera (undistortion is costly).
 #[derive(Debug, Clone)]
 pub struct RayTable {
@@ -90,6 +94,10 @@ pub fn depth_to_cloud(
                 continue;
             }
             let (x, y) = rays.rays[(r * rays.cols + c) as usize];
+            // Written so that NaN fails it too.
+            if !(x.abs() <= MAX_RAY_SLOPE && y.abs() <= MAX_RAY_SLOPE) {
+                continue;
+            }
             let rgb = match color {
                 Some(img) => {
                     let i = (v * w + u) * 3;

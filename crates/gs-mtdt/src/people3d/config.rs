@@ -402,7 +402,17 @@ pub struct Tracker3dConfig {
     pub appearance_blend: f32,
     /// Frames per second, to report velocities in m/s (the filter steps once per frame).
     pub frame_rate: f64,
+    /// Measurements associated per frame; beyond it the most confident are kept (the
+    /// assignment costs memory in the square of measurements plus tracks).
+    pub max_measurements: usize,
+    /// Live tracks at most; measurements left unmatched beyond it start none.
+    pub max_tracks: usize,
 }
+
+/// Default [`Tracker3dConfig::max_measurements`].
+pub const DEFAULT_MAX_MEASUREMENTS: usize = 1000;
+/// Default [`Tracker3dConfig::max_tracks`].
+pub const DEFAULT_MAX_TRACKS_3D: usize = 1000;
 
 impl Default for Tracker3dConfig {
     fn default() -> Self {
@@ -427,6 +437,8 @@ impl Default for Tracker3dConfig {
             detection_probability: 0.8,
             appearance_blend: 0.1,
             frame_rate: 30.0,
+            max_measurements: DEFAULT_MAX_MEASUREMENTS,
+            max_tracks: DEFAULT_MAX_TRACKS_3D,
         }
     }
 }

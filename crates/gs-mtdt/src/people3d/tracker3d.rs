@@ -5,7 +5,7 @@
 
 use super::appearance::Appearance;
 use super::config::Tracker3dConfig;
-use crate::assign::assign;
+use crate::assign::{assign, strongest};
 use crate::kalman::ConstantVelocityKalman;
 use gs_core::TrackId;
 use nalgebra::{DMatrix, Vector3};
@@ -109,6 +109,25 @@ impl Tracker3d {
 
     /// Advances one frame with this frame's measurements; returns every live track.
     pub fn update(&mut self, dets: &[Measurement3d]) -> Vec<TrackState3d> {
+        // A non-finite head would poison its Kalman filter; too many would make the
+        // assignment huge. `detection` indices refer to `dets` as given.
+        let finite: Vec<usize> = (0..dets.len())
+            .filter(|&i| dets[i].head.iter().all(|v| v.is_finite()))
+            .collect();
+        let conf: Vec<f64> = finite.iter().map(|&i| dets[i].confidence).collect();
+        let kept: Vec<usize> = strongest(&conf, self.cfg.max_measurements)
+            .into_iter()
+            .map(|k| finite[k])
+            .collect();
+        let picked: Vec<Measurement3d> = kept.iter().map(|&i| dets[i].clone()).collect();
+        let mut out = self.update_kept(&picked);
+        for t in &mut out {
+            t.detection = t.detection.and_then(|d| kept.get(d).copied());
+        }
+        out
+    }
+
+    fn update_kept(&mut self, dets: &[Measurement3d]) -> Vec<TrackState3d> {
         for t in &mut self.tracks {
             t.kf.predict();
             t.age += 1;
@@ -157,6 +176,7 @@ impl Tracker3d {
                         .blend(&dets[di].appearance, self.cfg.appearance_blend);
                     det_of[ti] = Some(di);
                 }
+                None if self.tracks.len() >= self.cfg.max_tracks => {}
                 None => {
                     self.tracks.push(Track {
                         id: TrackId(self.next_id),

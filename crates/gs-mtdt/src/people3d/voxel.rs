@@ -67,7 +67,8 @@ pub fn key_of(p: &Vector3<f32>, inv_size: f32) -> VoxelKey {
 #[inline]
 fn floor_i32(v: f32) -> i32 {
     let t = v as i32;
-    t - i32::from((t as f32) > v)
+    // Saturating: `as` clamps a huge value to i32::MIN, one below it would overflow.
+    t.saturating_sub(i32::from((t as f32) > v))
 }
 
 /// One occupied voxel.
