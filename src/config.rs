@@ -8,6 +8,8 @@ use std::path::Path;
 pub const DEFAULT_GRPC_ADDR: &str = "0.0.0.0:50051";
 /// Default HTTP listen address.
 pub const DEFAULT_HTTP_ADDR: &str = "0.0.0.0:8080";
+/// Default [`IngestConfig::max_drone_boxes`]: far above the people in one view.
+pub const DEFAULT_MAX_DRONE_BOXES: usize = 1000;
 /// Default database: the embedded SQLite file next to the working directory.
 pub const DEFAULT_DATABASE_URL: &str = "sqlite://./groundstation.db";
 
@@ -40,6 +42,34 @@ pub struct IngestConfig {
     pub default_depth_scale: f32,
     /// Store colour/depth blobs of every frame when OpenSession does not say.
     pub store_frames: bool,
+    /// Most drone-supplied boxes (`Frame.detections`) in one frame; a frame with more is
+    /// refused (the tracker's assignment grows with the square of the boxes).
+    pub max_drone_boxes: usize,
+}
+
+/// Bytes of a raw RGB8 plus a raw u16 depth pixel: the largest legitimate frame per pixel.
+const RAW_RGBD_BYTES_PER_PIXEL: u64 = 3 + 2;
+/// Extra room on the largest legitimate frame for encodings that come out bigger than raw
+/// (a PNG of noise), as a fraction of it: 1/8.
+const MESSAGE_MARGIN_DIVISOR: u64 = 8;
+/// Room for a frame message's non-image fields (hints, boxes), bytes.
+const MESSAGE_HEADROOM: u64 = 1 << 20;
+
+impl IngestConfig {
+    /// The gRPC decoding limit: the largest legitimate frame (raw colour and depth of
+    /// `max_pixels`, but never over `max_frame_bytes`) with a margin, so that a frame a
+    /// little over the byte limit still gets its `ACK_REJECTED` with the reason and a huge
+    /// message is refused by the transport before it is buffered.
+    pub fn max_message_bytes(&self) -> usize {
+        let legit = self
+            .max_pixels
+            .saturating_mul(RAW_RGBD_BYTES_PER_PIXEL)
+            .min(self.max_frame_bytes);
+        let bytes = legit
+            .saturating_add(legit / MESSAGE_MARGIN_DIVISOR)
+            .saturating_add(MESSAGE_HEADROOM);
+        usize::try_from(bytes).unwrap_or(usize::MAX)
+    }
 }
 
 /// Sizing of the per-session queue and the store writer.
@@ -77,6 +107,7 @@ impl Default for IngestConfig {
             max_frame_bytes: 32 * 1024 * 1024,
             default_depth_scale: 5000.0,
             store_frames: false,
+            max_drone_boxes: DEFAULT_MAX_DRONE_BOXES,
         }
     }
 }
@@ -140,6 +171,7 @@ impl Config {
             &mut self.ingest.default_depth_scale,
         )?;
         parse_env(&get, "GS_STORE_FRAMES", &mut self.ingest.store_frames)?;
+        parse_env(&get, "GS_MAX_DRONE_BOXES", &mut self.ingest.max_drone_boxes)?;
         parse_env(&get, "GS_QUEUE_LEN", &mut self.pipeline.queue_len)?;
         parse_env(&get, "GS_BATCH_SIZE", &mut self.pipeline.batch_size)?;
         parse_env(
@@ -228,5 +260,36 @@ mod tests {
         assert!(c
             .apply_env(|k| (k == "GS_QUEUE_LEN").then(|| "0".into()))
             .is_err());
+    }
+
+    #[test]
+    fn the_grpc_message_limit_follows_the_largest_legitimate_frame() {
+        let raw_vga = IngestConfig {
+            max_pixels: 640 * 480,
+            ..IngestConfig::default()
+        };
+        // Raw RGB8 + u16 depth of VGA is 1.5 MB: an eighth more and 1 MiB of headroom.
+        let legit = 640 * 480 * 5;
+        assert_eq!(raw_vga.max_message_bytes(), legit + legit / 8 + (1 << 20));
+        // The byte limit caps it: the defaults' 4K raw would be over 32 MiB anyway.
+        let d = IngestConfig::default();
+        let cap = 32 * 1024 * 1024;
+        assert_eq!(d.max_message_bytes(), cap + cap / 8 + (1 << 20));
+        assert!(d.max_message_bytes() < 65 * 1024 * 1024);
+        let huge = IngestConfig {
+            max_pixels: u64::MAX,
+            max_frame_bytes: u64::MAX,
+            ..IngestConfig::default()
+        };
+        assert_eq!(huge.max_message_bytes(), usize::MAX);
+    }
+
+    #[test]
+    fn the_drone_box_limit_comes_from_the_environment() {
+        let mut c = Config::default();
+        assert_eq!(c.ingest.max_drone_boxes, DEFAULT_MAX_DRONE_BOXES);
+        c.apply_env(|k| (k == "GS_MAX_DRONE_BOXES").then(|| "12".into()))
+            .expect("env");
+        assert_eq!(c.ingest.max_drone_boxes, 12);
     }
 }

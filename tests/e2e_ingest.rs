@@ -165,6 +165,25 @@ fn bad_frames(id: &str) -> Vec<(proto::Frame, &'static str)> {
     let mut f = good(7);
     f.depth.as_mut().expect("d").data.truncate(30);
     v.push((f, "undecodable depth PNG"));
+    let mut f = good(8);
+    f.seq = (1 << 63) + 5;
+    v.push((f, "over the largest seq"));
+    let b = proto::BoxDetection {
+        left: 1.0,
+        top: 1.0,
+        width: 5.0,
+        height: 9.0,
+        confidence: 0.5,
+    };
+    let mut f = good(9);
+    f.detections = vec![b; 1001];
+    v.push((f, "1001 drone boxes, over the limit of 1000"));
+    let mut f = good(10);
+    f.detections = vec![proto::BoxDetection {
+        width: f32::NAN,
+        ..b
+    }];
+    v.push((f, "drone box 0 is not finite"));
     v
 }
 
@@ -204,6 +223,38 @@ async fn bad_input_gets_reasons_and_sessions_go_on() {
             c.open_session(neg).await.expect_err("neg").code(),
             Code::InvalidArgument
         );
+        let mut far = open_req(W, H);
+        far.intrinsics.as_mut().expect("k").cx = 1e300;
+        let e = c.open_session(far).await.expect_err("cx");
+        assert_eq!(e.code(), Code::InvalidArgument);
+        assert!(
+            e.message().contains("cx 1e300 is outside"),
+            "{}",
+            e.message()
+        );
+        let mut long = open_req(W, H);
+        long.intrinsics.as_mut().expect("k").fx = 1e9;
+        let e = c.open_session(long).await.expect_err("fx");
+        assert!(
+            e.message().contains("fx 1000000000.0 is over"),
+            "{}",
+            e.message()
+        );
+        let mut warped = open_req(W, H);
+        warped.intrinsics.as_mut().expect("k").distortion = vec![0.0, 1e6];
+        let e = c.open_session(warped).await.expect_err("distortion");
+        assert!(e.message().contains("distortion"), "{}", e.message());
+        let odd_id = proto::OpenSessionRequest {
+            drone_id: "drone/../7".into(),
+            ..open_req(W, H)
+        };
+        let e = c.open_session(odd_id).await.expect_err("drone id");
+        assert_eq!(e.code(), Code::InvalidArgument);
+        assert!(
+            e.message().contains("drone_id may only hold"),
+            "{}",
+            e.message()
+        );
         let unknown = proto::OpenSessionRequest {
             resume_session_id: Some("nope".into()),
             ..open_req(W, H)
@@ -223,10 +274,10 @@ async fn bad_input_gets_reasons_and_sessions_go_on() {
         let mut batch = frames(&bad_id, 1, 1, W, H);
         let cases = bad_frames(&bad_id);
         batch.extend(cases.iter().map(|(f, _)| f.clone()));
-        let mut big = groundstation::ingest::synth::rgbd_frame(&bad_id, 8, 640, 480);
+        let mut big = groundstation::ingest::synth::rgbd_frame(&bad_id, 11, 640, 480);
         big.depth = None;
         batch.push(big);
-        batch.extend(frames(&bad_id, 9, 10, W, H));
+        batch.extend(frames(&bad_id, 12, 13, W, H));
         let mut c2 = srv.client().await;
         let (bad_acks, good_acks) = tokio::join!(
             stream(&mut c, batch),
@@ -263,16 +314,18 @@ async fn bad_input_gets_reasons_and_sessions_go_on() {
             .await
             .expect("close")
             .into_inner();
+        // The good frames, the bad cases and the oversize one.
+        let rejected = cases.len() as u64 + 1;
         assert_eq!(
             (r.frames_received, r.frames_stored, r.frames_rejected),
-            (10, 3, 7)
+            (rejected + 3, 3, rejected)
         );
         let s = srv.session(&bad_id).await;
         assert_eq!(
             (s["frames_rejected"].as_u64(), s["frames_stored"].as_u64()),
-            (Some(7), Some(3))
+            (Some(rejected), Some(3))
         );
-        assert_eq!(srv.frame_seqs(&bad_id).await, vec![1, 9, 10]);
+        assert_eq!(srv.frame_seqs(&bad_id).await, vec![1, 12, 13]);
         assert_eq!(srv.frame_seqs(&other).await, (1..=10).collect::<Vec<_>>());
     }
 }

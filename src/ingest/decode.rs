@@ -4,6 +4,7 @@
 //! Cheap checks ([`check_frame`]) run on the stream task; decoding ([`decode_frame`]) is CPU
 //! work and runs on the session's pipeline thread.
 
+use super::limits::{check_boxes, check_seq};
 use crate::config::IngestConfig;
 use crate::proto::{self, Encoding};
 use crate::store::Blob;
@@ -44,11 +45,11 @@ fn encoding_name(e: i32) -> String {
         .unwrap_or_else(|_| format!("unknown encoding {e}"))
 }
 
-/// Checks everything that needs no decoding: seq, presence, encodings, declared sizes, limits.
+/// Checks everything that needs no decoding: seq, drone boxes, presence, encodings, declared
+/// sizes, limits.
 pub fn check_frame(f: &proto::Frame, spec: &FrameSpec, lim: &IngestConfig) -> Result<(), String> {
-    if f.seq == 0 {
-        return Err("seq 0 is invalid: sequence numbers start at 1".into());
-    }
+    check_seq(f.seq)?;
+    check_boxes(&f.detections, lim.max_drone_boxes)?;
     let color = f.color.as_ref().ok_or("frame has no colour image")?;
     let bytes = color.data.len() as u64 + f.depth.as_ref().map_or(0, |d| d.data.len() as u64);
     if bytes > lim.max_frame_bytes {
@@ -144,6 +145,7 @@ fn decode_encoded(
     what: &str,
     img: &proto::Image,
     fmt: ImageFormat,
+    spec: &FrameSpec,
     lim: &IngestConfig,
 ) -> Result<DynamicImage, String> {
     let name = if fmt == ImageFormat::Jpeg {
@@ -156,18 +158,28 @@ fn decode_encoded(
         .into_dimensions()
         .map_err(|e| format!("undecodable {what} {name}: {e}"))?;
     check_pixels(what, w, h, lim)?;
+    // A frame of another size than the session's is refused before it costs a decode.
+    check_size(what, w, h, &spec.intrinsics)?;
     image::load_from_memory_with_format(&img.data, fmt)
         .map_err(|e| format!("undecodable {what} {name}: {e}"))
 }
 
-fn decode_color(img: &proto::Image, lim: &IngestConfig) -> Result<ColorImage, String> {
+fn decode_color(
+    img: &proto::Image,
+    spec: &FrameSpec,
+    lim: &IngestConfig,
+) -> Result<ColorImage, String> {
     let rgb = match Encoding::try_from(img.encoding) {
         Ok(Encoding::RawRgb8) => {
             return ColorImage::new(img.width, img.height, img.data.clone())
                 .map_err(|e| e.to_string())
         }
-        Ok(Encoding::Jpeg) => decode_encoded("colour", img, ImageFormat::Jpeg, lim)?.into_rgb8(),
-        Ok(Encoding::Png) => decode_encoded("colour", img, ImageFormat::Png, lim)?.into_rgb8(),
+        Ok(Encoding::Jpeg) => {
+            decode_encoded("colour", img, ImageFormat::Jpeg, spec, lim)?.into_rgb8()
+        }
+        Ok(Encoding::Png) => {
+            decode_encoded("colour", img, ImageFormat::Png, spec, lim)?.into_rgb8()
+        }
         _ => {
             return Err(format!(
                 "wrong encoding for colour: {}",
@@ -179,7 +191,11 @@ fn decode_color(img: &proto::Image, lim: &IngestConfig) -> Result<ColorImage, St
     ColorImage::new(w, h, rgb.into_raw()).map_err(|e| e.to_string())
 }
 
-fn decode_depth(img: &proto::Image, scale: f32, lim: &IngestConfig) -> Result<DepthImage, String> {
+fn decode_depth(
+    img: &proto::Image,
+    spec: &FrameSpec,
+    lim: &IngestConfig,
+) -> Result<DepthImage, String> {
     let (w, h, data) = match Encoding::try_from(img.encoding) {
         Ok(Encoding::RawU16) => {
             let v = img
@@ -189,7 +205,7 @@ fn decode_depth(img: &proto::Image, scale: f32, lim: &IngestConfig) -> Result<De
                 .collect();
             (img.width, img.height, v)
         }
-        Ok(Encoding::Png) => match decode_encoded("depth", img, ImageFormat::Png, lim)? {
+        Ok(Encoding::Png) => match decode_encoded("depth", img, ImageFormat::Png, spec, lim)? {
             DynamicImage::ImageLuma16(b) => (b.width(), b.height(), b.into_raw()),
             other => {
                 return Err(format!(
@@ -205,7 +221,7 @@ fn decode_depth(img: &proto::Image, scale: f32, lim: &IngestConfig) -> Result<De
             ))
         }
     };
-    DepthImage::new(w, h, data, scale).map_err(|e| e.to_string())
+    DepthImage::new(w, h, data, spec.depth_scale).map_err(|e| e.to_string())
 }
 
 /// Decodes colour and depth, checks decoded sizes against the declared ones and the session
@@ -216,12 +232,12 @@ pub fn decode_frame(
     lim: &IngestConfig,
 ) -> Result<Decoded, String> {
     let cimg = f.color.as_ref().ok_or("frame has no colour image")?;
-    let color = decode_color(cimg, lim)?;
+    let color = decode_color(cimg, spec, lim)?;
     check_declared("colour", cimg, color.width, color.height)?;
     check_size("colour", color.width, color.height, &spec.intrinsics)?;
     let depth = match &f.depth {
         Some(d) => {
-            let depth = decode_depth(d, spec.depth_scale, lim)?;
+            let depth = decode_depth(d, spec, lim)?;
             check_declared("depth", d, depth.width, depth.height)?;
             check_size("depth", depth.width, depth.height, &spec.intrinsics)?;
             Some(depth)

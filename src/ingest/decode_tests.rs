@@ -149,3 +149,45 @@ fn header_size_is_checked_before_decoding() {
     let r = reject(&f, &spec(64, 48, false), &lim);
     assert!(r.contains("colour image 64x48 has 3072 pixels"), "{r}");
 }
+
+#[test]
+fn session_size_is_checked_from_the_header_before_decoding() {
+    // The PNG's header (64x48) is intact, its pixels cut off: a decode would fail as
+    // "undecodable"; the size is refused first, from the header alone.
+    let f = synth::rgbd_frame("s", 1, 64, 48);
+    let mut d = f.depth.expect("depth");
+    (d.width, d.height) = (0, 0);
+    d.data.truncate(50);
+    let r = decode_depth(&d, &spec(640, 480, false), &IngestConfig::default()).unwrap_err();
+    assert!(r.contains("depth size 64x48 does not match"), "{r}");
+}
+
+#[test]
+fn seq_beyond_the_store_and_bad_drone_boxes_are_refused_alone() {
+    let lim = IngestConfig {
+        max_drone_boxes: 3,
+        ..IngestConfig::default()
+    };
+    let s = spec(64, 48, false);
+    let good = synth::rgbd_frame("s", 1, 64, 48);
+    let mut f = good.clone();
+    f.seq = (1 << 63) + 5;
+    assert!(reject(&f, &s, &lim).contains("over the largest seq"));
+    let b = proto::BoxDetection {
+        left: 1.0,
+        top: 1.0,
+        width: 5.0,
+        height: 9.0,
+        confidence: 0.5,
+    };
+    let mut f = good.clone();
+    f.detections = vec![b; 4];
+    assert!(reject(&f, &s, &lim).contains("4 drone boxes, over the limit of 3"));
+    let mut f = good.clone();
+    f.detections = vec![b, proto::BoxDetection { top: f32::NAN, ..b }];
+    assert!(reject(&f, &s, &lim).contains("drone box 1 is not finite"));
+    // The neighbouring frame with three good boxes goes through.
+    let mut f = good;
+    f.detections = vec![b; 3];
+    assert!(both(&f, &s, &lim).is_ok());
+}

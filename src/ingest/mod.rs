@@ -2,6 +2,7 @@
 //! the session manager, plus frame validation/decoding.
 
 pub mod decode;
+pub mod limits;
 mod stream;
 pub mod synth;
 
@@ -23,17 +24,13 @@ impl IngestService {
         Self { sessions }
     }
 
-    /// The tonic server, with a decoding limit above the frame byte limit so that an
-    /// oversize frame gets its `ACK_REJECTED` instead of a transport error.
+    /// The tonic server, with a decoding limit sized to the largest legitimate frame (see
+    /// [`crate::config::IngestConfig::max_message_bytes`]).
     pub fn into_server(self) -> proto::ingest_server::IngestServer<Self> {
-        let max = self.sessions.config().ingest.max_frame_bytes as usize;
-        proto::ingest_server::IngestServer::new(self)
-            .max_decoding_message_size(max.saturating_mul(2).saturating_add(MESSAGE_HEADROOM))
+        let max = self.sessions.config().ingest.max_message_bytes();
+        proto::ingest_server::IngestServer::new(self).max_decoding_message_size(max)
     }
 }
-
-/// Room for the non-image fields of a frame message, bytes.
-const MESSAGE_HEADROOM: usize = 1 << 20;
 
 /// Converts the proto request into the service's form.
 pub fn open_request(r: proto::OpenSessionRequest) -> Result<OpenRequest, Error> {

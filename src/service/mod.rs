@@ -3,6 +3,7 @@
 //! restart is resumable: its pipeline is rebuilt from the store on first use.
 
 pub mod job_recovery;
+pub mod limits;
 mod open;
 
 pub use open::{OpenRequest, Opened};

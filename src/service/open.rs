@@ -1,5 +1,6 @@
 //! Opening and resuming sessions: validation of what a drone sends in OpenSession.
 
+use super::limits::{check_drone_id, check_intrinsics};
 use super::Sessions;
 use crate::pipeline::PipelineKind;
 use crate::store::NewSession;
@@ -38,7 +39,7 @@ pub struct Opened {
     pub pipelines: Vec<PipelineKind>,
 }
 
-fn intrinsics(req: &OpenRequest) -> Result<Intrinsics> {
+fn intrinsics(req: &OpenRequest, max_pixels: u64) -> Result<Intrinsics> {
     let p = req
         .intrinsics
         .as_ref()
@@ -52,7 +53,7 @@ fn intrinsics(req: &OpenRequest) -> Result<Intrinsics> {
         height: p.height,
         distortion: Distortion::from_slice(&p.distortion)?,
     };
-    k.validate()?;
+    check_intrinsics(&k, max_pixels)?;
     Ok(k)
 }
 
@@ -66,7 +67,8 @@ impl Sessions {
         if req.drone_id.trim().is_empty() {
             return Err(Error::InvalidArgument("drone_id is required".into()));
         }
-        let k = intrinsics(&req)?;
+        check_drone_id(req.drone_id.trim())?;
+        let k = intrinsics(&req, self.config().ingest.max_pixels)?;
         // 0 is proto3's "unset": the configured default applies.
         let s = req.depth_scale;
         let depth_scale = if s == 0.0 {
