@@ -177,4 +177,13 @@ mod tests {
             assert_eq!(a.matches.len() + a.unassigned_detections.len(), nd);
         }
     }
+
+    #[test]
+    fn strongest_keeps_the_highest_scores_in_order_and_nan_last() {
+        let s = [0.2, f64::NAN, 0.9, 0.5, f64::INFINITY, 0.1];
+        assert_eq!(strongest(&s, 3), vec![2, 3, 4]);
+        assert_eq!(strongest(&s, 6), (0..6).collect::<Vec<_>>());
+        assert_eq!(strongest(&s, 0), Vec::<usize>::new());
+        assert_eq!(strongest(&[f64::NAN, 1.0], 1), vec![1]);
+    }
 }
