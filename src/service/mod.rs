@@ -4,6 +4,7 @@
 
 pub mod job_recovery;
 pub mod jobs;
+pub mod limits;
 mod open;
 pub mod products;
 

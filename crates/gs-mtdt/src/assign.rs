@@ -18,6 +18,25 @@ pub struct Assignment {
     pub unassigned_detections: Vec<usize>,
 }
 
+/// Indices of the `max` highest `scores` (NaN lowest), in their original order: the trackers
+/// cap what they associate, as the padded assignment problem grows with the square of it.
+pub fn strongest(scores: &[f64], max: usize) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..scores.len()).collect();
+    if scores.len() > max {
+        let key = |i: usize| {
+            if scores[i].is_nan() {
+                f64::NEG_INFINITY
+            } else {
+                scores[i]
+            }
+        };
+        idx.sort_by(|&a, &b| key(b).total_cmp(&key(a)));
+        idx.truncate(max);
+        idx.sort_unstable();
+    }
+    idx
+}
+
 /// Assigns detections (columns) to tracks (rows) minimising the total cost, where leaving a
 /// track and a detection both unassigned costs `cost_of_non_assignment` together.
 ///
@@ -157,5 +176,14 @@ mod tests {
             assert_eq!(a.matches.len() + a.unassigned_tracks.len(), nt);
             assert_eq!(a.matches.len() + a.unassigned_detections.len(), nd);
         }
+    }
+
+    #[test]
+    fn strongest_keeps_the_highest_scores_in_order_and_nan_last() {
+        let s = [0.2, f64::NAN, 0.9, 0.5, f64::INFINITY, 0.1];
+        assert_eq!(strongest(&s, 3), vec![2, 3, 4]);
+        assert_eq!(strongest(&s, 6), (0..6).collect::<Vec<_>>());
+        assert_eq!(strongest(&s, 0), Vec::<usize>::new());
+        assert_eq!(strongest(&[f64::NAN, 1.0], 1), vec![1]);
     }
 }
