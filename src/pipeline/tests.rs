@@ -195,8 +195,13 @@ async fn every_frame_is_stored_and_acked_while_every_stage_is_blocked() {
         .expect("get")
         .expect("some");
     assert_eq!(rec.frames_stored, N);
+    let by_frame: Vec<(u64, Vec<String>)> = frames(&store, &info.id)
+        .await
+        .into_iter()
+        .map(|m| (m.seq, m.stages))
+        .collect();
     // Newest wins: frame 1 was taken, 2..=9 each replaced by the next, 10 waited.
-    assert_eq!(rec.frames_processed.get("a"), Some(&2));
+    assert_eq!(rec.frames_processed.get("a"), Some(&2), "{by_frame:?}");
     assert_eq!(rec.frames_skipped.get("a"), Some(&(N - 2)));
     // Every frame while it keeps up, else on from the newest (input of 3): 1 taken; 2, 3, 4
     // queued; 5 skips 2-4; 6, 7 queued; 8 skips 5-7; 9, 10 queued.

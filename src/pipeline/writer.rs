@@ -233,8 +233,9 @@ impl Writer {
                         None => false,
                     };
                     if !handed {
-                        shared.resolve(r.seq, stored_ack(r.seq, live));
+                        // Offered first: once acked, the frame is in every stage's input.
                         self.offer(frame, external);
+                        shared.resolve(r.seq, stored_ack(r.seq, live));
                     }
                 }
                 CommitOutcome::Duplicate => shared.resolve(
