@@ -211,11 +211,6 @@ async fn drone(
         .session_id;
     let (tx, rx) = tokio::sync::mpsc::channel::<proto::Frame>(1024);
     let sent_at: Arc<Mutex<HashMap<u64, Instant>>> = Arc::default();
-    let mut acks = c
-        .stream_frames(tokio_stream::wrappers::ReceiverStream::new(rx))
-        .await
-        .context("StreamFrames")?
-        .into_inner();
     let (sess, times) = (session.clone(), Arc::clone(&sent_at));
     let sender = tokio::spawn(async move {
         let t0 = tokio::time::Instant::now();
@@ -236,6 +231,12 @@ async fn drone(
         }
         // Dropping the sender ends the stream once the acks are in.
     });
+    // The sender runs first: the server answers the call once the first frame is in.
+    let mut acks = c
+        .stream_frames(tokio_stream::wrappers::ReceiverStream::new(rx))
+        .await
+        .context("StreamFrames")?
+        .into_inner();
     let mut st = DroneStats {
         session: session.clone(),
         sent: n,
@@ -275,6 +276,7 @@ async fn drone(
 
 /// Runs `bench load`.
 pub fn run(a: LoadBench) -> anyhow::Result<()> {
+    serve::init_tracing();
     let pipelines = if a.pipelines.trim() == "none" {
         Vec::new()
     } else {

@@ -83,6 +83,10 @@ pub fn init_tracing() {
 
 /// Connects the store, binds both ports and starts serving.
 pub async fn start(cfg: Config) -> anyhow::Result<Server> {
+    // Each stage has a thread of its own: OpenCV's shared worker pool would serialise the
+    // stages' calls (measured: 1.1 of 2 cores busy, SLAM at 1 frame/s); one thread per call
+    // lets the stage threads use the cores side by side.
+    opencv::core::set_num_threads(1).context("setting OpenCV's threads")?;
     let store = Store::connect(&cfg.database_url)
         .await
         .with_context(|| format!("opening the database {}", cfg.database_url))?;
