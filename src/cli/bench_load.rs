@@ -308,18 +308,9 @@ pub fn run(a: LoadBench) -> anyhow::Result<()> {
         (None, Some(s)) => format!("http://{}", s.grpc_addr),
         (None, None) => anyhow::bail!("no server"),
     };
-    let k = &sim.intrinsics;
     let open = proto::OpenSessionRequest {
         drone_id: "bench-load".into(),
-        intrinsics: Some(proto::CameraIntrinsics {
-            fx: k.fx,
-            fy: k.fy,
-            cx: k.cx,
-            cy: k.cy,
-            width: k.width,
-            height: k.height,
-            distortion: Vec::new(),
-        }),
+        intrinsics: Some(crate::ingest::synth::proto_intrinsics(&sim.intrinsics)),
         depth_scale: sim.depth_scale,
         frame_rate: a.fps as f32,
         pipelines: pipelines.iter().map(|p| p.to_proto() as i32).collect(),

@@ -50,18 +50,9 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         serve::print_addresses(&server);
         let url = format!("http://127.0.0.1:{}", server.grpc_addr.port());
         let http = format!("http://127.0.0.1:{}", server.http_addr.port());
-        let k = &sim_cfg.intrinsics;
         let open = proto::OpenSessionRequest {
             drone_id: "sim-drone".into(),
-            intrinsics: Some(proto::CameraIntrinsics {
-                fx: k.fx,
-                fy: k.fy,
-                cx: k.cx,
-                cy: k.cy,
-                width: k.width,
-                height: k.height,
-                distortion: k.distortion.map(|d| d.to_vec()).unwrap_or_default(),
-            }),
+            intrinsics: Some(crate::ingest::synth::proto_intrinsics(&sim_cfg.intrinsics)),
             depth_scale: sim_cfg.depth_scale,
             frame_rate: sim_cfg.fps as f32,
             store_frames: Some(true),

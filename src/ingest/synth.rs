@@ -11,6 +11,19 @@ pub const JPEG_QUALITY: u8 = 85;
 /// Depth units per metre of the synthetic depth (TUM convention).
 pub const SYNTH_DEPTH_SCALE: f32 = 5000.0;
 
+/// A camera model as OpenSession sends it.
+pub fn proto_intrinsics(k: &gs_core::Intrinsics) -> proto::CameraIntrinsics {
+    proto::CameraIntrinsics {
+        fx: k.fx,
+        fy: k.fy,
+        cx: k.cx,
+        cy: k.cy,
+        width: k.width,
+        height: k.height,
+        distortion: k.distortion.map(|d| d.to_vec()).unwrap_or_default(),
+    }
+}
+
 /// The camera the synthetic frames are rendered for (Kinect defaults at `w` x `h`).
 pub fn intrinsics(w: u32, h: u32) -> proto::CameraIntrinsics {
     let k = gs_core::Intrinsics::kinect();

@@ -275,14 +275,14 @@ impl Writer {
     async fn commit_outputs(&self, outputs: Vec<StageResult>) {
         let id = &self.shared.info.id;
         let now = chrono::Utc::now();
+        // The outputs move into the commits (no copy of keyframe images); the events wait for
+        // the commit's outcome.
+        let mut events = Vec::with_capacity(outputs.len());
         let commits: Vec<StageCommit> = outputs
-            .iter()
-            .map(|o| StageCommit {
-                session_id: id.clone(),
-                seq: o.seq,
-                stage: o.stage.to_owned(),
-                at: now,
-                outputs: o.outputs.clone(),
+            .into_iter()
+            .map(|o| {
+                events.push(o.events);
+                StageCommit::new(id, o.seq, o.stage, now, o.outputs)
             })
             .collect();
         let t = std::time::Instant::now();
@@ -300,7 +300,7 @@ impl Writer {
                         .commit_stage_outputs(std::slice::from_ref(c))
                         .await;
                     if let Err(e) = &r {
-                        tracing::error!(session = %id, seq = c.seq, stage = %c.stage, "stage results lost: {e}");
+                        tracing::error!(session = %id, seq = c.seq(), stage = %c.stage, "stage results lost: {e}");
                     }
                     ok.push(r.is_ok());
                 }
@@ -308,12 +308,12 @@ impl Writer {
             }
         };
         let mut new_map = false;
-        for (o, stored) in outputs.into_iter().zip(ok) {
+        for ((c, evs), stored) in commits.iter().zip(events).zip(ok) {
             if !stored {
                 continue;
             }
-            new_map |= !o.outputs.slam.map_update.is_empty();
-            for e in o.events {
+            new_map |= !c.outputs().slam.map_update.is_empty();
+            for e in evs {
                 self.shared.events.emit(id, e.kind, e.payload);
             }
         }

@@ -9,19 +9,53 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use utoipa::ToSchema;
 
-/// One stage's outputs for one stored frame.
+/// One stage's outputs for one stored frame, held in the record form `insert_outputs` reads
+/// (built once: the outputs may carry a keyframe's images).
 #[derive(Debug, Clone)]
 pub struct StageCommit {
-    /// The session.
-    pub session_id: String,
-    /// The frame they belong to (already stored).
-    pub seq: u64,
     /// The stage's name ("mtdt2d", "mtdt3d", "slam").
     pub stage: String,
-    /// When the stage finished the frame (a new map version's time).
-    pub at: DateTime<Utc>,
-    /// What it produced.
-    pub outputs: StageOutputs,
+    /// The frame (already stored) with the outputs; `received_at` is when the stage finished
+    /// it (a new map version's time); the other frame fields are not written.
+    frame: FrameRecord,
+}
+
+impl StageCommit {
+    /// `outputs` of `stage` for frame `seq` of the session, finished at `at`.
+    pub fn new(
+        session_id: &str,
+        seq: u64,
+        stage: &str,
+        at: DateTime<Utc>,
+        outputs: StageOutputs,
+    ) -> Self {
+        let frame = FrameRecord {
+            session_id: session_id.to_owned(),
+            seq,
+            timestamp_ns: 0,
+            received_at: at,
+            width: 0,
+            height: 0,
+            has_depth: false,
+            color: None,
+            depth: None,
+            outputs,
+        };
+        Self {
+            stage: stage.to_owned(),
+            frame,
+        }
+    }
+
+    /// The frame the outputs belong to.
+    pub fn seq(&self) -> u64 {
+        self.frame.seq
+    }
+
+    /// What the stage produced.
+    pub fn outputs(&self) -> &StageOutputs {
+        &self.frame.outputs
+    }
 }
 
 /// Why a stage of a session was turned off.
@@ -74,22 +108,6 @@ macro_rules! bump_stage {
     };
 }
 
-fn record_of(c: &StageCommit) -> FrameRecord {
-    // `insert_outputs` reads the outputs, the session and the time from a frame record.
-    FrameRecord {
-        session_id: c.session_id.clone(),
-        seq: c.seq,
-        timestamp_ns: 0,
-        received_at: c.at,
-        width: 0,
-        height: 0,
-        has_depth: false,
-        color: None,
-        depth: None,
-        outputs: c.outputs.clone(),
-    }
-}
-
 impl Store {
     /// ONE transaction: stores each stage's outputs with its (already stored) frame, sets the
     /// frame's pose and tracking state when the stage gave them, marks the frame processed by
@@ -102,8 +120,9 @@ impl Store {
         on_pool!(self, |pool| {
             let mut tx = pool.begin().await?;
             for c in commits {
-                let seq = to_i64(c.seq, "seq")?;
-                let pose = c.outputs.pose.as_ref().map(super::to_json).transpose()?;
+                let f = &c.frame;
+                let seq = to_i64(f.seq, "seq")?;
+                let pose = f.outputs.pose.as_ref().map(super::to_json).transpose()?;
                 let n = sqlx::query(
                     "UPDATE frames SET stages = CASE WHEN stages = '' THEN $1 \
                      ELSE stages || ',' || $1 END, pose = COALESCE($2, pose), \
@@ -112,8 +131,8 @@ impl Store {
                 )
                 .bind(&c.stage)
                 .bind(pose)
-                .bind(c.outputs.tracking_state.as_deref())
-                .bind(&c.session_id)
+                .bind(f.outputs.tracking_state.as_deref())
+                .bind(&f.session_id)
                 .bind(seq)
                 .execute(&mut *tx)
                 .await?
@@ -121,12 +140,11 @@ impl Store {
                 if n == 0 {
                     return Err(crate::Error::NotFound(format!(
                         "frame {} of session {} is not stored",
-                        c.seq, c.session_id
+                        f.seq, f.session_id
                     )));
                 }
-                let rec = record_of(c);
-                insert_outputs!(tx, &rec, seq);
-                bump_stage!(&mut *tx, &c.session_id, &c.stage, 1i64, 0i64);
+                insert_outputs!(tx, f, seq);
+                bump_stage!(&mut *tx, &f.session_id, &c.stage, 1i64, 0i64);
             }
             tx.commit().await?;
         });
