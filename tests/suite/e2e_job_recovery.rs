@@ -2,7 +2,7 @@
 //! database (real binary, SQLite and PostgreSQL) reports them failed with the reason, while a
 //! job whose heartbeat is fresh (another live instance's) stays running.
 
-mod e2e_support;
+use crate::e2e_support;
 
 use chrono::{Duration, Utc};
 use groundstation::service::job_recovery::INTERRUPTED_REASON;

@@ -1,9 +1,8 @@
 //! Frames on both backends: batched idempotent commits, duplicates, ranges, blobs.
 
-mod store_support;
 
+use crate::store_support::{frame, new_session};
 use groundstation::store::{CommitOutcome, FrameQuery, Store};
-use store_support::{frame, new_session};
 
 const ALL: FrameQuery = FrameQuery {
     from_seq: None,

@@ -6,9 +6,8 @@
 //! Data: env GS_SHARED_DATA, else ../shared/data from the repository; skipped with a note when
 //! the video is absent.
 
-mod e2e_support;
 
-use e2e_support::{databases, Server};
+use crate::e2e_support::{databases, Server};
 use futures::StreamExt;
 use groundstation::pipeline::PipelineKind;
 use groundstation::proto;

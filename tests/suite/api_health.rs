@@ -1,10 +1,10 @@
 //! Health, readiness, metrics, docs and the landing page.
 
-mod store_support;
+use crate::store_support;
 
+use crate::store_support::serve;
 use groundstation::store::Store;
 use reqwest::StatusCode;
-use store_support::serve;
 
 async fn health_ready_metrics_docs(store: Store) {
     let backend = store.backend();

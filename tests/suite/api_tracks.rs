@@ -2,8 +2,8 @@
 //! stage (tracking the drone's boxes), are committed with their outputs, and read back over
 //! HTTP as JSON and as the MOTChallenge CSV.
 
-mod store_support;
 
+use crate::store_support::{frame, new_session, serve};
 use groundstation::pipeline::stages::mtdt2d::{external_detections, Mtdt2dStage};
 use groundstation::pipeline::{PipelineKind, SessionInfo, Stage, StageContext};
 use groundstation::proto::BoxDetection;
@@ -12,7 +12,6 @@ use gs_core::{ColorImage, RgbdFrame};
 use reqwest::StatusCode;
 use serde_json::Value;
 use std::sync::Arc;
-use store_support::{frame, new_session, serve};
 
 const SESSION: &str = "s-tracks";
 const FRAMES: u64 = 40;

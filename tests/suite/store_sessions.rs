@@ -1,9 +1,9 @@
 //! Sessions on both backends: create, get, list newest first with paging, close, counters.
 
-mod store_support;
+use crate::store_support;
 
+use crate::store_support::{at, new_session};
 use groundstation::store::{CountDelta, SessionStatus, Store};
-use store_support::{at, new_session};
 
 async fn create_get_and_counters(store: Store) {
     assert!(store.get_session("nope").await.expect("get").is_none());

@@ -4,9 +4,8 @@
 //! keyframe images and a re-optimisation job are served; /metrics shows the backend's backlog,
 //! and SSE subscribers get a "map" event for each stored map version (live and by the job).
 
-mod e2e_support;
 
-use e2e_support::*;
+use crate::e2e_support::*;
 use groundstation::ingest::synth::encode_rgbd;
 use groundstation::proto::{self, AckStatus};
 use gs_eval::readers::tum::parse_tum;

@@ -3,9 +3,8 @@
 //! flight with SLAM), runs the page's JavaScript, and the rendered DOM shows the sessions, the
 //! selected one's counts and its SLAM map: the occupancy PNG loaded with the trajectory drawn.
 
-mod e2e_support;
 
-use e2e_support::{for_session, frames, open, open_sim, stream, wait_processed, Server};
+use crate::e2e_support::{for_session, frames, open, open_sim, stream, wait_processed, Server};
 use groundstation::ingest::synth::encode_rgbd;
 use groundstation::proto;
 use gs_sim::{SimConfig, Simulator};

@@ -1,11 +1,10 @@
 //! Server-Sent Events: a session's subscriber gets its events and no other session's.
 
-mod store_support;
 
+use crate::store_support::{new_session, serve};
 use futures::StreamExt;
 use groundstation::store::Store;
 use std::time::Duration;
-use store_support::{new_session, serve};
 
 /// Generous bound on waiting for the server side of the subscription (not a timing target).
 const WAIT: Duration = Duration::from_secs(20);
@@ -78,7 +77,7 @@ async fn events_are_filtered_by_session(store: Store) {
 }
 on_both!(events_are_filtered_by_session);
 
-mod e2e_support;
+use crate::e2e_support;
 
 /// Two people the drone boxes itself, walking towards each other (seq from 1).
 fn drone_boxes(seq: u64) -> Vec<groundstation::proto::BoxDetection> {

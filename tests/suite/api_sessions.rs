@@ -1,11 +1,10 @@
 //! The REST API over a real store on both backends, through a real HTTP client.
 
-mod store_support;
 
+use crate::store_support::{frame, new_session, serve};
 use groundstation::store::{CountDelta, Store};
 use reqwest::StatusCode;
 use serde_json::Value;
-use store_support::{frame, new_session, serve};
 
 async fn get(url: &str) -> (StatusCode, Value) {
     let r = reqwest::get(url).await.expect("request");

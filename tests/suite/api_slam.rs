@@ -2,8 +2,8 @@
 //! SLAM stage, are committed with their outputs, and are read back over HTTP (trajectory in
 //! JSON and TUM, keyframes and their images, map products, jobs).
 
-mod store_support;
 
+use crate::store_support::{at, frame, serve};
 use groundstation::pipeline::stages::slam::SlamStage;
 use groundstation::pipeline::{PipelineKind, SessionInfo, Stage, StageContext};
 use groundstation::store::{FrameRecord, NewSession, SessionStatus, Store};
@@ -12,7 +12,6 @@ use reqwest::StatusCode;
 use serde_json::{json, Value};
 use std::sync::{Arc, OnceLock};
 use std::time::Duration;
-use store_support::{at, frame, serve};
 
 const SESSION: &str = "s-slam";
 /// Frames recorded (an arc of the loop flight).

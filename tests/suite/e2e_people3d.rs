@@ -2,9 +2,8 @@
 //! PIPELINE_MTDT_3D; the 3D tracks read back over REST match the simulator's exact ground
 //! truth (heads in the camera frame), with few identity switches.
 
-mod e2e_support;
 
-use e2e_support::*;
+use crate::e2e_support::*;
 use groundstation::ingest::synth::encode_rgbd;
 use groundstation::proto::{self, AckStatus};
 use gs_sim::{SimConfig, Simulator};

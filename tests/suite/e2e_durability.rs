@@ -2,9 +2,8 @@
 //! resends are ACK_DUPLICATE and never stored twice, and a drone that loses the server
 //! mid-flight reconnects, resumes and ends with every frame stored exactly once.
 
-mod e2e_support;
 
-use e2e_support::*;
+use crate::e2e_support::*;
 use groundstation::cli::replay::drone::{self, Pacing};
 use groundstation::proto::{self, AckStatus};
 

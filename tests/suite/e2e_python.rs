@@ -1,9 +1,8 @@
 //! A Python grpcio drone (stubs generated from proto/ at test time) against the real server;
 //! REST shows the same counts. Needs GS_TEST_PYTHON (a venv with grpcio and grpcio-tools).
 
-mod e2e_support;
 
-use e2e_support::*;
+use crate::e2e_support::*;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn python_grpcio_drone_streams_and_rest_agrees() {

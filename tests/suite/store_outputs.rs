@@ -1,12 +1,11 @@
 //! Stage outputs on both backends: detections, tracks, track states, keyframes, edges round-trip.
 
-mod store_support;
 
+use crate::store_support::{frame, new_session};
 use groundstation::store::{
     DetectionRecord, EdgeRecord, FrameQuery, KeyframeFeatures, KeyframeRecord, SlamOutputs,
     StageOutputs, Store, TrackStateRecord, TrackUpsert,
 };
-use store_support::{frame, new_session};
 
 fn outputs(seq: u64) -> StageOutputs {
     StageOutputs {
