@@ -29,6 +29,46 @@ pub struct Config {
     pub pipeline: PipelineConfig,
     /// The batch job runner (re-optimisation, map rebuilds).
     pub jobs: JobsConfig,
+    /// Who may call (tokens and roles).
+    pub auth: AuthConfig,
+    /// Browser-facing settings of the HTTP API.
+    pub http: HttpConfig,
+}
+
+/// Tokens and roles.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AuthConfig {
+    /// Require a token on every call but health and readiness (on for `serve`; off only with
+    /// `--insecure-no-auth` / `GS_INSECURE_NO_AUTH=true`, for local use).
+    pub enabled: bool,
+    /// Serve /metrics without a token (for a Prometheus that cannot send one).
+    pub public_metrics: bool,
+    /// Serve /docs and the OpenAPI spec without a token (they describe the API, not the data).
+    pub public_docs: bool,
+    /// How often a running server re-reads the revoked tokens, milliseconds.
+    pub revocation_poll_ms: u64,
+}
+
+impl Default for AuthConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            public_metrics: false,
+            public_docs: true,
+            // "Takes effect within a second" with room for the poll's own query.
+            revocation_poll_ms: 500,
+        }
+    }
+}
+
+/// Browser-facing settings of the HTTP API.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HttpConfig {
+    /// Origins (`https://host:port`) other than the dashboard's own that may call the API from
+    /// a browser; empty (the default) = no cross-origin calls, the dashboard is same-origin.
+    pub cors_origins: Vec<String>,
 }
 
 /// The bounded runner of batch jobs.
@@ -125,6 +165,8 @@ impl Default for Config {
             ingest: IngestConfig::default(),
             pipeline: PipelineConfig::default(),
             jobs: JobsConfig::default(),
+            auth: AuthConfig::default(),
+            http: HttpConfig::default(),
         }
     }
 }
@@ -215,6 +257,18 @@ impl Config {
         parse_env(&get, "GS_FINISH_WAIT_MS", &mut self.pipeline.finish_wait_ms)?;
         parse_env(&get, "GS_SLAM_QUEUE_LEN", &mut self.pipeline.slam_queue_len)?;
         parse_env(&get, "GS_JOB_CONCURRENCY", &mut self.jobs.concurrency)?;
+        let mut insecure = !self.auth.enabled;
+        parse_env(&get, "GS_INSECURE_NO_AUTH", &mut insecure)?;
+        self.auth.enabled = !insecure;
+        parse_env(&get, "GS_PUBLIC_METRICS", &mut self.auth.public_metrics)?;
+        if let Some(v) = get("GS_CORS_ORIGINS") {
+            self.http.cors_origins = v
+                .split(',')
+                .map(str::trim)
+                .filter(|o| !o.is_empty())
+                .map(str::to_string)
+                .collect();
+        }
         self.validate()
     }
 
@@ -229,6 +283,13 @@ impl Config {
                 "queue_len, batch_size, slam_queue_len and jobs.concurrency must be at least 1"
                     .into(),
             ));
+        }
+        for o in &self.http.cors_origins {
+            if !(o.starts_with("http://") || o.starts_with("https://")) || o.ends_with('/') {
+                return Err(ConfigError(format!(
+                    "cors_origins: {o:?} is not an origin like https://host:port"
+                )));
+            }
         }
         let s = self.ingest.default_depth_scale;
         if !(s.is_finite() && s > 0.0) {
@@ -322,6 +383,23 @@ mod tests {
             ..IngestConfig::default()
         };
         assert_eq!(huge.max_message_bytes(), usize::MAX);
+    }
+
+    #[test]
+    fn auth_is_on_unless_turned_off_and_cors_takes_origins_only() {
+        let mut c = Config::default();
+        assert!(c.auth.enabled);
+        c.apply_env(|k| match k {
+            "GS_INSECURE_NO_AUTH" => Some("true".into()),
+            "GS_CORS_ORIGINS" => Some("https://a.example:8443, http://b".into()),
+            _ => None,
+        })
+        .expect("env");
+        assert!(!c.auth.enabled);
+        assert_eq!(c.http.cors_origins, ["https://a.example:8443", "http://b"]);
+        assert!(Config::default()
+            .apply_env(|k| (k == "GS_CORS_ORIGINS").then(|| "*".into()))
+            .is_err());
     }
 
     #[test]

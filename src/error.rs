@@ -26,6 +26,9 @@ pub enum Error {
     /// The caller is not authenticated.
     #[error("unauthenticated: {0}")]
     Unauthenticated(String),
+    /// The caller is authenticated but its role or drone may not do this.
+    #[error("permission denied: {0}")]
+    PermissionDenied(String),
     /// A database failure.
     #[error("database: {0}")]
     Database(#[from] sqlx::Error),
@@ -50,6 +53,7 @@ impl Error {
             Error::AlreadyExists(_) => "already_exists",
             Error::Unavailable(_) => "unavailable",
             Error::Unauthenticated(_) => "unauthenticated",
+            Error::PermissionDenied(_) => "permission_denied",
             Error::Database(_) | Error::Migrate(_) | Error::Io(_) | Error::Internal(_) => {
                 "internal"
             }
@@ -64,6 +68,7 @@ impl Error {
             Error::FailedPrecondition(_) | Error::AlreadyExists(_) => StatusCode::CONFLICT,
             Error::Unavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
             Error::Unauthenticated(_) => StatusCode::UNAUTHORIZED,
+            Error::PermissionDenied(_) => StatusCode::FORBIDDEN,
             Error::Database(_) | Error::Migrate(_) | Error::Io(_) | Error::Internal(_) => {
                 StatusCode::INTERNAL_SERVER_ERROR
             }
@@ -71,9 +76,41 @@ impl Error {
     }
 }
 
+/// A short random id that ties what a client was told to the server log's details.
+pub fn new_error_id() -> String {
+    let mut id = uuid::Uuid::new_v4().simple().to_string();
+    id.truncate(12);
+    id
+}
+
+impl Error {
+    /// Whether the text is the server's own business (database, files, bugs): logged with an
+    /// error id, never sent to clients.
+    pub fn is_internal(&self) -> bool {
+        matches!(
+            self,
+            Error::Database(_) | Error::Migrate(_) | Error::Io(_) | Error::Internal(_)
+        )
+    }
+
+    /// What a client is told: the error itself, or for an internal one a plain message and
+    /// the id under which the details were logged.
+    pub fn client_message(&self) -> (String, Option<String>) {
+        if !self.is_internal() {
+            return (self.to_string(), None);
+        }
+        let id = new_error_id();
+        tracing::error!(error_id = %id, "{self}");
+        (
+            format!("internal error; the server log has the details under error id {id}"),
+            Some(id),
+        )
+    }
+}
+
 impl From<Error> for tonic::Status {
     fn from(e: Error) -> Self {
-        let msg = e.to_string();
+        let (msg, _) = e.client_message();
         match e {
             Error::InvalidArgument(_) => tonic::Status::invalid_argument(msg),
             Error::NotFound(_) => tonic::Status::not_found(msg),
@@ -81,6 +118,7 @@ impl From<Error> for tonic::Status {
             Error::AlreadyExists(_) => tonic::Status::already_exists(msg),
             Error::Unavailable(_) => tonic::Status::unavailable(msg),
             Error::Unauthenticated(_) => tonic::Status::unauthenticated(msg),
+            Error::PermissionDenied(_) => tonic::Status::permission_denied(msg),
             Error::Database(_) | Error::Migrate(_) | Error::Io(_) | Error::Internal(_) => {
                 tonic::Status::internal(msg)
             }
@@ -90,7 +128,12 @@ impl From<Error> for tonic::Status {
 
 impl axum::response::IntoResponse for Error {
     fn into_response(self) -> axum::response::Response {
-        let body = serde_json::json!({"error": {"code": self.code(), "message": self.to_string()}});
+        let (message, error_id) = self.client_message();
+        let mut detail = serde_json::json!({"code": self.code(), "message": message});
+        if let Some(id) = error_id {
+            detail["error_id"] = serde_json::Value::String(id);
+        }
+        let body = serde_json::json!({ "error": detail });
         (self.http_status(), axum::Json(body)).into_response()
     }
 }

@@ -5,6 +5,7 @@
 //! `EventBus`, then either `serve_http(addr, state, shutdown)` (binds, spawns, returns the bound
 //! address and a handle to await) or merge `router(state)` into a server of your own.
 
+pub mod access;
 mod dashboard;
 pub mod events;
 mod health;
@@ -21,14 +22,12 @@ pub use query::ApiQuery;
 
 use crate::service::products::ProductCache;
 use crate::store::Store;
-use axum::http::Method;
 use axum::Router;
 use serde::Serialize;
 use std::future::Future;
 use std::net::SocketAddr;
 use std::sync::Arc;
 use tower_http::compression::CompressionLayer;
-use tower_http::cors::{Any, CorsLayer};
 use tower_http::trace::TraceLayer;
 use utoipa::{OpenApi, ToSchema};
 use utoipa_axum::router::OpenApiRouter;
@@ -51,10 +50,17 @@ pub struct ApiState {
     pub products: Arc<ProductCache<slam_map::VersionedProducts>>,
     /// The bounded job runner.
     pub jobs: Arc<crate::service::jobs::JobRunner>,
+    /// Who may call (tokens); shared with gRPC.
+    pub auth: Arc<crate::service::auth::Auth>,
+    /// Which routes are open without a token.
+    pub access: access::Access,
+    /// Browser-facing settings (CORS).
+    pub http: crate::config::HttpConfig,
 }
 
 impl ApiState {
-    /// State over a store with a fresh event bus and product cache.
+    /// State over a store with a fresh event bus and product cache, and no authentication
+    /// (tests and embedding; `serve` builds its state from the session core with tokens on).
     pub fn new(store: Store) -> Self {
         let jobs = crate::service::jobs::JobRunner::new(
             store.clone(),
@@ -70,6 +76,9 @@ impl ApiState {
             events: EventBus::default(),
             products: Arc::default(),
             jobs: Arc::new(jobs),
+            auth: Arc::new(crate::service::auth::Auth::insecure()),
+            access: access::Access::default(),
+            http: crate::config::HttpConfig::default(),
         }
     }
 }
@@ -88,6 +97,9 @@ pub struct ErrorDetail {
     pub code: String,
     /// What went wrong, for people (names the parameter for a malformed query).
     pub message: String,
+    /// For an internal error: the id under which the server logged the details.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error_id: Option<String>,
 }
 
 #[derive(OpenApi)]
@@ -111,9 +123,76 @@ pub struct ErrorDetail {
         events::SessionEvent,
         events::MapEvent,
         events::StageFailedEvent
-    ))
+    )),
+    modifiers(&BearerScheme),
+    security(("bearer" = []))
 )]
 struct ApiDoc;
+
+/// The `bearer` security scheme: `Authorization: Bearer <token>` (`groundstation token create`).
+struct BearerScheme;
+
+impl utoipa::Modify for BearerScheme {
+    fn modify(&self, doc: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{Http, HttpAuthScheme, SecurityScheme};
+        let scheme = Http::builder()
+            .scheme(HttpAuthScheme::Bearer)
+            .description(Some(
+                "A token from `groundstation token create --role operator|admin` (reads need \
+                 operator or admin, jobs need admin). /healthz and /readyz are open.",
+            ))
+            .build();
+        doc.components
+            .get_or_insert_with(Default::default)
+            .add_security_scheme("bearer", SecurityScheme::Http(scheme));
+    }
+}
+
+/// Documents what the access layer does to every route: an operation that needs a token can
+/// answer 401 and 403, one that takes a body 415 (run after the routes are collected).
+fn document_access(doc: &mut utoipa::openapi::OpenApi) {
+    let error = |what: &str| {
+        utoipa::openapi::ResponseBuilder::new()
+            .description(what)
+            .content(
+                "application/json",
+                utoipa::openapi::ContentBuilder::new()
+                    .schema(Some(utoipa::openapi::Ref::from_schema_name("ErrorBody")))
+                    .build(),
+            )
+            .build()
+    };
+    for item in doc.paths.paths.values_mut() {
+        let ops = [
+            item.get.as_mut(),
+            item.post.as_mut(),
+            item.put.as_mut(),
+            item.delete.as_mut(),
+        ];
+        for op in ops.into_iter().flatten() {
+            let open = op.security.as_ref().is_some_and(|s| {
+                s.iter()
+                    .all(|r| serde_json::to_value(r).is_ok_and(|v| v == serde_json::json!({})))
+            });
+            if !open {
+                op.responses
+                    .responses
+                    .entry("401".into())
+                    .or_insert_with(|| error("No token, or an unknown or revoked one").into());
+                op.responses
+                    .responses
+                    .entry("403".into())
+                    .or_insert_with(|| error("The token's role may not do this").into());
+            }
+            if op.request_body.is_some() {
+                op.responses
+                    .responses
+                    .entry("415".into())
+                    .or_insert_with(|| error("The body is not application/json").into());
+            }
+        }
+    }
+}
 
 /// The documented routes; the spec is collected from them, so code and spec cannot disagree.
 fn api_routes() -> OpenApiRouter<ApiState> {
@@ -142,7 +221,9 @@ fn api_routes() -> OpenApiRouter<ApiState> {
 
 /// The OpenAPI 3.1 spec of the API, generated from the handlers.
 pub fn openapi() -> utoipa::openapi::OpenApi {
-    api_routes().into_openapi()
+    let mut doc = api_routes().into_openapi();
+    document_access(&mut doc);
+    doc
 }
 
 /// The spec as the pretty JSON committed in openapi/openapi.json (with a final newline).
@@ -161,20 +242,25 @@ async fn no_route(uri: axum::http::Uri) -> crate::Error {
 
 /// The whole HTTP surface: /api/v1, /healthz, /readyz, /metrics, /docs, the spec and `/`.
 pub fn router(state: ApiState) -> Router {
-    let (api, spec) = api_routes().split_for_parts();
-    let cors = CorsLayer::new().allow_origin(Any).allow_methods([
-        Method::GET,
-        Method::HEAD,
-        Method::OPTIONS,
-    ]);
-    api.merge(dashboard::router())
+    let (api, mut spec) = api_routes().split_for_parts();
+    document_access(&mut spec);
+    let cors = access::cors(&state.http);
+    let app = api
+        .merge(dashboard::router())
         .merge(SwaggerUi::new(DOCS_PATH).url(OPENAPI_PATH, spec))
         .fallback(no_route)
         // The default predicate leaves text/event-stream uncompressed, so SSE is not buffered.
         .layer(CompressionLayer::new())
-        .layer(cors)
-        .layer(TraceLayer::new_for_http())
-        .with_state(state)
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            access::guard,
+        ));
+    // Outside the guard: a browser's preflight carries no token.
+    let app = match cors {
+        Some(c) => app.layer(c),
+        None => app,
+    };
+    app.layer(TraceLayer::new_for_http()).with_state(state)
 }
 
 /// A running HTTP server.

@@ -65,7 +65,15 @@ pub fn ingest(a: IngestBench) -> anyhow::Result<()> {
     let rt = tokio::runtime::Runtime::new()?;
     rt.block_on(async {
         let server = serve::start(cfg.clone()).await?;
-        let url = format!("http://{}", server.grpc_addr);
+        // As `serve` runs: tokens on, the drones hold an admin's (several drone ids' sessions).
+        let token = crate::service::auth::issue(
+            server.sessions.store(),
+            crate::service::auth::Role::Admin,
+            None,
+            "bench ingest",
+        )
+        .await?;
+        let url = drone::Target::new(&format!("http://{}", server.grpc_addr), Some(&token));
         let open = proto::OpenSessionRequest {
             drone_id: "bench".into(),
             intrinsics: Some(synth::intrinsics(a.width, a.height)),

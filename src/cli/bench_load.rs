@@ -37,6 +37,12 @@ pub struct LoadBench {
     /// are then not sampled).
     #[arg(long)]
     pub server: Option<String>,
+    /// The drones' token for `--server` (a drone token bound to `bench-load`, or an admin's).
+    #[arg(long, env = "GS_TOKEN", hide_env_values = true)]
+    pub token: Option<String>,
+    /// Run the in-process server without authentication (to measure what auth costs).
+    #[arg(long)]
+    pub insecure_no_auth: bool,
     /// Distinct frames rendered from the simulator's loop flight (VGA, moving camera, a
     /// walking person), flown forth and back so the camera path stays continuous.
     #[arg(long, default_value_t = 150)]
@@ -46,6 +52,8 @@ pub struct LoadBench {
     pub scale: f64,
 }
 
+/// The drones' id (one token for all of them).
+const DRONE_ID: &str = "bench-load";
 /// Thread-name prefix of the drones' runtime, so their CPU is not counted as the server's.
 const DRONE_THREADS: &str = "bench-drone";
 /// Worker threads of the drones' runtime.
@@ -196,7 +204,7 @@ fn render(a: &LoadBench) -> anyhow::Result<(Vec<proto::Frame>, gs_sim::SimConfig
 
 /// One drone: opens a session, sends `n` frames at `fps` by the clock, collects the acks.
 async fn drone(
-    url: String,
+    url: super::replay::drone::Target,
     open: proto::OpenSessionRequest,
     frames: Arc<Vec<proto::Frame>>,
     n: u64,
@@ -288,6 +296,7 @@ pub fn run(a: LoadBench) -> anyhow::Result<()> {
     std::fs::create_dir_all(&tmp)?;
     let mut cfg = Config::load(None)?;
     cfg.grpc_addr = "127.0.0.1:0".into();
+    cfg.auth.enabled = !a.insecure_no_auth;
     cfg.http_addr = "127.0.0.1:0".into();
     cfg.database_url = a
         .database_url
@@ -304,12 +313,24 @@ pub fn run(a: LoadBench) -> anyhow::Result<()> {
         None => Some(server_rt.block_on(serve::start(cfg.clone()))?),
     };
     let url = match (&a.server, &server) {
-        (Some(u), _) => u.clone(),
-        (None, Some(s)) => format!("http://{}", s.grpc_addr),
+        (Some(u), _) => super::replay::drone::Target::new(u, a.token.as_deref()),
+        (None, Some(s)) => {
+            // The in-process server runs as `serve` does, tokens on: the drones get one.
+            let token = match s.sessions.auth().enabled() {
+                true => Some(server_rt.block_on(crate::service::auth::issue(
+                    s.sessions.store(),
+                    crate::service::auth::Role::Drone,
+                    Some(DRONE_ID),
+                    "bench load",
+                ))?),
+                false => None,
+            };
+            super::replay::drone::Target::new(&format!("http://{}", s.grpc_addr), token.as_deref())
+        }
         (None, None) => anyhow::bail!("no server"),
     };
     let open = proto::OpenSessionRequest {
-        drone_id: "bench-load".into(),
+        drone_id: DRONE_ID.into(),
         intrinsics: Some(crate::ingest::synth::proto_intrinsics(&sim.intrinsics)),
         depth_scale: sim.depth_scale,
         frame_rate: a.fps as f32,

@@ -39,6 +39,9 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     cfg.database_url = args.database_url.clone();
     cfg.grpc_addr = args.grpc_addr.clone();
     cfg.http_addr = args.http_addr.clone();
+    // The demo is a look around on this machine (loopback by default): no tokens, so the
+    // printed links open in a browser as they are. `serve` requires them.
+    cfg.auth.enabled = false;
     let mut sim_cfg = gs_sim::SimConfig::demo_flight().scaled(args.scale);
     if let Some(n) = args.frames {
         sim_cfg.frames = n;
@@ -48,7 +51,10 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     rt.block_on(async {
         let server = serve::start(cfg).await?;
         serve::print_addresses(&server);
-        let url = format!("http://127.0.0.1:{}", server.grpc_addr.port());
+        let url = drone::Target::new(
+            &format!("http://127.0.0.1:{}", server.grpc_addr.port()),
+            None,
+        );
         let http = format!("http://127.0.0.1:{}", server.http_addr.port());
         let open = proto::OpenSessionRequest {
             drone_id: "sim-drone".into(),
@@ -103,6 +109,10 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         println!("  map         {http}/api/v1/sessions/{session}/map.ply");
         println!("  occupancy   {http}/api/v1/sessions/{session}/map/occupancy.png");
         println!("  API docs    {http}/docs");
+        println!(
+            "(the demo runs without tokens; `groundstation serve` requires them: \
+             groundstation token create --role operator)"
+        );
         if !args.exit {
             println!("serving until Ctrl-C");
             serve::shutdown_signal().await;

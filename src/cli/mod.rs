@@ -17,6 +17,7 @@ pub mod eval_slam;
 pub mod replay;
 pub mod serve;
 mod serve_http;
+pub mod token;
 
 /// Ground station for search-and-rescue drones.
 #[derive(Debug, Parser)]
@@ -42,6 +43,8 @@ pub enum Command {
     DetectPeople(detect_people::DetectPeopleArgs),
     /// Benchmarks (speed targets).
     Bench(bench_people3d::BenchArgs),
+    /// API tokens: create, list, revoke.
+    Token(token::TokenArgs),
 }
 
 /// Runs one parsed command line.
@@ -53,5 +56,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval(a) => eval::run(a),
         Command::DetectPeople(a) => detect_people::run(a),
         Command::Bench(a) => bench_people3d::run(a),
+        Command::Token(a) => token::run(a),
     }
 }

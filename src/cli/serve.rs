@@ -36,6 +36,10 @@ pub struct ServeArgs {
     /// and lost. Default 5000, env GS_FINISH_WAIT_MS.
     #[arg(long)]
     pub finish_wait_ms: Option<u64>,
+    /// Let anyone who reaches the ports in, without a token (local use only; logged as a
+    /// warning). Env GS_INSECURE_NO_AUTH=true.
+    #[arg(long)]
+    pub insecure_no_auth: bool,
 }
 
 impl ServeArgs {
@@ -53,6 +57,9 @@ impl ServeArgs {
         }
         if let Some(v) = self.finish_wait_ms {
             c.pipeline.finish_wait_ms = v;
+        }
+        if self.insecure_no_auth {
+            c.auth.enabled = false;
         }
         Ok(c)
     }
@@ -106,8 +113,20 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         ),
         Err(e) => tracing::warn!("sweeping interrupted jobs: {e}"),
     }
+    if cfg.auth.enabled {
+        tracing::info!("tokens required (groundstation token create --role drone|operator|admin)");
+    } else {
+        tracing::warn!(
+            "authentication is OFF (--insecure-no-auth): anyone who reaches {} or {} may \
+             stream, read and change everything",
+            cfg.grpc_addr,
+            cfg.http_addr
+        );
+    }
+    let poll = Duration::from_millis(cfg.auth.revocation_poll_ms);
     let sessions = Sessions::new(store.clone(), Arc::new(cfg));
     let (stop, stop_rx) = watch::channel(false);
+    sessions.auth().spawn_revocation_poll(poll, stop_rx.clone());
 
     let (health, health_svc) = tonic_health::server::health_reporter();
     health

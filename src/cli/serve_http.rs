@@ -9,5 +9,8 @@ pub fn router(sessions: Sessions) -> axum::Router {
         events: sessions.events().clone(),
         products: std::sync::Arc::clone(sessions.products()),
         jobs: std::sync::Arc::clone(sessions.jobs()),
+        auth: std::sync::Arc::clone(sessions.auth()),
+        access: (&sessions.config().auth).into(),
+        http: sessions.config().http.clone(),
     })
 }

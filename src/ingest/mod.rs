@@ -8,6 +8,7 @@ pub mod synth;
 
 use crate::pipeline::PipelineKind;
 use crate::proto::{self, ingest_server::Ingest};
+use crate::service::auth::Principal;
 use crate::service::{OpenRequest, Sessions};
 use crate::Error;
 use tonic::{Request, Response, Status};
@@ -22,6 +23,15 @@ impl IngestService {
     /// Serves the drone API over `sessions`.
     pub fn new(sessions: Sessions) -> Self {
         Self { sessions }
+    }
+
+    /// Who sent `request` (its `authorization: Bearer` metadata): UNAUTHENTICATED otherwise.
+    async fn caller<T>(&self, request: &Request<T>) -> Result<Principal, Status> {
+        let header = request
+            .metadata()
+            .get("authorization")
+            .and_then(|v| v.to_str().ok());
+        Ok(self.sessions.auth().authenticate(header).await?)
     }
 
     /// The tonic server, with a decoding limit sized to the largest legitimate frame (see
@@ -66,9 +76,10 @@ impl Ingest for IngestService {
         &self,
         request: Request<proto::OpenSessionRequest>,
     ) -> Result<Response<proto::OpenSessionResponse>, Status> {
+        let who = self.caller(&request).await?;
         let opened = self
             .sessions
-            .open(open_request(request.into_inner())?)
+            .open_as(&who, open_request(request.into_inner())?)
             .await?;
         Ok(Response::new(proto::OpenSessionResponse {
             session_id: opened.session_id,
@@ -87,7 +98,8 @@ impl Ingest for IngestService {
         &self,
         request: Request<tonic::Streaming<proto::Frame>>,
     ) -> Result<Response<Self::StreamFramesStream>, Status> {
-        stream::start(self.sessions.clone(), request.into_inner())
+        let who = self.caller(&request).await?;
+        stream::start(self.sessions.clone(), who, request.into_inner())
             .await
             .map(Response::new)
     }
@@ -96,8 +108,9 @@ impl Ingest for IngestService {
         &self,
         request: Request<proto::CloseSessionRequest>,
     ) -> Result<Response<proto::CloseSessionResponse>, Status> {
+        let who = self.caller(&request).await?;
         let id = request.into_inner().session_id;
-        let r = self.sessions.close(&id).await?;
+        let r = self.sessions.close_as(&who, &id).await?;
         Ok(Response::new(proto::CloseSessionResponse {
             session_id: r.id,
             frames_received: r.frames_received,

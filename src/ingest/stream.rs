@@ -28,6 +28,7 @@ enum Next {
 /// status), then runs the stream.
 pub async fn start(
     sessions: Sessions,
+    who: crate::service::auth::Principal,
     mut inbound: tonic::Streaming<proto::Frame>,
 ) -> Result<AckStream, Status> {
     let (out_tx, out_rx) = mpsc::channel(ACK_BUFFER);
@@ -37,6 +38,9 @@ pub async fn start(
     if first.session_id.is_empty() {
         return Err(Status::invalid_argument("frame has no session_id"));
     }
+    // Only its own drone (or an admin) streams into a session; a stream is bound to the
+    // session of its first frame, so this one check covers the whole call.
+    sessions.may_stream(&who, &first.session_id).await?;
     // Attaching here turns an unknown or closed session into the call's status.
     sessions.attach(&first.session_id).await?;
     let (order_tx, order_rx) = mpsc::channel(PENDING_ACKS);

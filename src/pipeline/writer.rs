@@ -410,7 +410,10 @@ fn publish_frame(shared: &Shared, seq: u64, live: &LiveSnapshot) {
 }
 
 fn fail_all(shared: &Shared, records: &[FrameRecord], e: &str) {
-    tracing::error!(session = %shared.info.id, "commit failed: {e}");
+    // The database's text stays in the log; the drone gets the id to quote.
+    let id = crate::error::new_error_id();
+    tracing::error!(session = %shared.info.id, error_id = %id, "commit failed: {e}");
+    let e = format!("the store failed (error id {id})");
     for r in records {
         shared.resolve(
             r.seq,

@@ -2,6 +2,7 @@
 //! sessions and owns the running pipeline of each. A session left open by a crash or a
 //! restart is resumable: its pipeline is rebuilt from the store on first use.
 
+pub mod auth;
 pub mod job_recovery;
 pub mod jobs;
 pub mod limits;
@@ -34,6 +35,7 @@ pub struct Sessions {
     events: EventBus,
     products: Arc<products::ProductCache<crate::api::slam_map::VersionedProducts>>,
     jobs: Arc<jobs::JobRunner>,
+    auth: Arc<auth::Auth>,
 }
 
 impl Sessions {
@@ -54,6 +56,11 @@ impl Sessions {
             std::time::Duration::from_millis(cfg.jobs.shutdown_grace_ms),
             live_slam,
         ));
+        let auth = Arc::new(if cfg.auth.enabled {
+            auth::Auth::with_store(store.clone())
+        } else {
+            auth::Auth::insecure()
+        });
         Self {
             store,
             cfg,
@@ -61,7 +68,13 @@ impl Sessions {
             events: EventBus::default(),
             products: Arc::default(),
             jobs,
+            auth,
         }
+    }
+
+    /// Who may call, for gRPC and REST alike.
+    pub fn auth(&self) -> &Arc<auth::Auth> {
+        &self.auth
     }
 
     /// The batch job runner.
@@ -201,6 +214,23 @@ impl Sessions {
         if let Err(e) = self.store.record_slam_restart(&info.id, &r).await {
             tracing::warn!(session = %info.id, "recording the SLAM restart: {e}");
         }
+    }
+
+    /// Closes a session for `who`: its own drone (by the token's bound drone_id) or an admin.
+    pub async fn close_as(&self, who: &auth::Principal, id: &str) -> Result<SessionRecord> {
+        let rec = self
+            .store
+            .get_session(id)
+            .await?
+            .ok_or_else(|| Error::NotFound(format!("session {id:?}")))?;
+        who.may_use_session(&rec)?;
+        self.close(id).await
+    }
+
+    /// Checks that `who` may stream into session `id` (NOT_FOUND, FAILED_PRECONDITION or
+    /// PERMISSION_DENIED otherwise).
+    pub async fn may_stream(&self, who: &auth::Principal, id: &str) -> Result<()> {
+        who.may_use_session(&self.streamable(id).await?)
     }
 
     /// Closes a session: drains and commits its queue, writes the counters, marks it closed

@@ -62,6 +62,16 @@ fn intrinsics(req: &OpenRequest, max_pixels: u64) -> Result<Intrinsics> {
 }
 
 impl Sessions {
+    /// [`Sessions::open`] for `who`: a drone token opens and resumes only sessions of its own
+    /// drone, an admin any, an operator none.
+    pub async fn open_as(&self, who: &super::auth::Principal, req: OpenRequest) -> Result<Opened> {
+        match req.resume_session_id.as_deref().filter(|s| !s.is_empty()) {
+            Some(id) => who.may_use_session(&self.streamable(id).await?)?,
+            None => who.may_fly(req.drone_id.trim())?,
+        }
+        self.open(req).await
+    }
+
     /// Opens a new session, or resumes `resume_session_id` (NOT_FOUND when unknown,
     /// FAILED_PRECONDITION when closed).
     pub async fn open(&self, req: OpenRequest) -> Result<Opened> {

@@ -15,6 +15,7 @@ mod sessions;
 mod slam;
 mod slam_restarts;
 mod stages;
+mod tokens;
 mod tracks;
 mod types;
 
@@ -22,6 +23,7 @@ pub use jobs::{JobRecord, JobStatus};
 pub use slam::{KeyframeImages, MapSummary, TrajectoryRow};
 pub use slam_restarts::SlamRestart;
 pub use stages::{StageCommit, StageFailure, StageProgress};
+pub use tokens::TokenRecord;
 pub use types::*;
 
 use sqlx::{PgPool, SqlitePool};

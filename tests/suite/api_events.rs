@@ -1,6 +1,5 @@
 //! Server-Sent Events: a session's subscriber gets its events and no other session's.
 
-
 use crate::store_support::{new_session, serve};
 use futures::StreamExt;
 use groundstation::store::Store;

@@ -67,7 +67,7 @@ async fn health_ready_metrics_docs(store: Store) {
         .text()
         .await
         .expect("html");
-    assert!(html.contains("/api/v1/sessions") && html.contains("/docs"));
+    assert!(html.contains("/dashboard/app.js") && html.contains("/docs"));
 }
 on_both!(health_ready_metrics_docs);
 

@@ -1,6 +1,5 @@
 //! The REST API over a real store on both backends, through a real HTTP client.
 
-
 use crate::store_support::{frame, new_session, serve};
 use groundstation::store::{CountDelta, Store};
 use reqwest::StatusCode;

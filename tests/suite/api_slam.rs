@@ -2,7 +2,6 @@
 //! SLAM stage, are committed with their outputs, and are read back over HTTP (trajectory in
 //! JSON and TUM, keyframes and their images, map products, jobs).
 
-
 use crate::store_support::{at, frame, serve};
 use groundstation::pipeline::stages::slam::SlamStage;
 use groundstation::pipeline::{PipelineKind, SessionInfo, Stage, StageContext};

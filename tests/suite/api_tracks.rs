@@ -2,7 +2,6 @@
 //! stage (tracking the drone's boxes), are committed with their outputs, and read back over
 //! HTTP as JSON and as the MOTChallenge CSV.
 
-
 use crate::store_support::{frame, new_session, serve};
 use groundstation::pipeline::stages::mtdt2d::{external_detections, Mtdt2dStage};
 use groundstation::pipeline::{PipelineKind, SessionInfo, Stage, StageContext};

@@ -3,7 +3,6 @@
 //! flight with SLAM), runs the page's JavaScript, and the rendered DOM shows the sessions, the
 //! selected one's counts and its SLAM map: the occupancy PNG loaded with the trajectory drawn.
 
-
 use crate::e2e_support::{for_session, frames, open, open_sim, stream, wait_processed, Server};
 use groundstation::ingest::synth::encode_rgbd;
 use groundstation::proto;
@@ -162,4 +161,63 @@ async fn slam_session(
         .count();
     assert_eq!(tracked, SLAM_FRAMES, "every frame tracked");
     id
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn dashboard_asks_for_a_token_and_then_shows_the_sessions() {
+    let Some(browser) = chromium() else {
+        eprintln!("skipping: chromium not installed (apt-get install chromium)");
+        return;
+    };
+    let Some(py) = std::env::var_os("GS_TEST_PYTHON").filter(|p| !p.is_empty()) else {
+        eprintln!("note: GS_TEST_PYTHON unset, skipping");
+        return;
+    };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = format!("sqlite://{}/dash_auth.db", dir.path().display());
+    let (_, drone) = crate::e2e_support::create_token(&db, "drone", Some("test-drone"));
+    let (_, operator) = crate::e2e_support::create_token(&db, "operator", None);
+    let server = Server::start_secure(&db);
+    let mut client = server.client().await;
+    let mut open = crate::e2e_support::open_req(32, 24);
+    open.pipelines = vec![proto::Pipeline::None as i32];
+    let mut req = tonic::Request::new(open);
+    req.metadata_mut().insert(
+        "authorization",
+        format!("Bearer {drone}").parse().expect("ascii"),
+    );
+    let id = client
+        .open_session(req)
+        .await
+        .expect("open")
+        .into_inner()
+        .session_id;
+    let root = env!("CARGO_MANIFEST_DIR");
+    let out = tokio::process::Command::new(&py)
+        .args([
+            &format!("{root}/tests/py/dashboard_login.py"),
+            &browser,
+            &format!("{}/?live=0", server.http),
+            &operator,
+            &id,
+        ])
+        .output()
+        .await
+        .expect("run the browser driver");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().expect("a line")).expect("json");
+    assert_eq!(v["login_shown"], true, "{v}");
+    assert_eq!(v["row_before_token"], false, "no data without a token: {v}");
+    assert_eq!(v["row_after_token"], true, "{v}");
+    assert_eq!(v["login_hidden_after"], true, "{v}");
+    assert_eq!(v["detail_id"], id.as_str(), "{v}");
+    assert_eq!(v["token_in_url"], false, "{v}");
+    assert_eq!(v["kept_for_tab"], true, "{v}");
+    server.terminate();
 }

@@ -2,7 +2,6 @@
 //! resends are ACK_DUPLICATE and never stored twice, and a drone that loses the server
 //! mid-flight reconnects, resumes and ends with every frame stored exactly once.
 
-
 use crate::e2e_support::*;
 use groundstation::cli::replay::drone::{self, Pacing};
 use groundstation::proto::{self, AckStatus};
@@ -135,7 +134,7 @@ async fn a_drone_reconnects_after_a_server_crash_and_nothing_is_lost_or_doubled(
             Server::start_with_grpc_env(db, &cmd_env)
         };
         let srv = start(&db.url);
-        let url = srv.grpc.clone();
+        let url = drone::Target::new(&srv.grpc, None);
         let pb = indicatif::ProgressBar::hidden();
         let flight = tokio::spawn(async move {
             let pb = pb;
@@ -161,7 +160,9 @@ async fn a_drone_reconnects_after_a_server_crash_and_nothing_is_lost_or_doubled(
             "{}",
             db.backend
         );
-        let r = drone::close(&srv.grpc, &id).await.expect("close");
+        let r = drone::close(&drone::Target::new(&srv.grpc, None), &id)
+            .await
+            .expect("close");
         assert_eq!(r.frames_stored, N);
     }
 }

@@ -1,7 +1,6 @@
 //! Stock gRPC tooling works: the standard health service and server reflection are served on
 //! the gRPC port; SIGTERM shuts down cleanly after committing queued frames.
 
-
 use crate::e2e_support::*;
 use tonic_health::pb::{
     health_check_response::ServingStatus, health_client::HealthClient, HealthCheckRequest,

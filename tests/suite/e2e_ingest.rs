@@ -1,7 +1,6 @@
 //! End to end over the real binary: streamed frames are stored and REST shows the counts;
 //! bad input gets its ack or status with a reason while other sessions go on.
 
-
 use crate::e2e_support::*;
 use groundstation::proto::{self, AckStatus};
 use tonic::Code;

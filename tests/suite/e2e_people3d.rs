@@ -2,7 +2,6 @@
 //! PIPELINE_MTDT_3D; the 3D tracks read back over REST match the simulator's exact ground
 //! truth (heads in the camera frame), with few identity switches.
 
-
 use crate::e2e_support::*;
 use groundstation::ingest::synth::encode_rgbd;
 use groundstation::proto::{self, AckStatus};

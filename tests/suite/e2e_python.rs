@@ -1,7 +1,6 @@
 //! A Python grpcio drone (stubs generated from proto/ at test time) against the real server;
 //! REST shows the same counts. Needs GS_TEST_PYTHON (a venv with grpcio and grpcio-tools).
 
-
 use crate::e2e_support::*;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -4,7 +4,6 @@
 //! keyframe images and a re-optimisation job are served; /metrics shows the backend's backlog,
 //! and SSE subscribers get a "map" event for each stored map version (live and by the job).
 
-
 use crate::e2e_support::*;
 use groundstation::ingest::synth::encode_rgbd;
 use groundstation::proto::{self, AckStatus};

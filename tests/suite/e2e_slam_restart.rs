@@ -1,7 +1,6 @@
 //! A SLAM session resumed after the service died (real binary, SIGKILL): SLAM starts a fresh
 //! map, and the trajectory says where (its `restarts` seam) instead of hiding it.
 
-
 use crate::e2e_support::*;
 use groundstation::ingest::synth::encode_rgbd;
 use groundstation::proto::{self, AckStatus};

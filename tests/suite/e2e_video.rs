@@ -6,7 +6,6 @@
 //! Data: env GS_SHARED_DATA, else ../shared/data from the repository; skipped with a note when
 //! the video is absent.
 
-
 use crate::e2e_support::{databases, Server};
 use futures::StreamExt;
 use groundstation::pipeline::PipelineKind;

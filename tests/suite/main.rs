@@ -14,6 +14,7 @@ mod api_tracks;
 mod bench_slam_cli;
 mod cli_serve;
 mod dashboard_chromium;
+mod e2e_auth;
 mod e2e_compose;
 mod e2e_demo;
 mod e2e_durability;

@@ -1,6 +1,5 @@
 //! Frames on both backends: batched idempotent commits, duplicates, ranges, blobs.
 
-
 use crate::store_support::{frame, new_session};
 use groundstation::store::{CommitOutcome, FrameQuery, Store};
 

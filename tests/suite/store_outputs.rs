@@ -1,6 +1,5 @@
 //! Stage outputs on both backends: detections, tracks, track states, keyframes, edges round-trip.
 
-
 use crate::store_support::{frame, new_session};
 use groundstation::store::{
     DetectionRecord, EdgeRecord, FrameQuery, KeyframeFeatures, KeyframeRecord, SlamOutputs,

@@ -1,6 +1,53 @@
 // groundstation dashboard: plain JS against the REST API (/api/v1) and its SSE events.
 "use strict";
-const api = (p) => fetch(p).then((r) => (r.ok ? r.json() : Promise.reject(r.status)));
+// The operator's token (`groundstation token create --role operator`), asked for once and kept
+// for this tab only (sessionStorage); sent as a header, never in a URL.
+const TOKEN_KEY = "groundstation.token";
+const token = () => sessionStorage.getItem(TOKEN_KEY);
+function authFetch(p, opts = {}) {
+  const headers = new Headers(opts.headers || {});
+  const t = token();
+  if (t) headers.set("Authorization", `Bearer ${t}`);
+  return fetch(p, { ...opts, headers }).then((r) => {
+    if (r.status === 401) showLogin(token() ? "That token was refused (unknown or revoked)." : "");
+    if (r.status === 403) showLogin("This token may not read the operator API (an operator or admin token is needed).");
+    return r;
+  });
+}
+const api = (p) => authFetch(p).then((r) => (r.ok ? r.json() : Promise.reject(r.status)));
+// Images and downloads need the header too: fetched as blobs, shown through object URLs.
+const blobUrls = new Map();
+async function blobUrl(p, slot) {
+  const r = await authFetch(p);
+  if (!r.ok) throw r.status;
+  const u = URL.createObjectURL(await r.blob());
+  if (blobUrls.has(slot)) URL.revokeObjectURL(blobUrls.get(slot));
+  blobUrls.set(slot, u);
+  return u;
+}
+function downloadLink(a, p, name) {
+  a.href = "#";
+  a.onclick = async (e) => {
+    e.preventDefault();
+    try { const u = await blobUrl(p, `dl:${name}`); const d = el("a"); d.href = u; d.download = name; d.click(); }
+    catch (err) { addEvent(`download of ${name} failed: ${err}`); }
+  };
+}
+function showLogin(why) {
+  const f = document.getElementById("login");
+  f.hidden = false;
+  document.getElementById("login-why").textContent = why || "This server wants a token.";
+}
+document.getElementById("login").onsubmit = (e) => {
+  e.preventDefault();
+  const v = document.getElementById("token-input").value.trim();
+  if (!v) return;
+  sessionStorage.setItem(TOKEN_KEY, v);
+  document.getElementById("token-input").value = "";
+  document.getElementById("login").hidden = true;
+  loadSessions();
+};
+document.getElementById("logout").onclick = (e) => { e.preventDefault(); sessionStorage.removeItem(TOKEN_KEY); location.reload(); };
 let current = null;
 let source = null;
 // The selected session's occupancy grid (occupancy.json) once its PNG has loaded, and the
@@ -49,10 +96,10 @@ async function select(id) {
   document.getElementById("detail").hidden = false;
   document.getElementById("detail-id").textContent = id;
   const base = `/api/v1/sessions/${id}`;
-  document.getElementById("csv-link").href = `${base}/tracks.csv`;
-  document.getElementById("tum-link").href = `${base}/trajectory?format=tum`;
-  document.getElementById("ply-link").href = `${base}/map.ply`;
-  document.getElementById("occ-link").href = `${base}/map/occupancy.png`;
+  downloadLink(document.getElementById("csv-link"), `${base}/tracks.csv`, "tracks.csv");
+  downloadLink(document.getElementById("tum-link"), `${base}/trajectory?format=tum`, "trajectory.tum");
+  downloadLink(document.getElementById("ply-link"), `${base}/map.ply`, "map.ply");
+  downloadLink(document.getElementById("occ-link"), `${base}/map/occupancy.png`, "occupancy.png");
   for (const tr of document.querySelectorAll("#sessions tbody tr")) tr.className = tr.dataset.id === id ? "selected" : "";
   grid = null;
   showGrid(false);
@@ -61,14 +108,38 @@ async function select(id) {
   await refreshDetail();
 }
 
+// Server-Sent Events over fetch (EventSource cannot send the token header): parses the
+// stream's `event:` / `data:` blocks.
 function connectEvents(id) {
-  if (source) { source.close(); source = null; }
+  if (source) { source.abort(); source = null; }
   if (!liveBox.checked) return;
-  source = new EventSource(`/api/v1/sessions/${id}/events`);
-  source.onmessage = (m) => addEvent(m.data);
-  for (const kind of ["track", "frame", "session", "stage_failed"]) source.addEventListener(kind, (m) => addEvent(`${kind}: ${m.data}`));
-  // A new map version moves keyframes (and so the trajectory) and changes the grid.
-  source.addEventListener("map", (m) => { addEvent(`map: ${m.data}`); scheduleMap(); });
+  const ctl = new AbortController();
+  source = ctl;
+  const onEvent = (kind, data) => {
+    if (kind === "map") { addEvent(`map: ${data}`); scheduleMap(); return; } // a new map version moves keyframes
+    addEvent(kind === "message" ? data : `${kind}: ${data}`);
+  };
+  (async () => {
+    const r = await authFetch(`/api/v1/sessions/${id}/events`, { signal: ctl.signal, headers: { Accept: "text/event-stream" } });
+    if (!r.ok || !r.body) return;
+    const reader = r.body.pipeThrough(new TextDecoderStream()).getReader();
+    let buf = "";
+    for (;;) {
+      const { value, done } = await reader.read();
+      if (done) return;
+      buf += value;
+      let cut;
+      while ((cut = buf.indexOf("\n\n")) >= 0) {
+        const block = buf.slice(0, cut); buf = buf.slice(cut + 2);
+        let kind = "message"; const data = [];
+        for (const line of block.split("\n")) {
+          if (line.startsWith("event:")) kind = line.slice(6).trim();
+          else if (line.startsWith("data:")) data.push(line.slice(5).replace(/^ /, ""));
+        }
+        if (data.length) onEvent(kind, data.join("\n"));
+      }
+    }
+  })().catch(() => { /* aborted or the stream ended */ });
 }
 
 function scheduleMap() {
@@ -102,7 +173,8 @@ async function refreshMap() {
     drawOverlay();
   };
   img.onerror = () => { if (id === current && !grid) showGrid(false); };
-  img.src = `${base}/map/occupancy.png?v=${info.map_version}&t=${Date.now()}`;
+  try { img.src = await blobUrl(`${base}/map/occupancy.png?v=${info.map_version}`, "occupancy"); }
+  catch (e) { if (id === current && !grid) showGrid(false); }
 }
 
 // World point [x, y, z] -> overlay pixel (cell centre), per occupancy.json's frame.
@@ -183,7 +255,7 @@ async function refreshDetail() {
     if (kfs.length) {
       const last = kfs[kfs.length - 1];
       const img = document.getElementById("frame");
-      img.src = `${base}/keyframes/${last.id ?? last.kf_id}/color.jpg`;
+      img.src = await blobUrl(`${base}/keyframes/${last.id ?? last.kf_id}/color.jpg`, "keyframe");
       img.hidden = false;
       document.getElementById("frame-empty").hidden = true;
     }

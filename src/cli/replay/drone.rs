@@ -9,6 +9,8 @@ use std::collections::VecDeque;
 use std::time::Duration;
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
+use tonic::metadata::{Ascii, MetadataValue};
+use tonic::service::interceptor::InterceptedService;
 use tonic::transport::Channel;
 use tonic::Code;
 
@@ -48,21 +50,69 @@ pub struct Tally {
     pub reasons: Vec<String>,
 }
 
-/// Connects a gRPC channel to `url` (http://host:port).
-pub async fn connect(url: &str) -> anyhow::Result<IngestClient<Channel>> {
+/// Where a drone sends its frames: the server and the token it presents.
+#[derive(Debug, Clone)]
+pub struct Target {
+    /// The server's gRPC URL (http://host:port).
+    pub url: String,
+    /// The bearer token (`groundstation token create --role drone`), if the server wants one.
+    pub token: Option<String>,
+}
+
+impl Target {
+    /// `url` with `token`.
+    pub fn new(url: &str, token: Option<&str>) -> Self {
+        Self {
+            url: url.to_string(),
+            token: token.map(str::to_string),
+        }
+    }
+}
+
+/// Adds `authorization: Bearer <token>` to every call.
+#[derive(Debug, Clone)]
+pub struct Bearer(Option<MetadataValue<Ascii>>);
+
+impl tonic::service::Interceptor for Bearer {
+    fn call(&mut self, mut r: tonic::Request<()>) -> Result<tonic::Request<()>, tonic::Status> {
+        if let Some(v) = &self.0 {
+            r.metadata_mut().insert("authorization", v.clone());
+        }
+        Ok(r)
+    }
+}
+
+/// The drone API client with the token on every call.
+pub type Client = IngestClient<InterceptedService<Channel, Bearer>>;
+
+/// Connects a gRPC channel to the target.
+pub async fn connect(t: &Target) -> anyhow::Result<Client> {
+    let url = &t.url;
+    let bearer = match &t.token {
+        Some(tok) => Some(
+            format!("Bearer {}", tok.trim())
+                .parse()
+                .context("the token is not printable ASCII")?,
+        ),
+        None => None,
+    };
     let ch = Channel::from_shared(url.to_string())
         .with_context(|| format!("bad server URL {url}"))?
         .connect()
         .await
         .with_context(|| format!("connecting to {url}"))?;
-    Ok(IngestClient::new(ch).max_decoding_message_size(usize::MAX))
+    Ok(IngestClient::with_interceptor(ch, Bearer(bearer)).max_decoding_message_size(usize::MAX))
 }
 
 /// True for statuses a retry cannot fix.
 fn is_final(code: Code) -> bool {
     matches!(
         code,
-        Code::NotFound | Code::FailedPrecondition | Code::InvalidArgument | Code::PermissionDenied
+        Code::NotFound
+            | Code::FailedPrecondition
+            | Code::InvalidArgument
+            | Code::PermissionDenied
+            | Code::Unauthenticated
     )
 }
 
@@ -138,7 +188,7 @@ impl<F: FnMut(u64) -> anyhow::Result<proto::Frame>> Run<'_, F> {
 
     async fn stream_once(
         &mut self,
-        client: &mut IngestClient<Channel>,
+        client: &mut Client,
         session: &str,
     ) -> Result<(), tonic::Status> {
         let (tx, rx) = mpsc::channel(WINDOW * 2);
@@ -187,7 +237,7 @@ impl<F: FnMut(u64) -> anyhow::Result<proto::Frame>> Run<'_, F> {
 /// Streams `n` frames made by `make(index)` (seq = index + 1) into a new session opened with
 /// `open`, or into `open.resume_session_id`; returns the session id and the tally.
 pub async fn fly<F>(
-    url: &str,
+    url: &Target,
     open: proto::OpenSessionRequest,
     n: u64,
     make: F,
@@ -252,7 +302,7 @@ where
 }
 
 /// Closes the session and returns its final counts.
-pub async fn close(url: &str, session: &str) -> anyhow::Result<proto::CloseSessionResponse> {
+pub async fn close(url: &Target, session: &str) -> anyhow::Result<proto::CloseSessionResponse> {
     let mut c = connect(url).await?;
     Ok(c.close_session(proto::CloseSessionRequest {
         session_id: session.to_string(),

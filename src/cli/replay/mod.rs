@@ -23,6 +23,9 @@ pub struct ReplayArgs {
     /// The groundstation gRPC URL.
     #[arg(long, default_value = "http://127.0.0.1:50051")]
     pub server: String,
+    /// The drone's token (`groundstation token create --role drone --drone-id ID`).
+    #[arg(long, env = "GS_TOKEN", hide_env_values = true)]
+    pub token: Option<String>,
     /// Send as fast as the server acks.
     #[arg(long, conflicts_with = "fps")]
     pub fast: bool,
@@ -66,6 +69,13 @@ pub struct ReplayArgs {
 
 /// Frame rate of the keyframe layout when neither --fast nor --fps is given.
 const DEFAULT_FPS: f64 = 30.0;
+
+impl ReplayArgs {
+    /// The server and token to fly to.
+    pub fn target(&self) -> drone::Target {
+        drone::Target::new(&self.server, self.token.as_deref())
+    }
+}
 
 /// The shared data folder: env GS_SHARED_DATA, else ../shared/data from the repository.
 pub fn shared_data() -> PathBuf {
@@ -216,7 +226,7 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     let rt = tokio::runtime::Runtime::new()?;
     rt.block_on(async {
         let (session, tally) =
-            drone::fly(&args.server, open, frames.len() as u64, make, pacing, &pb).await?;
+            drone::fly(&args.target(), open, frames.len() as u64, make, pacing, &pb).await?;
         pb.finish_and_clear();
         println!("session {session}");
         println!(
@@ -227,7 +237,7 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
             println!("  rejected {r}");
         }
         if !args.no_close {
-            let c = drone::close(&args.server, &session).await?;
+            let c = drone::close(&args.target(), &session).await?;
             println!(
                 "session counts: received {} stored {} duplicate {} dropped {} rejected {}",
                 c.frames_received,

@@ -113,7 +113,7 @@ pub fn run(args: &ReplayArgs, video: &Path) -> anyhow::Result<()> {
     };
     let rt = tokio::runtime::Runtime::new()?;
     rt.block_on(async {
-        let (session, tally) = drone::fly(&args.server, open, n, make, pacing, &pb).await?;
+        let (session, tally) = drone::fly(&args.target(), open, n, make, pacing, &pb).await?;
         pb.finish_and_clear();
         println!("session {session}");
         println!(
@@ -121,7 +121,7 @@ pub fn run(args: &ReplayArgs, video: &Path) -> anyhow::Result<()> {
             tally.stored, tally.duplicate, tally.dropped, tally.rejected, tally.reconnects
         );
         if !args.no_close {
-            drone::close(&args.server, &session).await?;
+            drone::close(&args.target(), &session).await?;
         }
         anyhow::Ok(())
     })

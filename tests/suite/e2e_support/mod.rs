@@ -57,6 +57,29 @@ async fn fresh_postgres(base: &str, test: &str) -> Db {
     }
 }
 
+/// `groundstation token create` on `db`: (id, secret).
+pub fn create_token(db: &str, role: &str, drone_id: Option<&str>) -> (String, String) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_groundstation"));
+    cmd.args(["token", "create", "--role", role, "--database-url", db]);
+    if let Some(d) = drone_id {
+        cmd.args(["--drone-id", d]);
+    }
+    let out = cmd.output().expect("run token create");
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "token create: {stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let id = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("id "))
+        .expect("an `id` line")
+        .to_string();
+    let secret = stdout.lines().last().expect("the secret line").to_string();
+    (id, secret)
+}
+
 /// A running server process.
 pub struct Server {
     child: Child,
@@ -76,6 +99,11 @@ impl Server {
         )
     }
 
+    /// Starts `serve` as it runs in the field: tokens required.
+    pub fn start_secure(db: &str) -> Server {
+        Self::start(db, &[("GS_INSECURE_NO_AUTH", "false")])
+    }
+
     /// Starts it with the addresses taken from env (GS_GRPC_ADDR, GS_HTTP_ADDR).
     pub fn start_with_grpc_env(db: &str, env: &[(&str, &str)]) -> Server {
         Self::spawn(&[], db, env)
@@ -87,6 +115,9 @@ impl Server {
             .args(addr_flags)
             .args(["--database-url", db])
             .env("RUST_LOG", "warn")
+            // Tests of other things run without tokens; the auth tests turn them back on with
+            // ("GS_INSECURE_NO_AUTH", "false").
+            .env("GS_INSECURE_NO_AUTH", "true")
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit());
         for (k, v) in env {
@@ -144,9 +175,16 @@ impl Server {
 
     /// GET a JSON document from the HTTP API.
     pub async fn get_json(&self, path: &str) -> serde_json::Value {
-        let r = reqwest::get(format!("{}{path}", self.http))
-            .await
-            .expect("GET");
+        self.get_json_as(path, None).await
+    }
+
+    /// GET a JSON document with a bearer token.
+    pub async fn get_json_as(&self, path: &str, token: Option<&str>) -> serde_json::Value {
+        let mut r = reqwest::Client::new().get(format!("{}{path}", self.http));
+        if let Some(t) = token {
+            r = r.bearer_auth(t);
+        }
+        let r = r.send().await.expect("GET");
         assert!(r.status().is_success(), "GET {path}: {}", r.status());
         r.json().await.expect("json")
     }
@@ -158,8 +196,17 @@ impl Server {
 
     /// Seqs listed by REST for a session.
     pub async fn frame_seqs(&self, id: &str) -> Vec<u64> {
+        self.frame_seqs_as(id, None).await
+    }
+
+    /// Seqs listed by REST for a session, read with `token`.
+    pub async fn frame_seqs_with(&self, id: &str, token: &str) -> Vec<u64> {
+        self.frame_seqs_as(id, Some(token)).await
+    }
+
+    async fn frame_seqs_as(&self, id: &str, token: Option<&str>) -> Vec<u64> {
         let v = self
-            .get_json(&format!("/api/v1/sessions/{id}/frames?limit=10000"))
+            .get_json_as(&format!("/api/v1/sessions/{id}/frames?limit=10000"), token)
             .await;
         v["frames"]
             .as_array()

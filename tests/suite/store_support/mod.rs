@@ -78,13 +78,13 @@ macro_rules! on_both {
         mod $check {
             #[tokio::test]
             async fn sqlite() {
-                let (store, _dir) = crate::store_support::sqlite_store().await;
+                let (store, _dir) = $crate::store_support::sqlite_store().await;
                 super::$check(store).await;
             }
 
             #[tokio::test]
             async fn postgres() {
-                if let Some(store) = crate::store_support::pg_store().await {
+                if let Some(store) = $crate::store_support::pg_store().await {
                     super::$check(store).await;
                 }
             }
