@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
 
-bash scripts/deps.sh postgresql python3-venv python3-pip chromium docker-compose python3-opencv python3-scipy
+bash scripts/deps.sh postgresql openssl python3-venv python3-pip chromium docker-compose python3-opencv python3-scipy
 
 # Python peers: grpcio (a non-Rust drone client) and py-motmetrics (metrics agreement).
 if [ ! -x .venv/bin/python ]; then
@@ -26,6 +26,8 @@ rm -rf "$pg_dir"
 pg_port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 GS_TEST_POSTGRES_URL=$(bash scripts/pg.sh "$pg_port" "$pg_dir")
 export GS_TEST_POSTGRES_URL
+# The server takes TLS only (scripts/pg.sh); the CA of its certificate, to verify it.
+export GS_TEST_POSTGRES_CA="$pg_dir/data/root.crt"
 export GS_TEST_PYTHON="$root/.venv/bin/python"
 export GS_SHARED_DATA="${GS_SHARED_DATA:-$root/../shared/data}"
 export GS_TEST_CHROMIUM="${GS_TEST_CHROMIUM:-/usr/bin/chromium}"

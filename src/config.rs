@@ -33,6 +33,21 @@ pub struct Config {
     pub auth: AuthConfig,
     /// Browser-facing settings of the HTTP API.
     pub http: HttpConfig,
+    /// TLS on both listeners.
+    pub tls: TlsConfig,
+}
+
+/// TLS (rustls) on the gRPC and HTTP listeners: both when a certificate and key are given,
+/// plaintext refused then.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TlsConfig {
+    /// The server's certificate chain, PEM.
+    pub cert: Option<std::path::PathBuf>,
+    /// Its private key, PEM.
+    pub key: Option<std::path::PathBuf>,
+    /// CA whose certificates drones must present on gRPC (mutual TLS), PEM.
+    pub client_ca: Option<std::path::PathBuf>,
 }
 
 /// Tokens and roles.
@@ -167,6 +182,7 @@ impl Default for Config {
             jobs: JobsConfig::default(),
             auth: AuthConfig::default(),
             http: HttpConfig::default(),
+            tls: TlsConfig::default(),
         }
     }
 }
@@ -261,6 +277,15 @@ impl Config {
         parse_env(&get, "GS_INSECURE_NO_AUTH", &mut insecure)?;
         self.auth.enabled = !insecure;
         parse_env(&get, "GS_PUBLIC_METRICS", &mut self.auth.public_metrics)?;
+        for (key, slot) in [
+            ("GS_TLS_CERT", &mut self.tls.cert),
+            ("GS_TLS_KEY", &mut self.tls.key),
+            ("GS_TLS_CLIENT_CA", &mut self.tls.client_ca),
+        ] {
+            if let Some(v) = get(key).filter(|v| !v.is_empty()) {
+                *slot = Some(v.into());
+            }
+        }
         if let Some(v) = get("GS_CORS_ORIGINS") {
             self.http.cors_origins = v
                 .split(',')
@@ -282,6 +307,17 @@ impl Config {
             return Err(ConfigError(
                 "queue_len, batch_size, slam_queue_len and jobs.concurrency must be at least 1"
                     .into(),
+            ));
+        }
+        let t = &self.tls;
+        if t.cert.is_some() != t.key.is_some() {
+            return Err(ConfigError(
+                "tls: give both the certificate and the key (--tls-cert, --tls-key)".into(),
+            ));
+        }
+        if t.client_ca.is_some() && t.cert.is_none() {
+            return Err(ConfigError(
+                "tls: --tls-client-ca needs --tls-cert and --tls-key".into(),
             ));
         }
         for o in &self.http.cors_origins {

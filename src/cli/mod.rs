@@ -17,6 +17,7 @@ pub mod eval_slam;
 pub mod replay;
 pub mod serve;
 mod serve_http;
+pub mod serve_tls;
 pub mod token;
 
 /// Ground station for search-and-rescue drones.

@@ -40,6 +40,16 @@ pub struct ServeArgs {
     /// warning). Env GS_INSECURE_NO_AUTH=true.
     #[arg(long)]
     pub insecure_no_auth: bool,
+    /// TLS certificate chain (PEM) for both listeners; plaintext is refused then. Env GS_TLS_CERT.
+    #[arg(long)]
+    pub tls_cert: Option<PathBuf>,
+    /// TLS private key (PEM). Env GS_TLS_KEY.
+    #[arg(long)]
+    pub tls_key: Option<PathBuf>,
+    /// CA (PEM) that drones' client certificates must chain to (mutual TLS on gRPC). Env
+    /// GS_TLS_CLIENT_CA.
+    #[arg(long)]
+    pub tls_client_ca: Option<PathBuf>,
 }
 
 impl ServeArgs {
@@ -61,6 +71,16 @@ impl ServeArgs {
         if self.insecure_no_auth {
             c.auth.enabled = false;
         }
+        if let Some(p) = &self.tls_cert {
+            c.tls.cert = Some(p.clone());
+        }
+        if let Some(p) = &self.tls_key {
+            c.tls.key = Some(p.clone());
+        }
+        if let Some(p) = &self.tls_client_ca {
+            c.tls.client_ca = Some(p.clone());
+        }
+        c.validate()?;
         Ok(c)
     }
 }
@@ -123,6 +143,15 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
             cfg.http_addr
         );
     }
+    super::serve_tls::install_crypto();
+    let grpc_tls = super::serve_tls::grpc(&cfg.tls)?;
+    let http_tls = super::serve_tls::http(&cfg.tls).await?;
+    if grpc_tls.is_some() {
+        tracing::info!(
+            client_certificates = cfg.tls.client_ca.is_some(),
+            "TLS on both listeners"
+        );
+    }
     let poll = Duration::from_millis(cfg.auth.revocation_poll_ms);
     let sessions = Sessions::new(store.clone(), Arc::new(cfg));
     let (stop, stop_rx) = watch::channel(false);
@@ -139,8 +168,12 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         .context("building gRPC reflection")?;
     let ingest = IngestService::new(sessions.clone()).into_server();
     let mut rx = stop_rx.clone();
+    let mut builder = tonic::transport::Server::builder();
+    if let Some(tls) = grpc_tls {
+        builder = builder.tls_config(tls).context("gRPC TLS")?;
+    }
     let grpc = tokio::spawn(
-        tonic::transport::Server::builder()
+        builder
             .add_service(health_svc)
             .add_service(reflection)
             .add_service(ingest)
@@ -154,13 +187,25 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
     crate::service::job_recovery::spawn_sweeper(store.clone(), stop_rx.clone());
     let app = super::serve_http::router(sessions.clone());
     let mut rx = stop_rx;
-    let http = tokio::spawn(async move {
-        axum::serve(http_l, app)
-            .with_graceful_shutdown(async move {
+    let http = match http_tls {
+        None => tokio::spawn(async move {
+            axum::serve(http_l, app)
+                .with_graceful_shutdown(async move {
+                    let _ = rx.wait_for(|s| *s).await;
+                })
+                .await
+        }),
+        Some(tls) => {
+            let handle = axum_server::Handle::new();
+            let on_stop = handle.clone();
+            tokio::spawn(async move {
                 let _ = rx.wait_for(|s| *s).await;
-            })
-            .await
-    });
+                on_stop.graceful_shutdown(Some(SHUTDOWN_GRACE));
+            });
+            let server = axum_server::from_tcp_rustls(http_l.into_std()?, tls).handle(handle);
+            tokio::spawn(async move { server.serve(app.into_make_service()).await })
+        }
+    };
     Ok(Server {
         grpc_addr,
         http_addr,

@@ -5,6 +5,7 @@ Usage: dashboard_login.py CHROMIUM URL TOKEN SESSION_ID
 Loads URL, waits for the token form, checks no session row is shown before it, enters TOKEN,
 waits for the row of SESSION_ID, and prints one JSON line with what it saw.
 """
+import fcntl
 import json
 import os
 import subprocess
@@ -21,17 +22,22 @@ class Browser:
         self.res_r, res_w = os.pipe()
 
         def fds():
-            # Chromium reads commands on fd 3 and writes replies on fd 4.
-            os.dup2(cmd_r, 3)
-            os.dup2(res_w, 4)
+            # Chromium reads commands on fd 3 and writes replies on fd 4. Copies above 10
+            # first, so moving one into place cannot clobber the other; close_fds stays off
+            # (it runs after this hook and would close 3 and 4 again).
+            a = fcntl.fcntl(cmd_r, fcntl.F_DUPFD, 10)
+            b = fcntl.fcntl(res_w, fcntl.F_DUPFD, 10)
+            os.dup2(a, 3)
+            os.dup2(b, 4)
 
         self.proc = subprocess.Popen(
             [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
              "--no-first-run", "--disable-background-networking", "--disable-component-update",
              "--disable-sync", f"--user-data-dir={profile}", "--remote-debugging-pipe",
              "about:blank"],
-            preexec_fn=fds, pass_fds=(cmd_r, res_w),
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            preexec_fn=fds, close_fds=False,
+            stdout=subprocess.DEVNULL, stderr=open(os.path.join(profile, "stderr.log"), "wb"))
+        self.profile = profile
         os.close(cmd_r)
         os.close(res_w)
         self.buf = b""
@@ -48,7 +54,9 @@ class Browser:
             while b"\0" not in self.buf:
                 chunk = os.read(self.res_r, 65536)
                 if not chunk:
-                    raise SystemExit("chromium closed the pipe")
+                    with open(os.path.join(self.profile, "stderr.log"), "rb") as f:
+                        tail = f.read()[-3000:].decode(errors="replace")
+                    raise SystemExit(f"chromium closed the pipe during {method}:\n{tail}")
                 self.buf += chunk
             raw, self.buf = self.buf.split(b"\0", 1)
             reply = json.loads(raw)

@@ -25,6 +25,7 @@ mod e2e_people3d;
 mod e2e_python;
 mod e2e_slam;
 mod e2e_slam_restart;
+mod e2e_tls;
 mod e2e_video;
 mod eval_cli;
 mod eval_slam_cli;

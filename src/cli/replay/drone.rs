@@ -50,23 +50,64 @@ pub struct Tally {
     pub reasons: Vec<String>,
 }
 
-/// Where a drone sends its frames: the server and the token it presents.
+/// Where a drone sends its frames: the server, the token it presents, and for an https://
+/// server what it trusts and the certificate it shows.
 #[derive(Debug, Clone)]
 pub struct Target {
-    /// The server's gRPC URL (http://host:port).
+    /// The server's gRPC URL (http://host:port, or https:// for a TLS listener).
     pub url: String,
     /// The bearer token (`groundstation token create --role drone`), if the server wants one.
     pub token: Option<String>,
+    /// TLS settings for an https:// URL.
+    pub tls: ClientTls,
+}
+
+/// A drone's TLS settings.
+#[derive(Debug, Clone, Default)]
+pub struct ClientTls {
+    /// A CA (PEM) to trust besides the system's (a ground station's self-signed certificate).
+    pub ca: Option<std::path::PathBuf>,
+    /// The drone's certificate and key (PEM), for a server that asks for client certificates.
+    pub identity: Option<(std::path::PathBuf, std::path::PathBuf)>,
 }
 
 impl Target {
-    /// `url` with `token`.
+    /// `url` with `token`, trusting the system's CAs.
     pub fn new(url: &str, token: Option<&str>) -> Self {
         Self {
             url: url.to_string(),
             token: token.map(str::to_string),
+            tls: ClientTls::default(),
         }
     }
+
+    /// The same target with these TLS settings.
+    pub fn with_tls(mut self, tls: ClientTls) -> Self {
+        self.tls = tls;
+        self
+    }
+}
+
+fn client_tls(url: &str, t: &ClientTls) -> anyhow::Result<tonic::transport::ClientTlsConfig> {
+    let read =
+        |p: &std::path::Path| std::fs::read(p).with_context(|| format!("reading {}", p.display()));
+    let mut c = tonic::transport::ClientTlsConfig::new().with_native_roots();
+    if let Some(ca) = &t.ca {
+        c = c.ca_certificate(tonic::transport::Certificate::from_pem(read(ca)?));
+    }
+    if let Some((cert, key)) = &t.identity {
+        c = c.identity(tonic::transport::Identity::from_pem(
+            read(cert)?,
+            read(key)?,
+        ));
+    }
+    if let Some(host) = url
+        .strip_prefix("https://")
+        .and_then(|r| r.split([':', '/']).next())
+    {
+        c = c.domain_name(host);
+    }
+    Ok(c)
 }
 
 /// Adds `authorization: Bearer <token>` to every call.
@@ -96,8 +137,15 @@ pub async fn connect(t: &Target) -> anyhow::Result<Client> {
         ),
         None => None,
     };
-    let ch = Channel::from_shared(url.to_string())
-        .with_context(|| format!("bad server URL {url}"))?
+    let mut ep =
+        Channel::from_shared(url.to_string()).with_context(|| format!("bad server URL {url}"))?;
+    if url.starts_with("https://") {
+        super::super::serve_tls::install_crypto();
+        ep = ep
+            .tls_config(client_tls(url, &t.tls)?)
+            .context("TLS settings")?;
+    }
+    let ch = ep
         .connect()
         .await
         .with_context(|| format!("connecting to {url}"))?;

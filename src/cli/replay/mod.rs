@@ -26,6 +26,15 @@ pub struct ReplayArgs {
     /// The drone's token (`groundstation token create --role drone --drone-id ID`).
     #[arg(long, env = "GS_TOKEN", hide_env_values = true)]
     pub token: Option<String>,
+    /// A CA certificate (PEM) to trust for an https:// server (e.g. the station's self-signed one).
+    #[arg(long, env = "GS_TLS_CA")]
+    pub tls_ca: Option<PathBuf>,
+    /// This drone's TLS certificate (PEM), for a server that wants client certificates.
+    #[arg(long, requires = "tls_client_key")]
+    pub tls_client_cert: Option<PathBuf>,
+    /// This drone's TLS key (PEM).
+    #[arg(long, requires = "tls_client_cert")]
+    pub tls_client_key: Option<PathBuf>,
     /// Send as fast as the server acks.
     #[arg(long, conflicts_with = "fps")]
     pub fast: bool,
@@ -73,7 +82,13 @@ const DEFAULT_FPS: f64 = 30.0;
 impl ReplayArgs {
     /// The server and token to fly to.
     pub fn target(&self) -> drone::Target {
-        drone::Target::new(&self.server, self.token.as_deref())
+        drone::Target::new(&self.server, self.token.as_deref()).with_tls(drone::ClientTls {
+            ca: self.tls_ca.clone(),
+            identity: self
+                .tls_client_cert
+                .clone()
+                .zip(self.tls_client_key.clone()),
+        })
     }
 }
 
