@@ -124,6 +124,14 @@ pub struct IngestConfig {
     /// Most drone-supplied boxes (`Frame.detections`) in one frame; a frame with more is
     /// refused (the tracker's assignment grows with the square of the boxes).
     pub max_drone_boxes: usize,
+    /// Sessions with a running pipeline (threads, queues) at once; beyond it OpenSession and a
+    /// stream into a dormant session get RESOURCE_EXHAUSTED.
+    pub max_open_sessions: usize,
+    /// Concurrent gRPC streams (calls) on one HTTP/2 connection.
+    pub max_streams_per_connection: u32,
+    /// A session whose pipeline took no frame for this long is closed and its threads freed,
+    /// seconds; 0 = never.
+    pub session_idle_timeout_s: u64,
 }
 
 /// Bytes of a raw RGB8 plus a raw u16 depth pixel: the largest legitimate frame per pixel.
@@ -196,6 +204,14 @@ impl Default for IngestConfig {
             default_depth_scale: 5000.0,
             store_frames: false,
             max_drone_boxes: DEFAULT_MAX_DRONE_BOXES,
+            // Each live session holds an ingest thread and a thread per stage: a few dozen
+            // drones are far beyond one ground station's search; hundreds of idle sessions
+            // (a misbehaving client) would exhaust it.
+            max_open_sessions: 64,
+            // A drone needs one stream at a time (two while it reconnects).
+            max_streams_per_connection: 16,
+            // Ten minutes without a frame: the drone has landed or is gone.
+            session_idle_timeout_s: 600,
         }
     }
 }
@@ -263,6 +279,21 @@ impl Config {
         )?;
         parse_env(&get, "GS_STORE_FRAMES", &mut self.ingest.store_frames)?;
         parse_env(&get, "GS_MAX_DRONE_BOXES", &mut self.ingest.max_drone_boxes)?;
+        parse_env(
+            &get,
+            "GS_MAX_OPEN_SESSIONS",
+            &mut self.ingest.max_open_sessions,
+        )?;
+        parse_env(
+            &get,
+            "GS_MAX_STREAMS_PER_CONNECTION",
+            &mut self.ingest.max_streams_per_connection,
+        )?;
+        parse_env(
+            &get,
+            "GS_SESSION_IDLE_TIMEOUT_S",
+            &mut self.ingest.session_idle_timeout_s,
+        )?;
         parse_env(&get, "GS_QUEUE_LEN", &mut self.pipeline.queue_len)?;
         parse_env(&get, "GS_BATCH_SIZE", &mut self.pipeline.batch_size)?;
         parse_env(
@@ -303,9 +334,12 @@ impl Config {
             || self.pipeline.batch_size == 0
             || self.pipeline.slam_queue_len == 0
             || self.jobs.concurrency == 0
+            || self.ingest.max_open_sessions == 0
+            || self.ingest.max_streams_per_connection == 0
         {
             return Err(ConfigError(
-                "queue_len, batch_size, slam_queue_len and jobs.concurrency must be at least 1"
+                "queue_len, batch_size, slam_queue_len, jobs.concurrency, max_open_sessions and \
+                 max_streams_per_connection must be at least 1"
                     .into(),
             ));
         }

@@ -26,6 +26,9 @@ pub enum Error {
     /// The caller is not authenticated.
     #[error("unauthenticated: {0}")]
     Unauthenticated(String),
+    /// A limit of the service is reached (open sessions); retry later or close something.
+    #[error("resource exhausted: {0}")]
+    ResourceExhausted(String),
     /// The caller is authenticated but its role or drone may not do this.
     #[error("permission denied: {0}")]
     PermissionDenied(String),
@@ -54,6 +57,7 @@ impl Error {
             Error::Unavailable(_) => "unavailable",
             Error::Unauthenticated(_) => "unauthenticated",
             Error::PermissionDenied(_) => "permission_denied",
+            Error::ResourceExhausted(_) => "resource_exhausted",
             Error::Database(_) | Error::Migrate(_) | Error::Io(_) | Error::Internal(_) => {
                 "internal"
             }
@@ -69,6 +73,7 @@ impl Error {
             Error::Unavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
             Error::Unauthenticated(_) => StatusCode::UNAUTHORIZED,
             Error::PermissionDenied(_) => StatusCode::FORBIDDEN,
+            Error::ResourceExhausted(_) => StatusCode::TOO_MANY_REQUESTS,
             Error::Database(_) | Error::Migrate(_) | Error::Io(_) | Error::Internal(_) => {
                 StatusCode::INTERNAL_SERVER_ERROR
             }
@@ -119,6 +124,7 @@ impl From<Error> for tonic::Status {
             Error::Unavailable(_) => tonic::Status::unavailable(msg),
             Error::Unauthenticated(_) => tonic::Status::unauthenticated(msg),
             Error::PermissionDenied(_) => tonic::Status::permission_denied(msg),
+            Error::ResourceExhausted(_) => tonic::Status::resource_exhausted(msg),
             Error::Database(_) | Error::Migrate(_) | Error::Io(_) | Error::Internal(_) => {
                 tonic::Status::internal(msg)
             }

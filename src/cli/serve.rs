@@ -15,6 +15,8 @@ use tokio::sync::watch;
 
 /// How long open streams get to finish after a shutdown signal before the pipelines drain.
 const SHUTDOWN_GRACE: Duration = Duration::from_secs(5);
+/// Longest wait between two sweeps for idle sessions.
+const IDLE_CHECK_MAX: Duration = Duration::from_secs(5);
 
 /// Flags of `serve` (they override GS_* variables, which override the config file).
 #[derive(Debug, Clone, Default, clap::Args)]
@@ -153,9 +155,15 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         );
     }
     let poll = Duration::from_millis(cfg.auth.revocation_poll_ms);
+    let max_streams = cfg.ingest.max_streams_per_connection;
+    // A quarter of the timeout, at most every 5 s: an idle session lives at most 25 % longer.
+    let idle_check = Duration::from_secs(cfg.ingest.session_idle_timeout_s.max(1))
+        .div_f64(4.0)
+        .min(IDLE_CHECK_MAX);
     let sessions = Sessions::new(store.clone(), Arc::new(cfg));
     let (stop, stop_rx) = watch::channel(false);
     sessions.auth().spawn_revocation_poll(poll, stop_rx.clone());
+    sessions.spawn_idle_sweeper(idle_check, stop_rx.clone());
 
     let (health, health_svc) = tonic_health::server::health_reporter();
     health
@@ -168,7 +176,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
         .context("building gRPC reflection")?;
     let ingest = IngestService::new(sessions.clone()).into_server();
     let mut rx = stop_rx.clone();
-    let mut builder = tonic::transport::Server::builder();
+    let mut builder = tonic::transport::Server::builder().max_concurrent_streams(max_streams);
     if let Some(tls) = grpc_tls {
         builder = builder.tls_config(tls).context("gRPC TLS")?;
     }

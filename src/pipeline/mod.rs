@@ -149,6 +149,8 @@ pub struct Pipeline {
     /// The ingest thread and the stage threads.
     threads: Mutex<Vec<std::thread::JoinHandle<()>>>,
     writer: Mutex<Option<tokio::task::JoinHandle<()>>>,
+    /// When the pipeline started or last took a frame (for the idle-session sweep).
+    last_activity: Mutex<std::time::Instant>,
 }
 
 impl Pipeline {
@@ -245,6 +247,7 @@ impl Pipeline {
             loaded_max,
             threads: Mutex::new(threads),
             writer: Mutex::new(Some(writer)),
+            last_activity: Mutex::new(std::time::Instant::now()),
         }))
     }
 
@@ -259,6 +262,14 @@ impl Pipeline {
         self.loaded_max
     }
 
+    /// How long since the pipeline started or last took a frame.
+    pub fn idle_for(&self) -> std::time::Duration {
+        self.last_activity
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .elapsed()
+    }
+
     /// Frames waiting in the queue now.
     pub fn queue_depth(&self) -> usize {
         self.queue.len()
@@ -269,6 +280,7 @@ impl Pipeline {
     pub async fn submit(&self, frame: proto::Frame) -> oneshot::Receiver<FrameAck> {
         let (tx, rx) = oneshot::channel();
         let seq = frame.seq;
+        *self.last_activity.lock().unwrap_or_else(|p| p.into_inner()) = std::time::Instant::now();
         self.shared.lock().pending.received += 1;
         if let Err(reason) = check_frame(&frame, &self.shared.spec, &self.shared.limits) {
             self.reply(tx, ack(seq, AckStatus::AckRejected, reason));

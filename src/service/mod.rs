@@ -117,6 +117,59 @@ impl Sessions {
             .collect()
     }
 
+    /// RESOURCE_EXHAUSTED when `max_open_sessions` pipelines run already.
+    pub fn check_room(&self) -> Result<()> {
+        let max = self.cfg.ingest.max_open_sessions;
+        if self.lock().pipelines.len() >= max {
+            return Err(Error::ResourceExhausted(format!(
+                "{max} sessions are open (max_open_sessions); close one or wait for an idle \
+                 one to time out"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Closes every session whose pipeline took no frame for `session_idle_timeout_s`,
+    /// checking every `every` until `stop` turns true.
+    pub fn spawn_idle_sweeper(
+        &self,
+        every: std::time::Duration,
+        mut stop: tokio::sync::watch::Receiver<bool>,
+    ) {
+        let timeout = std::time::Duration::from_secs(self.cfg.ingest.session_idle_timeout_s);
+        if timeout.is_zero() {
+            return;
+        }
+        let me = self.clone();
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(every);
+            loop {
+                tokio::select! {
+                    _ = tick.tick() => {}
+                    r = stop.changed() => {
+                        if r.is_err() || *stop.borrow() {
+                            return;
+                        }
+                        continue;
+                    }
+                }
+                let idle: Vec<String> = me
+                    .lock()
+                    .pipelines
+                    .iter()
+                    .filter(|(_, p)| p.idle_for() >= timeout)
+                    .map(|(id, _)| id.clone())
+                    .collect();
+                for id in idle {
+                    tracing::warn!(session = %id, ?timeout, "no frame for the idle timeout: closing");
+                    if let Err(e) = me.close(&id).await {
+                        tracing::warn!(session = %id, "closing an idle session: {e}");
+                    }
+                }
+            }
+        });
+    }
+
     /// Loads a session that may take frames: NOT_FOUND when unknown, FAILED_PRECONDITION
     /// when closed.
     pub async fn streamable(&self, id: &str) -> Result<SessionRecord> {
@@ -144,6 +197,7 @@ impl Sessions {
                 return Ok(Arc::clone(p));
             }
         }
+        self.check_room()?;
         let rec = self.streamable(id).await?;
         if rec.status == SessionStatus::Interrupted {
             self.store

@@ -82,6 +82,7 @@ impl Sessions {
             return Err(Error::InvalidArgument("drone_id is required".into()));
         }
         check_drone_id(req.drone_id.trim())?;
+        self.check_room()?;
         let k = intrinsics(&req, self.config().ingest.max_pixels)?;
         // 0 is proto3's "unset": the configured default applies.
         let s = req.depth_scale;

@@ -21,6 +21,7 @@ mod e2e_durability;
 mod e2e_grpc_std;
 mod e2e_ingest;
 mod e2e_job_recovery;
+mod e2e_limits;
 mod e2e_people3d;
 mod e2e_python;
 mod e2e_slam;

@@ -150,6 +150,20 @@ impl Server {
         }
     }
 
+    /// The server's process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// A line of /proc/PID/status as a number (e.g. "VmRSS" in kB, "Threads").
+    pub fn proc_status(&self, key: &str) -> u64 {
+        let s = std::fs::read_to_string(format!("/proc/{}/status", self.pid())).expect("status");
+        s.lines()
+            .find_map(|l| l.strip_prefix(key)?.strip_prefix(':'))
+            .and_then(|v| v.split_whitespace().next()?.parse().ok())
+            .expect("a number")
+    }
+
     /// SIGKILL: no shutdown, no flushing.
     pub fn kill(mut self) {
         self.child.kill().expect("kill");

@@ -1,0 +1,140 @@
+//! The service's own limits against the real binary: a cap on open sessions, idle sessions
+//! closed with their threads, and frames of 50,000 drone boxes refused without the memory
+//! growing (the session goes on).
+
+use crate::e2e_support::*;
+use groundstation::proto::{self, AckStatus};
+use std::time::{Duration, Instant};
+use tonic::Code;
+
+const W: u32 = 32;
+const H: u32 = 24;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn open_sessions_are_capped_and_a_closed_one_makes_room() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = format!("sqlite://{}/cap.db", dir.path().display());
+    let srv = Server::start(&db, &[("GS_MAX_OPEN_SESSIONS", "3")]);
+    let mut c = srv.client().await;
+    let mut ids = Vec::new();
+    for _ in 0..3 {
+        let id = open(&mut c, W, H).await;
+        let acks = stream(&mut c, frames(&id, 1, 1, W, H))
+            .await
+            .expect("stream");
+        assert_eq!(statuses(&acks), [AckStatus::AckStored]);
+        ids.push(id);
+    }
+    let e = c.open_session(open_req(W, H)).await.expect_err("a fourth");
+    assert_eq!(e.code(), Code::ResourceExhausted, "{}", e.message());
+    assert!(e.message().contains("max_open_sessions"), "{}", e.message());
+    // The open ones go on.
+    let acks = stream(&mut c, frames(&ids[0], 2, 2, W, H))
+        .await
+        .expect("stream");
+    assert_eq!(statuses(&acks), [AckStatus::AckStored]);
+    c.close_session(proto::CloseSessionRequest {
+        session_id: ids[1].clone(),
+    })
+    .await
+    .expect("close");
+    let id = open(&mut c, W, H).await;
+    let acks = stream(&mut c, frames(&id, 1, 1, W, H))
+        .await
+        .expect("stream");
+    assert_eq!(statuses(&acks), [AckStatus::AckStored]);
+    srv.terminate();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_idle_session_is_closed_and_its_threads_end() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = format!("sqlite://{}/idle.db", dir.path().display());
+    let srv = Server::start(&db, &[("GS_SESSION_IDLE_TIMEOUT_S", "2")]);
+    let before = srv.proc_status("Threads");
+    let mut c = srv.client().await;
+    let id = open(&mut c, W, H).await;
+    let acks = stream(&mut c, frames(&id, 1, 3, W, H))
+        .await
+        .expect("stream");
+    assert_eq!(acks.len(), 3);
+    let busy = srv.proc_status("Threads");
+    assert!(
+        busy > before,
+        "a live session runs threads ({before} -> {busy})"
+    );
+    let t0 = Instant::now();
+    loop {
+        let s = srv.session(&id).await;
+        if s["status"] == "closed" {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "still {s}");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+    // Its threads end with it (allowing for the runtime's own pool to vary by one or two).
+    let t0 = Instant::now();
+    while srv.proc_status("Threads") > before + 1 && t0.elapsed() < Duration::from_secs(10) {
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let after = srv.proc_status("Threads");
+    assert!(after <= before + 1, "threads {before} -> {busy} -> {after}");
+    // What it stored stays, and the closed session refuses frames with the reason.
+    assert_eq!(srv.frame_seqs(&id).await, vec![1, 2, 3]);
+    let e = stream(&mut c, frames(&id, 4, 4, W, H))
+        .await
+        .expect_err("closed");
+    assert_eq!(e.code(), Code::FailedPrecondition);
+    srv.terminate();
+}
+
+/// Growth of the server's resident memory allowed over three 50,000-box frames (kB). Each
+/// message is ~1.4 MB; the old dense assignment grew to gigabytes.
+const RSS_GROWTH_MAX_KB: u64 = 150 * 1024;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn fifty_thousand_drone_boxes_are_refused_and_memory_stays_bounded() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = format!("sqlite://{}/boxes.db", dir.path().display());
+    let srv = Server::start(&db, &[]);
+    let mut c = srv.client().await;
+    let id = open(&mut c, W, H).await;
+    let warm = stream(&mut c, frames(&id, 1, 1, W, H))
+        .await
+        .expect("stream");
+    assert_eq!(statuses(&warm), [AckStatus::AckStored]);
+    let rss0 = srv.proc_status("VmRSS");
+    let mut batch = frames(&id, 2, 4, W, H);
+    for f in &mut batch {
+        f.detections = (0..50_000)
+            .map(|i| proto::BoxDetection {
+                left: (i % 30) as f32,
+                top: (i % 20) as f32,
+                width: 2.0,
+                height: 4.0,
+                confidence: 0.9,
+            })
+            .collect();
+    }
+    batch.extend(frames(&id, 5, 5, W, H));
+    let acks = tokio::time::timeout(Duration::from_secs(60), stream(&mut c, batch))
+        .await
+        .expect("acked within a minute")
+        .expect("stream goes on");
+    let st = statuses(&acks);
+    assert_eq!(&st[..3], &[AckStatus::AckRejected; 3], "{acks:?}");
+    assert!(acks[0].reason.contains("boxes"), "{}", acks[0].reason);
+    assert_eq!(
+        st[3],
+        AckStatus::AckStored,
+        "the next valid frame is stored"
+    );
+    let rss1 = srv.proc_status("VmRSS");
+    assert!(
+        rss1 < rss0 + RSS_GROWTH_MAX_KB,
+        "RSS {rss0} kB -> {rss1} kB over three 50,000-box frames"
+    );
+    eprintln!("RSS {rss0} kB -> {rss1} kB");
+    assert_eq!(srv.frame_seqs(&id).await, vec![1, 5]);
+    srv.terminate();
+}
