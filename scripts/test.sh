@@ -9,12 +9,13 @@ root=$(pwd)
 
 bash scripts/deps.sh postgresql openssl python3-venv python3-pip chromium docker-compose python3-opencv python3-scipy
 
-# Python peers: grpcio (a non-Rust drone client) and py-motmetrics (metrics agreement).
+# Python peers: grpcio (a non-Rust drone client), py-motmetrics (metrics agreement) and
+# schemathesis (the REST API against its OpenAPI spec).
 if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
 fi
 .venv/bin/pip install -q --disable-pip-version-check \
-  "grpcio>=1.60" "grpcio-tools>=1.60" "motmetrics==1.4.0" "numpy<2" "pandas<2.2" scipy
+  "grpcio>=1.60" "grpcio-tools>=1.60" "motmetrics==1.4.0" "numpy<2" "pandas<2.2" scipy "schemathesis>=4.3"
 
 # A real PostgreSQL 15 on loopback for the storage and end-to-end tests: a fresh cluster on a
 # free port, so a server already running on this machine is left alone.

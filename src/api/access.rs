@@ -42,6 +42,16 @@ fn reads(m: &Method) -> bool {
     matches!(*m, Method::GET | Method::HEAD | Method::OPTIONS)
 }
 
+/// Whether the request carries a body (what a cross-site page could smuggle a command in).
+fn has_body(req: &Request) -> bool {
+    let h = req.headers();
+    h.contains_key(header::TRANSFER_ENCODING)
+        || h.get(header::CONTENT_LENGTH)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.trim().parse::<u64>().ok())
+            .is_some_and(|n| n > 0)
+}
+
 /// A body that is JSON (`application/json`, any parameters).
 fn is_json(req: &Request) -> bool {
     req.headers()
@@ -56,7 +66,9 @@ pub async fn guard(State(state): State<ApiState>, req: Request, next: Next) -> R
     // Read what the check needs first: the request itself is not held across an await.
     let class = classify(req.uri().path());
     let reading = reads(req.method());
-    let json = is_json(&req);
+    // A body must be JSON; without one the router answers (405 for a method it lacks, 400
+    // from a handler that needs a body).
+    let json = !has_body(&req) || is_json(&req);
     let header = req
         .headers()
         .get(header::AUTHORIZATION)
@@ -81,7 +93,7 @@ async fn check(
         Class::Metrics => state.access.public_metrics,
         Class::Api => false,
     };
-    if !reading && !json {
+    if !json {
         // A cross-site form or `text/plain` fetch cannot send JSON without a CORS preflight,
         // which the allow-list refuses: so no other web page can start a job.
         return Err(unsupported_media_type());

@@ -13,6 +13,8 @@ pub const DEFAULT_SESSION_LIMIT: u32 = 50;
 pub const MAX_SESSION_LIMIT: u32 = 500;
 /// Frames per page when `limit` is absent.
 pub const DEFAULT_FRAME_LIMIT: u32 = 100;
+/// Largest `offset` of the session list (the spec's int32 range).
+pub const MAX_OFFSET: u32 = i32::MAX as u32;
 /// Most frames one page may ask for.
 pub const MAX_FRAME_LIMIT: u32 = 10_000;
 
@@ -22,8 +24,10 @@ pub const MAX_FRAME_LIMIT: u32 = 10_000;
 #[serde(deny_unknown_fields)]
 pub struct SessionListQuery {
     /// Sessions per page (1..=500, default 50).
+    #[param(minimum = 1, maximum = 500)]
     pub limit: Option<u32>,
     /// Sessions to skip (default 0).
+    #[param(minimum = 0, maximum = 2147483647)]
     pub offset: Option<u32>,
 }
 
@@ -50,6 +54,7 @@ pub struct FrameListQuery {
     /// Highest seq, inclusive.
     pub to_seq: Option<u64>,
     /// Frames per page (1..=10000, default 100).
+    #[param(minimum = 1, maximum = 10000)]
     pub limit: Option<u32>,
 }
 
@@ -96,6 +101,11 @@ pub async fn list_sessions(
 ) -> crate::Result<Json<SessionPage>> {
     let limit = limit(q.limit, DEFAULT_SESSION_LIMIT, MAX_SESSION_LIMIT)?;
     let offset = q.offset.unwrap_or(0);
+    if offset > MAX_OFFSET {
+        return Err(crate::Error::InvalidArgument(format!(
+            "offset: {offset} is over the maximum {MAX_OFFSET}"
+        )));
+    }
     let sessions = state.store.list_sessions(limit, offset).await?;
     let total = state.store.count_sessions().await?;
     Ok(Json(SessionPage {
@@ -147,15 +157,19 @@ pub async fn list_frames(
     ApiQuery(q): ApiQuery<FrameListQuery>,
 ) -> crate::Result<Json<FramePage>> {
     let limit = limit(q.limit, DEFAULT_FRAME_LIMIT, MAX_FRAME_LIMIT)?;
-    if let (Some(from), Some(to)) = (q.from_seq, q.to_seq) {
-        if from > to {
-            return Err(crate::Error::InvalidArgument(format!(
-                "from_seq: {from} is after to_seq {to}"
-            )));
-        }
-    }
     if state.store.get_session(&id).await?.is_none() {
         return Err(crate::Error::NotFound(format!("session {id}")));
+    }
+    // from_seq after to_seq is an empty range, answered as one (the spec cannot forbid it).
+    if let (Some(from), Some(to)) = (q.from_seq, q.to_seq) {
+        if from > to {
+            return Ok(Json(FramePage {
+                session_id: id,
+                frames: Vec::new(),
+                limit,
+                next_from_seq: None,
+            }));
+        }
     }
     let query = FrameQuery {
         from_seq: q.from_seq,

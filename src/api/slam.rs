@@ -27,7 +27,18 @@ const OCCUPANCY_FRAME: &str = "occupancy_frame";
 #[serde(deny_unknown_fields)]
 pub struct TrajectoryQuery {
     /// "json" (default) or "tum" (text: timestamp tx ty tz qx qy qz qw per tracked frame).
-    pub format: Option<String>,
+    #[param(inline)]
+    pub format: Option<TrajectoryFormat>,
+}
+
+/// How a trajectory is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum TrajectoryFormat {
+    /// The JSON document.
+    Json,
+    /// TUM RGB-D text.
+    Tum,
 }
 
 /// One frame of the trajectory.
@@ -109,15 +120,7 @@ pub async fn get_trajectory(
     Path(id): Path<String>,
     ApiQuery(q): ApiQuery<TrajectoryQuery>,
 ) -> crate::Result<Response> {
-    let tum = match q.format.as_deref() {
-        None | Some("json") => false,
-        Some("tum") => true,
-        Some(other) => {
-            return Err(crate::Error::InvalidArgument(format!(
-                "format: {other:?} is not one of [\"json\", \"tum\"]"
-            )))
-        }
-    };
+    let tum = q.format == Some(TrajectoryFormat::Tum);
     require_session(&state, &id).await?;
     let map_version = state.store.latest_map_version(&id).await?;
     let rows = state.store.trajectory(&id).await?;
@@ -211,7 +214,7 @@ async fn keyframe_image(
     tag = "slam",
     params(
         ("id" = String, Path, description = "Session id"),
-        ("kf" = String, Path, description = "Keyframe id (unsigned integer)")
+        ("kf" = u64, Path, minimum = 0, description = "Keyframe id")
     ),
     responses(
         (status = 200, description = "JPEG", body = Vec<u8>, content_type = "image/jpeg"),
@@ -233,7 +236,7 @@ pub async fn keyframe_color(
     tag = "slam",
     params(
         ("id" = String, Path, description = "Session id"),
-        ("kf" = String, Path, description = "Keyframe id (unsigned integer)")
+        ("kf" = u64, Path, minimum = 0, description = "Keyframe id")
     ),
     responses(
         (status = 200, description = "16-bit PNG", body = Vec<u8>, content_type = "image/png"),

@@ -25,7 +25,29 @@ const CSV_CONFIDENCE: f64 = 1.0;
 #[serde(deny_unknown_fields)]
 pub struct TrackKindQuery {
     /// "2d" or "3d"; both when absent (for one track: the first kind that has the id).
-    pub kind: Option<String>,
+    #[param(inline)]
+    pub kind: Option<TrackKind>,
+}
+
+/// The kind of a track.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
+pub enum TrackKind {
+    /// Image-plane (2D) tracks.
+    #[serde(rename = "2d")]
+    TwoD,
+    /// Camera- and map-frame (3D) tracks.
+    #[serde(rename = "3d")]
+    ThreeD,
+}
+
+impl TrackKind {
+    /// The stored name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TrackKind::TwoD => TRACK_KINDS[0],
+            TrackKind::ThreeD => TRACK_KINDS[1],
+        }
+    }
 }
 
 /// A session's confirmed tracks.
@@ -46,15 +68,6 @@ pub struct TrackDetail {
     pub track: TrackUpsert,
     /// Its states by seq (2D: bbox; 3D: head, head_map), predicted ones flagged.
     pub states: Vec<StoredTrackState>,
-}
-
-fn check_kind(kind: &Option<String>) -> crate::Result<()> {
-    match kind.as_deref() {
-        Some(k) if !TRACK_KINDS.contains(&k) => Err(crate::Error::InvalidArgument(format!(
-            "kind: {k:?} is not one of {TRACK_KINDS:?}"
-        ))),
-        _ => Ok(()),
-    }
 }
 
 async fn require_session(state: &ApiState, id: &str) -> crate::Result<()> {
@@ -81,11 +94,10 @@ pub async fn list_tracks(
     Path(id): Path<String>,
     ApiQuery(q): ApiQuery<TrackKindQuery>,
 ) -> crate::Result<Json<TrackList>> {
-    check_kind(&q.kind)?;
     require_session(&state, &id).await?;
     let mut tracks = state.store.list_tracks(&id).await?;
-    if let Some(k) = &q.kind {
-        tracks.retain(|t| &t.kind == k);
+    if let Some(k) = q.kind {
+        tracks.retain(|t| t.kind == k.as_str());
     }
     Ok(Json(TrackList {
         session_id: id,
@@ -100,7 +112,7 @@ pub async fn list_tracks(
     tag = "tracks",
     params(
         ("id" = String, Path, description = "Session id"),
-        ("track_id" = String, Path, description = "Track id (unsigned integer)"),
+        ("track_id" = u64, Path, minimum = 0, description = "Track id"),
         TrackKindQuery
     ),
     responses(
@@ -114,7 +126,6 @@ pub async fn get_track(
     Path((id, track_id)): Path<(String, String)>,
     ApiQuery(q): ApiQuery<TrackKindQuery>,
 ) -> crate::Result<Json<TrackDetail>> {
-    check_kind(&q.kind)?;
     let tid: u64 = track_id.parse().map_err(|e| {
         crate::Error::InvalidArgument(format!("track_id: {track_id:?} is not a track id: {e}"))
     })?;
@@ -122,7 +133,7 @@ pub async fn get_track(
     let tracks = state.store.list_tracks(&id).await?;
     let found = TRACK_KINDS
         .iter()
-        .filter(|k| q.kind.as_deref().is_none_or(|want| want == **k))
+        .filter(|k| q.kind.is_none_or(|want| want.as_str() == **k))
         .find_map(|k| tracks.iter().find(|t| t.track_id == tid && t.kind == *k));
     let Some(track) = found.cloned() else {
         return Err(crate::Error::NotFound(format!(

@@ -166,13 +166,23 @@ async fn malformed_queries_are_json_400(store: Store) {
         ("/api/v1/sessions/s/frames?from_seq=-1", "from_seq"),
         ("/api/v1/sessions/s/frames?to_seq=x", "to_seq"),
         ("/api/v1/sessions/s/frames?limit=1000000", "limit"),
-        ("/api/v1/sessions/s/frames?from_seq=9&to_seq=2", "from_seq"),
+        ("/api/v1/sessions?offset=2147483648", "offset"),
+        ("/api/v1/sessions/s/tracks?kind=4d", "kind"),
+        ("/api/v1/sessions/s/tracks?kind=", "kind"),
+        ("/api/v1/sessions/s/trajectory?format=xml", "format"),
     ];
     for (path, param) in cases {
         let (st, e) = get(&format!("{base}{path}")).await;
         assert_eq!(st, StatusCode::BAD_REQUEST, "{path}: {e}");
         assert_error(&e, "invalid_argument", param);
     }
+    // An empty range is an empty page, not an error (the spec cannot forbid from > to).
+    let (st, page) = get(&format!(
+        "{base}/api/v1/sessions/s/frames?from_seq=9&to_seq=2"
+    ))
+    .await;
+    assert_eq!(st, StatusCode::OK, "{page}");
+    assert_eq!(page["frames"], serde_json::json!([]));
     let (st, e) = get(&format!("{base}/api/v1/no-such-thing")).await;
     assert_eq!(st, StatusCode::NOT_FOUND);
     assert_error(&e, "not_found", "/api/v1/no-such-thing");

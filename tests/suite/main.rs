@@ -8,6 +8,7 @@ mod store_support;
 mod api_events;
 mod api_health;
 mod api_openapi;
+mod api_schemathesis;
 mod api_sessions;
 mod api_slam;
 mod api_tracks;
