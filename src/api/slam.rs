@@ -2,6 +2,7 @@
 //! map products (PLY, PCD, occupancy PNG) built from the keyframes at their latest poses.
 
 use super::occupancy_frame::GridFrame;
+use super::query::{page_of, Paging, MAX_PAGE};
 use super::slam_map::{build_products, latest_trajectory, MapProducts};
 use super::{ApiQuery, ApiState, ErrorBody};
 use crate::store::{Blob, KeyframeMeta, SessionRecord, SessionStatus, SlamRestart};
@@ -29,7 +30,29 @@ pub struct TrajectoryQuery {
     /// "json" (default) or "tum" (text: timestamp tx ty tz qx qy qz qw per tracked frame).
     #[param(inline)]
     pub format: Option<TrajectoryFormat>,
+    /// Poses per page (default and maximum 100000: 55 minutes at 30 fps in one page).
+    #[param(minimum = 1, maximum = 100000)]
+    pub limit: Option<u32>,
+    /// Poses to skip.
+    #[param(minimum = 0, maximum = 2147483647)]
+    pub offset: Option<u32>,
 }
+
+/// Paging of the keyframe list.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct KeyframeQuery {
+    /// Keyframes per page (default 1000).
+    #[param(minimum = 1, maximum = 100000)]
+    pub limit: Option<u32>,
+    /// Keyframes to skip.
+    #[param(minimum = 0, maximum = 2147483647)]
+    pub offset: Option<u32>,
+}
+
+/// Keyframes per page when `limit` is absent.
+pub const DEFAULT_KEYFRAME_LIMIT: u32 = 1000;
 
 /// How a trajectory is written.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, ToSchema)]
@@ -61,8 +84,10 @@ pub struct Trajectory {
     pub session_id: String,
     /// The map version the poses follow (0 before the first optimisation).
     pub map_version: u64,
-    /// Frames SLAM ran on, by seq.
+    /// Frames SLAM ran on, by seq (this page).
     pub poses: Vec<TrajectoryPoint>,
+    /// Where this page lies in the whole trajectory.
+    pub page: Paging,
     /// Where SLAM began a fresh map (the session resumed after a service restart): poses after
     /// each `after_seq` are in a new world frame, not aligned to those before it.
     pub restarts: Vec<SlamRestart>,
@@ -90,8 +115,11 @@ pub struct OccupancyInfo {
 pub struct KeyframeList {
     /// The session.
     pub session_id: String,
-    /// Keyframes at their latest poses, by id; `map_version` is the version of that pose.
+    /// Keyframes at their latest poses, by id; `map_version` is the version of that pose
+    /// (this page).
     pub keyframes: Vec<KeyframeMeta>,
+    /// Where this page lies in all keyframes.
+    pub page: Paging,
 }
 
 pub(super) async fn require_session(state: &ApiState, id: &str) -> crate::Result<SessionRecord> {
@@ -136,12 +164,14 @@ pub async fn get_trajectory(
             tracking_state: r.tracking_state,
         })
         .collect();
+    let (points, page) = page_of(points, q.limit, q.offset, MAX_PAGE)?;
     if !tum {
         let restarts = state.store.slam_restarts(&id).await?;
         return Ok(Json(Trajectory {
             session_id: id,
             map_version,
             poses: points,
+            page,
             restarts,
         })
         .into_response());
@@ -164,21 +194,25 @@ pub async fn get_trajectory(
     get,
     path = "/api/v1/sessions/{id}/keyframes",
     tag = "slam",
-    params(("id" = String, Path, description = "Session id")),
+    params(("id" = String, Path, description = "Session id"), KeyframeQuery),
     responses(
         (status = 200, description = "Keyframes by id", body = KeyframeList),
+        (status = 400, description = "Malformed paging", body = ErrorBody),
         (status = 404, description = "Unknown session", body = ErrorBody),
     )
 )]
 pub async fn list_keyframes(
     State(state): State<ApiState>,
     Path(id): Path<String>,
+    ApiQuery(q): ApiQuery<KeyframeQuery>,
 ) -> crate::Result<Json<KeyframeList>> {
     require_session(&state, &id).await?;
     let keyframes = state.store.latest_keyframes(&id).await?;
+    let (keyframes, page) = page_of(keyframes, q.limit, q.offset, DEFAULT_KEYFRAME_LIMIT)?;
     Ok(Json(KeyframeList {
         session_id: id,
         keyframes,
+        page,
     }))
 }
 

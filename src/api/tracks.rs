@@ -1,6 +1,7 @@
 //! Track endpoints: a session's confirmed tracks, one track with its states, and the 2D
 //! tracks as a MOTChallenge CSV.
 
+use super::query::{page_of, Paging};
 use super::{ApiQuery, ApiState, ErrorBody};
 use crate::store::{StoredTrackState, TrackUpsert};
 use axum::extract::{Path, State};
@@ -27,7 +28,18 @@ pub struct TrackKindQuery {
     /// "2d" or "3d"; both when absent (for one track: the first kind that has the id).
     #[param(inline)]
     pub kind: Option<TrackKind>,
+    /// Page size: tracks of the list, or states of one track (default 1000 tracks, 10000 states).
+    #[param(minimum = 1, maximum = 100000)]
+    pub limit: Option<u32>,
+    /// Tracks (or states) to skip.
+    #[param(minimum = 0, maximum = 2147483647)]
+    pub offset: Option<u32>,
 }
+
+/// Tracks per page when `limit` is absent.
+pub const DEFAULT_TRACK_LIMIT: u32 = 1000;
+/// States per page of one track when `limit` is absent (over 5 minutes at 30 fps).
+pub const DEFAULT_STATE_LIMIT: u32 = 10_000;
 
 /// The kind of a track.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
@@ -55,8 +67,10 @@ impl TrackKind {
 pub struct TrackList {
     /// The session.
     pub session_id: String,
-    /// Track summaries, by kind then id.
+    /// Track summaries, by kind then id (this page).
     pub tracks: Vec<TrackUpsert>,
+    /// Where this page lies in the whole list.
+    pub page: Paging,
 }
 
 /// One track with its per-frame states.
@@ -66,8 +80,10 @@ pub struct TrackDetail {
     pub session_id: String,
     /// The track's summary.
     pub track: TrackUpsert,
-    /// Its states by seq (2D: bbox; 3D: head, head_map), predicted ones flagged.
+    /// Its states by seq (2D: bbox; 3D: head, head_map), predicted ones flagged (this page).
     pub states: Vec<StoredTrackState>,
+    /// Where this page of states lies in all of them.
+    pub page: Paging,
 }
 
 async fn require_session(state: &ApiState, id: &str) -> crate::Result<()> {
@@ -99,9 +115,11 @@ pub async fn list_tracks(
     if let Some(k) = q.kind {
         tracks.retain(|t| t.kind == k.as_str());
     }
+    let (tracks, page) = page_of(tracks, q.limit, q.offset, DEFAULT_TRACK_LIMIT)?;
     Ok(Json(TrackList {
         session_id: id,
         tracks,
+        page,
     }))
 }
 
@@ -144,10 +162,12 @@ pub async fn get_track(
         .store
         .list_track_states(&id, &track.kind, track.track_id)
         .await?;
+    let (states, page) = page_of(states, q.limit, q.offset, DEFAULT_STATE_LIMIT)?;
     Ok(Json(TrackDetail {
         session_id: id,
         track,
         states,
+        page,
     }))
 }
 

@@ -229,8 +229,21 @@ async fn rest_endpoints(store: Store) {
     assert_eq!(poses.len(), FRAMES);
     assert_eq!(poses[0]["tracking_state"], "initializing");
     assert_eq!(poses[1]["tracking_state"], "ok");
+    let tail = get_json(
+        &format!("{s}/trajectory?offset={}", FRAMES - 2),
+        StatusCode::OK,
+    )
+    .await;
+    assert_eq!(
+        tail["poses"].as_array().expect("poses")[..],
+        poses[FRAMES - 2..]
+    );
+    assert_eq!(tail["page"]["total"].as_u64(), Some(FRAMES as u64));
     let kfs = get_json(&format!("{s}/keyframes"), StatusCode::OK).await;
     let kfs = kfs["keyframes"].as_array().expect("keyframes").clone();
+    let one = get_json(&format!("{s}/keyframes?limit=1"), StatusCode::OK).await;
+    assert_eq!(one["keyframes"].as_array().expect("one")[..], kfs[..1]);
+    assert_eq!(one["page"]["total"].as_u64(), Some(kfs.len() as u64));
     // A keyframe's own frame sits exactly at the keyframe's latest pose.
     for k in &kfs {
         let p = poses

@@ -126,6 +126,14 @@ async fn tracks_endpoints(store: Store) {
 
     let (_, all) = get_json(&format!("{api}/tracks")).await;
     assert_eq!(all["tracks"].as_array().expect("all").len(), 3);
+    // Paged: the second track alone, with its place in the list.
+    let (_, page) = get_json(&format!("{api}/tracks?limit=1&offset=1")).await;
+    assert_eq!(page["tracks"].as_array().expect("page").len(), 1);
+    assert_eq!(page["tracks"][0], all["tracks"][1]);
+    assert_eq!(
+        page["page"],
+        serde_json::json!({"total": 3, "limit": 1, "offset": 1})
+    );
 
     // B's detail carries the states it was predicted through after leaving.
     let b_id = b["track_id"].as_u64().expect("id");
@@ -133,6 +141,10 @@ async fn tracks_endpoints(store: Store) {
     assert_eq!(st, StatusCode::OK, "{detail}");
     let states = detail["states"].as_array().expect("states");
     assert!(states.iter().any(|s| s["predicted"] == true), "{detail}");
+    let (_, two) = get_json(&format!("{api}/tracks/{b_id}?kind=2d&limit=2&offset=1")).await;
+    assert_eq!(two["states"].as_array().expect("states").len(), 2);
+    assert_eq!(two["states"][0], states[1]);
+    assert_eq!(two["page"]["total"].as_u64(), Some(states.len() as u64));
     let seen = states.iter().filter(|s| s["predicted"] == false).count() as u64;
     assert_eq!(
         seen,
