@@ -198,9 +198,20 @@ fn run(env: &RunnerEnv, name: &'static str, source: Source, queue: &DropOldestQu
                 }
             }
             Ok(Err(e)) => {
-                // This frame's results are lost; the frame is stored and the stage goes on.
+                // The stage looked at the frame and could not use it (too little depth, ...):
+                // it counts as processed with no results, so the frame's stages and the
+                // session's counts say so; the frame is stored and the stage goes on.
                 crate::metrics::stage_error(name);
                 tracing::warn!(session = %env.info.id, seq, "{e}");
+                let r = StageResult {
+                    stage: name,
+                    seq,
+                    outputs: Default::default(),
+                    events: Vec::new(),
+                };
+                if env.tx.blocking_send(ToWriter::Output(Box::new(r))).is_err() {
+                    return;
+                }
             }
             Err(p) => {
                 let reason = format!("panicked on frame {seq}: {}", panic_message(&*p));

@@ -138,3 +138,29 @@ async fn fifty_thousand_drone_boxes_are_refused_and_memory_stays_bounded() {
     assert_eq!(srv.frame_seqs(&id).await, vec![1, 5]);
     srv.terminate();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn odd_sized_frames_with_every_pipeline_are_stored_and_the_session_goes_on() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = format!("sqlite://{}/odd.db", dir.path().display());
+    let srv = Server::start(&db, &[]);
+    let mut c = srv.client().await;
+    // The shapes that panicked the SLAM stage and the pyramids before (issue 11).
+    for (w, h) in [(3, 400), (640, 1), (6, 6), (7, 5)] {
+        let id = open(&mut c, w, h).await;
+        let acks = stream(&mut c, frames(&id, 1, 6, w, h))
+            .await
+            .expect("stream");
+        assert_eq!(
+            statuses(&acks),
+            [AckStatus::AckStored; 6],
+            "{w}x{h}: {acks:?}"
+        );
+        // Every stage took the frames (or skipped them) without being turned off.
+        wait_processed(&srv, &id, "slam", 1).await;
+        let s = srv.session(&id).await;
+        assert_eq!(s["failed_stages"], serde_json::json!({}), "{w}x{h}: {s}");
+        assert_eq!(srv.frame_seqs(&id).await, (1..=6).collect::<Vec<_>>());
+    }
+    srv.terminate();
+}
