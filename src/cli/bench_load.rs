@@ -82,7 +82,7 @@ struct Sample {
 }
 
 /// CPU seconds of this process's threads that are not the drones', and RSS.
-fn sample_self(tick: f64) -> Option<(f64, f64)> {
+pub(crate) fn sample_self(tick: f64) -> Option<(f64, f64)> {
     let mut cpu_ticks = 0u64;
     for task in std::fs::read_dir("/proc/self/task").ok()?.flatten() {
         let p = task.path();

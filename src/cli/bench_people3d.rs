@@ -45,6 +45,8 @@ pub enum BenchCommand {
     /// The whole service under load: N drones streaming VGA RGB-D by the clock over real
     /// gRPC (src/cli/bench_load.rs).
     Load(super::bench_load::LoadBench),
+    /// What a token check costs: first use (Argon2id) and cached (src/cli/bench_auth.rs).
+    Auth(super::bench_auth::AuthBench),
     /// SLAM frontend speed at 640x480 against Open3D's RGB-D odometry on the same frames
     /// (src/cli/bench_slam.rs).
     Slam(super::bench_slam::BenchSlamArgs),
@@ -78,6 +80,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         BenchCommand::People3d(b) => run_people3d(b),
         BenchCommand::Ingest(b) => super::bench::ingest(b),
         BenchCommand::Load(b) => super::bench_load::run(b),
+        BenchCommand::Auth(b) => super::bench_auth::run(b),
         BenchCommand::Mtdt2d(b) => super::bench_mtdt2d::run(b),
         BenchCommand::Slam(b) => super::bench_slam::run(b),
     }
