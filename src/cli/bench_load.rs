@@ -37,7 +37,7 @@ pub struct LoadBench {
     /// are then not sampled).
     #[arg(long)]
     pub server: Option<String>,
-    /// The drones' token for `--server` (a drone token bound to `bench-load`, or an admin's).
+    /// The drones' token for `--server`: an admin's (the drones fly `bench-load-0`, `-1`, ...).
     #[arg(long, env = "GS_TOKEN", hide_env_values = true)]
     pub token: Option<String>,
     /// Run the in-process server without authentication (to measure what auth costs).
@@ -317,10 +317,11 @@ pub fn run(a: LoadBench) -> anyhow::Result<()> {
         (None, Some(s)) => {
             // The in-process server runs as `serve` does, tokens on: the drones get one.
             let token = match s.sessions.auth().enabled() {
+                // One admin token for all drones (each flies its own drone id).
                 true => Some(server_rt.block_on(crate::service::auth::issue(
                     s.sessions.store(),
-                    crate::service::auth::Role::Drone,
-                    Some(DRONE_ID),
+                    crate::service::auth::Role::Admin,
+                    None,
                     "bench load",
                 ))?),
                 false => None,

@@ -13,6 +13,7 @@ mod api_sessions;
 mod api_slam;
 mod api_tracks;
 mod bench_slam_cli;
+mod bench_smoke;
 mod cli_serve;
 mod dashboard_chromium;
 mod e2e_auth;

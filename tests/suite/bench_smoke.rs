@@ -1,0 +1,113 @@
+//! Every bench command documented in docs/BENCHMARKS.md runs as a short smoke run (a few
+//! frames, a debug build), so none can rot unnoticed: it exits 0 and prints its report with
+//! the figures the document quotes. (`bench slam` has its own test, bench_slam_cli.rs.)
+
+use std::process::Command;
+
+fn bench(args: &[&str]) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_groundstation"))
+        .arg("bench")
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("run groundstation bench");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "bench {args:?} failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The report is the JSON document on stdout (some benches print a table before it).
+    let start = stdout.find('{').expect("a JSON report");
+    serde_json::from_str(&stdout[start..]).unwrap_or_else(|e| panic!("{e}: {stdout}"))
+}
+
+fn pets09() -> Option<std::path::PathBuf> {
+    let d = std::env::var("GS_SHARED_DATA")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|_| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
+        .join("pets09-s2l1");
+    d.join("vtest.avi").exists().then_some(d)
+}
+
+#[test]
+fn bench_ingest_smoke() {
+    let out = Command::new(env!("CARGO_BIN_EXE_groundstation"))
+        .args([
+            "bench", "ingest", "--frames", "5", "--width", "64", "--height", "48",
+        ])
+        .output()
+        .expect("run groundstation bench");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // One line: "... stored 5 in S s = F frames/s".
+    assert!(stdout.contains("stored 5 in"), "{stdout}");
+}
+
+#[test]
+fn bench_load_smoke() {
+    let v = bench(&[
+        "load",
+        "--drones",
+        "2",
+        "--fps",
+        "10",
+        "--seconds",
+        "1",
+        "--pipelines",
+        "none",
+        "--distinct",
+        "3",
+        "--scale",
+        "0.25",
+    ]);
+    let drones = v["per_drone"].as_array().expect("per drone");
+    assert_eq!(drones.len(), 2, "{v}");
+    for d in drones {
+        assert_eq!(d["sent"], d["stored"], "{d}");
+    }
+}
+
+#[test]
+fn bench_auth_smoke() {
+    let v = bench(&["auth", "--tokens", "2", "--requests", "200"]);
+    assert!(v["first_use_ms"].as_f64().expect("first use") > 0.0, "{v}");
+    assert!(v["cached_us"].as_f64().expect("cached") > 0.0, "{v}");
+}
+
+#[test]
+fn bench_people3d_smoke() {
+    let v = bench(&["people3d", "--frames", "3"]);
+    assert!(v.is_object(), "{v}");
+}
+
+#[test]
+fn bench_mtdt2d_smoke_with_ground_truth() {
+    let Some(d) = pets09() else {
+        eprintln!("note: ../shared/data/pets09-s2l1 missing, skipping");
+        return;
+    };
+    let (video, gt, det) = (
+        d.join("vtest.avi"),
+        d.join("gt/gt.txt"),
+        d.join("det/det.txt"),
+    );
+    let v = bench(&[
+        "mtdt2d",
+        "--video",
+        &video.display().to_string(),
+        "--gt",
+        &gt.display().to_string(),
+        "--detections",
+        &det.display().to_string(),
+        "--frames",
+        "20",
+        "--repetitions",
+        "1",
+    ]);
+    assert!(v.is_object(), "{v}");
+}
