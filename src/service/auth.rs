@@ -333,24 +333,15 @@ impl Auth {
     pub fn spawn_revocation_poll(
         self: &Arc<Self>,
         every: Duration,
-        mut stop: tokio::sync::watch::Receiver<bool>,
+        stop: tokio::sync::watch::Receiver<bool>,
     ) {
         if !self.enabled() {
             return;
         }
         let auth = Arc::clone(self);
-        tokio::spawn(async move {
-            let mut tick = tokio::time::interval(every);
-            loop {
-                tokio::select! {
-                    _ = tick.tick() => {}
-                    r = stop.changed() => {
-                        if r.is_err() || *stop.borrow() {
-                            return;
-                        }
-                        continue;
-                    }
-                }
+        super::every_until(every, stop, move || {
+            let auth = Arc::clone(&auth);
+            async move {
                 if let Err(e) = auth.refresh().await {
                     tracing::warn!("refreshing revoked tokens: {e}");
                 }

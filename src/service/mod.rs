@@ -19,6 +19,33 @@ use crate::{Error, Result};
 use std::collections::{HashMap, HashSet};
 use std::sync::{Arc, Mutex, MutexGuard};
 
+/// Runs `f` every `period` on a task until `stop` turns true (the service's background
+/// sweeps: revoked tokens, idle sessions).
+pub fn every_until<F, Fut>(
+    period: std::time::Duration,
+    mut stop: tokio::sync::watch::Receiver<bool>,
+    mut f: F,
+) where
+    F: FnMut() -> Fut + Send + 'static,
+    Fut: std::future::Future<Output = ()> + Send,
+{
+    tokio::spawn(async move {
+        let mut tick = tokio::time::interval(period);
+        loop {
+            tokio::select! {
+                _ = tick.tick() => {}
+                r = stop.changed() => {
+                    if r.is_err() || *stop.borrow() {
+                        return;
+                    }
+                    continue;
+                }
+            }
+            f().await;
+        }
+    });
+}
+
 /// Live sessions of this process.
 #[derive(Default)]
 struct Live {
@@ -134,25 +161,16 @@ impl Sessions {
     pub fn spawn_idle_sweeper(
         &self,
         every: std::time::Duration,
-        mut stop: tokio::sync::watch::Receiver<bool>,
+        stop: tokio::sync::watch::Receiver<bool>,
     ) {
         let timeout = std::time::Duration::from_secs(self.cfg.ingest.session_idle_timeout_s);
         if timeout.is_zero() {
             return;
         }
         let me = self.clone();
-        tokio::spawn(async move {
-            let mut tick = tokio::time::interval(every);
-            loop {
-                tokio::select! {
-                    _ = tick.tick() => {}
-                    r = stop.changed() => {
-                        if r.is_err() || *stop.borrow() {
-                            return;
-                        }
-                        continue;
-                    }
-                }
+        every_until(every, stop, move || {
+            let me = me.clone();
+            async move {
                 let idle: Vec<String> = me
                     .lock()
                     .pipelines

@@ -34,22 +34,14 @@ async fn schemathesis_finds_nothing() {
     let mut c = srv.client().await;
     let mut open = open_req(W, H);
     open.pipelines = vec![proto::Pipeline::Mtdt2d as i32];
-    let mut req = tonic::Request::new(open);
-    req.metadata_mut().insert(
-        "authorization",
-        format!("Bearer {drone}").parse().expect("ascii"),
-    );
+    let req = crate::e2e_support::bearer(open, &drone);
     let id = c
         .open_session(req)
         .await
         .expect("open")
         .into_inner()
         .session_id;
-    let mut req = tonic::Request::new(tokio_stream::iter(frames(&id, 1, 10, W, H)));
-    req.metadata_mut().insert(
-        "authorization",
-        format!("Bearer {drone}").parse().expect("ascii"),
-    );
+    let req = crate::e2e_support::bearer(tokio_stream::iter(frames(&id, 1, 10, W, H)), &drone);
     let mut acks = c.stream_frames(req).await.expect("stream").into_inner();
     let mut stored = 0;
     while let Some(a) = acks.message().await.expect("ack") {

@@ -3,7 +3,9 @@
 //! flight with SLAM), runs the page's JavaScript, and the rendered DOM shows the sessions, the
 //! selected one's counts and its SLAM map: the occupancy PNG loaded with the trajectory drawn.
 
-use crate::e2e_support::{for_session, frames, open, open_sim, stream, wait_processed, Server};
+use crate::e2e_support::{
+    for_session, frames, open, open_sim, python_json, stream, wait_processed, Server,
+};
 use groundstation::ingest::synth::encode_rgbd;
 use groundstation::proto;
 use gs_sim::{SimConfig, Simulator};
@@ -181,11 +183,7 @@ async fn dashboard_asks_for_a_token_and_then_shows_the_sessions() {
     let mut client = server.client().await;
     let mut open = crate::e2e_support::open_req(32, 24);
     open.pipelines = vec![proto::Pipeline::None as i32];
-    let mut req = tonic::Request::new(open);
-    req.metadata_mut().insert(
-        "authorization",
-        format!("Bearer {drone}").parse().expect("ascii"),
-    );
+    let req = crate::e2e_support::bearer(open, &drone);
     let id = client
         .open_session(req)
         .await
@@ -193,25 +191,17 @@ async fn dashboard_asks_for_a_token_and_then_shows_the_sessions() {
         .into_inner()
         .session_id;
     let root = env!("CARGO_MANIFEST_DIR");
-    let out = tokio::process::Command::new(&py)
-        .args([
+    let v = python_json(
+        &py,
+        &[
             &format!("{root}/tests/py/dashboard_login.py"),
             &browser,
             &format!("{}/?live=0", server.http),
             &operator,
             &id,
-        ])
-        .output()
-        .await
-        .expect("run the browser driver");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value =
-        serde_json::from_str(stdout.lines().last().expect("a line")).expect("json");
+        ],
+    )
+    .await;
     assert_eq!(v["login_shown"], true, "{v}");
     assert_eq!(v["row_before_token"], false, "no data without a token: {v}");
     assert_eq!(v["row_after_token"], true, "{v}");

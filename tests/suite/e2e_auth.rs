@@ -324,24 +324,16 @@ async fn python_grpcio_drone_sees_the_same_refusals() {
         "drone_a": t.drone_a, "drone_b": t.drone_b, "operator": t.operator,
         "revoked": t.revoked, "unknown": UNKNOWN,
     });
-    let out = tokio::process::Command::new(&py)
-        .args([
+    let v = python_json(
+        &py,
+        &[
             &format!("{root}/tests/py/auth_client.py"),
             srv.grpc.trim_start_matches("http://"),
             &format!("{root}/proto"),
             &tokens.to_string(),
-        ])
-        .output()
-        .await
-        .expect("run python");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value =
-        serde_json::from_str(stdout.lines().last().expect("a line")).expect("json");
+        ],
+    )
+    .await;
     for (case, want) in [
         ("open_no_token", "UNAUTHENTICATED"),
         ("open_unknown", "UNAUTHENTICATED"),

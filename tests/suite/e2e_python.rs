@@ -13,24 +13,16 @@ async fn python_grpcio_drone_streams_and_rest_agrees() {
     for db in databases("e2e_python").await {
         let srv = Server::start(&db.url, &[]);
         let addr = srv.grpc.trim_start_matches("http://").to_string();
-        let out = tokio::process::Command::new(&py)
-            .args([
+        let v = python_json(
+            &py,
+            &[
                 &format!("{root}/tests/py/drone_client.py"),
                 &addr,
                 &format!("{root}/proto"),
                 "12",
-            ])
-            .output()
-            .await
-            .expect("run python");
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(
-            out.status.success(),
-            "{stdout}\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value =
-            serde_json::from_str(stdout.lines().last().expect("a line")).expect("json");
+            ],
+        )
+        .await;
         assert_eq!(
             (
                 v["received"].as_u64(),

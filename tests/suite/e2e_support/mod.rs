@@ -57,6 +57,32 @@ async fn fresh_postgres(base: &str, test: &str) -> Db {
     }
 }
 
+/// `msg` with `authorization: Bearer <token>` metadata.
+pub fn bearer<T>(msg: T, token: &str) -> tonic::Request<T> {
+    let mut r = tonic::Request::new(msg);
+    r.metadata_mut().insert(
+        "authorization",
+        format!("Bearer {token}").parse().expect("ascii"),
+    );
+    r
+}
+
+/// Runs `python args...`, asserts it succeeded, and parses its last stdout line as JSON.
+pub async fn python_json(python: &std::ffi::OsStr, args: &[&str]) -> serde_json::Value {
+    let out = tokio::process::Command::new(python)
+        .args(args)
+        .output()
+        .await
+        .expect("run python");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(stdout.lines().last().expect("a line")).expect("json")
+}
+
 /// `groundstation token create` on `db`: (id, secret).
 pub fn create_token(db: &str, role: &str, drone_id: Option<&str>) -> (String, String) {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_groundstation"));
