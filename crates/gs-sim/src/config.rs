@@ -3,6 +3,7 @@
 //! World frame: metres, z up, the floor is the plane z = 0 and the room spans
 //! `[-sx/2, sx/2] x [-sy/2, sy/2] x [0, sz]`. Camera frame as TUM: x right, y down, z forward.
 
+use crate::scene::BlockKind;
 use crate::trajectory::Trajectory;
 use gs_core::Intrinsics;
 use serde::{Deserialize, Serialize};
@@ -61,6 +62,30 @@ pub struct Appearance {
     pub shoes: [u8; 3],
     /// Short sleeves show skin-coloured forearms.
     pub short_sleeves: bool,
+    /// Pattern of the shirt (plain in the tuned presets).
+    #[serde(default)]
+    pub pattern: ClothPattern,
+    /// Second colour of a patterned shirt.
+    #[serde(default)]
+    pub accent: [u8; 3],
+    /// A cap of this colour over the hair, if any.
+    #[serde(default)]
+    pub hat: Option<[u8; 3]>,
+}
+
+/// How a shirt is coloured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClothPattern {
+    /// One colour.
+    #[default]
+    Plain,
+    /// Horizontal stripes of the shirt and accent colours.
+    Stripes,
+    /// A checked (plaid) pattern.
+    Checks,
+    /// An open jacket: the accent colour down the front.
+    OpenJacket,
 }
 
 impl Default for Appearance {
@@ -72,6 +97,9 @@ impl Default for Appearance {
             trousers: [45, 45, 60],
             shoes: [30, 25, 25],
             short_sleeves: false,
+            pattern: ClothPattern::Plain,
+            accent: [0, 0, 0],
+            hat: None,
         }
     }
 }
@@ -93,6 +121,28 @@ pub struct PersonSpec {
     pub looped: bool,
     /// Colours.
     pub appearance: Appearance,
+    /// Body width relative to the reference proportions (1 in the tuned presets; about
+    /// 0.85 slim to 1.3 broad).
+    #[serde(default = "unit_build")]
+    pub build: f64,
+}
+
+/// [`PersonSpec::build`] of the reference proportions.
+pub const REFERENCE_BUILD: f64 = 1.0;
+
+fn unit_build() -> f64 {
+    REFERENCE_BUILD
+}
+
+/// A piece of furniture given by its world box (z up, floor z = 0) and look.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BlockSpec {
+    /// Lower corner, metres.
+    pub min: [f64; 3],
+    /// Upper corner, metres.
+    pub max: [f64; 3],
+    /// Look.
+    pub kind: BlockKind,
 }
 
 /// A light source on the ceiling (Lambert shading, no shadows).
@@ -117,6 +167,9 @@ pub struct RoomSpec {
     pub lights: Vec<Light>,
     /// Furniture (table, cabinet, bookshelf) in the room.
     pub furniture: bool,
+    /// More furniture, added to (or, with `furniture: false`, instead of) the default set.
+    #[serde(default)]
+    pub blocks: Vec<BlockSpec>,
 }
 
 impl Default for RoomSpec {
@@ -136,6 +189,7 @@ impl Default for RoomSpec {
                 },
             ],
             furniture: true,
+            blocks: Vec::new(),
         }
     }
 }

@@ -18,8 +18,11 @@ pub mod texture;
 pub mod trajectory;
 pub mod tum;
 
-pub use config::{Appearance, DepthNoise, Light, PersonSpec, RoomSpec, SimConfig};
+pub use config::{
+    Appearance, BlockSpec, ClothPattern, DepthNoise, Light, PersonSpec, RoomSpec, SimConfig,
+};
 pub use error::SimError;
+pub use scene::BlockKind;
 pub use simulator::{PersonTruth, SimFrame, Simulator};
 pub use trajectory::Trajectory;
 pub use tum::{write_tum, write_tum_prefix};

@@ -3,9 +3,9 @@
 //!
 //! Body frame: origin on the floor between the feet, x forward (walking direction), y left, z up.
 
-use crate::config::{Appearance, PersonSpec};
+use crate::config::{Appearance, ClothPattern, PersonSpec};
 use crate::geometry::{capsule, capsule_normal, ellipsoid, ellipsoid_normal, sphere, V3};
-use crate::texture::{scale, Rgb};
+use crate::texture::{fast_floor, frac, scale, Rgb};
 use std::f64::consts::TAU;
 
 /// Reference body height the proportions are given for, metres.
@@ -16,6 +16,14 @@ const STRIDE_PER_HEIGHT: f64 = 0.8;
 const LEG_SWING: f64 = 0.38;
 /// Arm swing amplitude, radians.
 const ARM_SWING: f64 = 0.35;
+/// Pitch of striped shirts, metres.
+const STRIPE: f64 = 0.07;
+/// Side of a shirt check, metres.
+const CHECK: f64 = 0.09;
+/// Half width of an open jacket's front, metres.
+const JACKET_OPENING: f64 = 0.06;
+/// A cap covers the head above this normalised height (0 = the head's equator).
+const HAT_RIM: f64 = 0.3;
 
 /// Material of a body part.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,6 +79,7 @@ pub struct Body {
     bound_r: f64,
     /// Head, trunk-and-arms, legs: bounding sphere and range of `parts` (sorted by group).
     groups: Vec<(V3, f64, std::ops::Range<usize>)>,
+    build: f64,
     head_c: V3,
     head_r: V3,
     look: Appearance,
@@ -188,6 +197,14 @@ impl Body {
         let (pos, dir, walked) = walk(spec, t);
         let h = spec.height;
         let w = h / REF_HEIGHT;
+        // Widths of the trunk, hips and limbs follow the build; the head keeps the height's
+        // proportions. A non-finite or non-positive build falls back to the reference.
+        let build = if spec.build.is_finite() && spec.build > 0.0 {
+            spec.build
+        } else {
+            crate::config::REFERENCE_BUILD
+        };
+        let wb = w * build;
         let phase = if spec.speed > 0.0 && spec.waypoints.len() > 1 {
             TAU * walked / (STRIDE_PER_HEIGHT * h)
         } else {
@@ -210,15 +227,15 @@ impl Body {
         add(
             Shape::Ellipsoid(
                 V3::new(0.0, 0.0, 0.665 * h),
-                V3::new(0.115 * w, 0.18 * w, 0.17 * h),
+                V3::new(0.115 * wb, 0.18 * wb, 0.17 * h),
             ),
             BodyMat::Shirt,
         );
         add(
             Shape::Capsule(
-                V3::new(0.0, -0.15 * w, shoulder_z - 0.035 * w),
-                V3::new(0.0, 0.15 * w, shoulder_z - 0.035 * w),
-                0.065 * w,
+                V3::new(0.0, -0.15 * wb, shoulder_z - 0.035 * w),
+                V3::new(0.0, 0.15 * wb, shoulder_z - 0.035 * w),
+                0.065 * wb,
             ),
             BodyMat::Shirt,
         );
@@ -226,7 +243,7 @@ impl Body {
         add(
             Shape::Ellipsoid(
                 V3::new(0.0, 0.0, hip_z + 0.03 * h),
-                V3::new(0.11 * w, 0.165 * w, 0.075 * h),
+                V3::new(0.11 * wb, 0.165 * wb, 0.075 * h),
             ),
             BodyMat::Trousers,
         );
@@ -237,22 +254,22 @@ impl Body {
             let a = LEG_SWING * swing;
             // The knee bends while the leg swings forward.
             let bend = 0.45 * (0.5 + 0.5 * (side * phase + 1.2).cos()).powi(2);
-            let hip = V3::new(0.0, side * 0.085 * w, hip_z);
+            let hip = V3::new(0.0, side * 0.085 * wb, hip_z);
             let knee = hip + V3::new(a.sin(), 0.0, -a.cos()) * thigh;
             let ankle = knee + V3::new((a - bend).sin(), 0.0, -(a - bend).cos()) * shin;
-            add(Shape::Capsule(hip, knee, 0.075 * w), BodyMat::Trousers);
+            add(Shape::Capsule(hip, knee, 0.075 * wb), BodyMat::Trousers);
             add(Shape::Capsule(knee, ankle, 0.055 * w), BodyMat::Trousers);
             let toe = ankle + V3::new(0.14 * w, 0.0, -0.015 * w);
             add(Shape::Capsule(ankle, toe, 0.042 * w), BodyMat::Shoes);
             let arm = -ARM_SWING * swing;
-            let shoulder = V3::new(0.0, side * 0.2 * w, shoulder_z - 0.05 * w);
+            let shoulder = V3::new(0.0, side * 0.2 * wb, shoulder_z - 0.05 * w);
             let out = 0.1;
             let elbow =
                 shoulder + V3::new(arm.sin(), side * out, -arm.cos()).normalize() * (0.17 * h);
             let fa = arm + 0.25 + 0.15 * (-swing).max(0.0);
             let wrist =
                 elbow + V3::new(fa.sin(), side * out * 0.5, -fa.cos()).normalize() * (0.15 * h);
-            add(Shape::Capsule(shoulder, elbow, 0.047 * w), BodyMat::Shirt);
+            add(Shape::Capsule(shoulder, elbow, 0.047 * wb), BodyMat::Shirt);
             let fore = if spec.appearance.short_sleeves {
                 BodyMat::Skin
             } else {
@@ -273,8 +290,9 @@ impl Body {
             height: h,
             parts,
             bound_c: V3::new(0.0, 0.0, h / 2.0),
-            bound_r: h / 2.0 + 0.12 * w,
+            bound_r: h / 2.0 + 0.12 * wb.max(w),
             groups,
+            build,
             head_c,
             head_r,
             look: spec.appearance.clone(),
@@ -310,7 +328,7 @@ impl Body {
 
     /// Corners of a box around the body (world), for screen-space culling.
     pub fn bounds_world(&self) -> [V3; 8] {
-        let r = 0.5 * self.height / REF_HEIGHT;
+        let r = 0.5 * self.height / REF_HEIGHT * self.build.max(1.0);
         let top = self.height + 0.02;
         let mut out = [V3::zeros(); 8];
         for (k, c) in out.iter_mut().enumerate() {
@@ -366,10 +384,26 @@ impl Body {
             BodyMat::Shirt => {
                 // Soft vertical folds so the shirt is not a flat blob.
                 let fold = 0.93 + 0.07 * (p.y * 60.0 + p.x * 40.0).sin();
-                scale(rgb(self.look.shirt), fold)
+                scale(self.shirt_albedo(p), fold)
             }
             BodyMat::Trousers => rgb(self.look.trousers),
             BodyMat::Shoes => rgb(self.look.shoes),
+        }
+    }
+
+    /// The shirt's pattern at body point `p`.
+    fn shirt_albedo(&self, p: &V3) -> Rgb {
+        let (base, accent) = (rgb(self.look.shirt), rgb(self.look.accent));
+        match self.look.pattern {
+            ClothPattern::Plain => base,
+            ClothPattern::Stripes if frac(p.z / STRIPE) < 0.5 => accent,
+            ClothPattern::Checks
+                if (fast_floor(p.z / CHECK) + fast_floor((p.x + p.y) / CHECK)) % 2 == 0 =>
+            {
+                accent
+            }
+            ClothPattern::OpenJacket if p.x > 0.0 && p.y.abs() < JACKET_OPENING => accent,
+            _ => base,
         }
     }
 
@@ -377,6 +411,11 @@ impl Body {
     fn head_albedo(&self, p: &V3) -> Rgb {
         let q = (p - self.head_c).component_div(&self.head_r);
         let q = q / q.norm().max(1e-12);
+        if let Some(hat) = self.look.hat {
+            if q.z > HAT_RIM {
+                return rgb(hat);
+            }
+        }
         let hair = rgb(self.look.hair);
         let skin = rgb(self.look.skin);
         if q.z > 0.45 || q.x < -0.1 || (q.z > 0.2 && q.x < 0.45) {
@@ -420,6 +459,7 @@ mod tests {
             start_offset: 0.0,
             looped: false,
             appearance: Appearance::default(),
+            build: 1.0,
         };
         let (p, d, _) = walk(&spec, 1.0);
         assert!((p[0] - 1.0).abs() < 1e-12 && d[0] > 0.0);

@@ -6,9 +6,11 @@ use crate::texture::{
     fast_floor, fbm, frac, hash01, hash3, mix, palette, pattern_color, scale, Pattern, Rgb,
     PATTERNS,
 };
+use serde::{Deserialize, Serialize};
 
 /// What a piece of furniture looks like.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum BlockKind {
     /// Shelves full of books on the face looking into the room (-x).
     Bookshelf,
@@ -20,6 +22,14 @@ pub enum BlockKind {
     Cardboard,
     /// A monitor showing a picture on its -x face.
     Screen,
+    /// Coats hanging on a stand: dark fabric in vertical folds of a few colours.
+    Coat,
+    /// Painted metal (shelf frames, poles, chair legs).
+    Metal,
+    /// Upholstery (chair seats and backs) with a woven texture.
+    Fabric,
+    /// A lamp shade: pale cloth, lit from inside.
+    Shade,
 }
 
 /// An axis-aligned piece of furniture.
@@ -235,11 +245,16 @@ impl Scene {
         let max = V3::new(size.x / 2.0, size.y / 2.0, size.z);
         let seed = spec.texture_seed;
         let posters = [0, 1, 2, 3].map(|w| make_posters(&size, w, seed));
-        let blocks = if spec.furniture {
+        let mut blocks = if spec.furniture {
             furniture(&min, &max)
         } else {
             Vec::new()
         };
+        blocks.extend(spec.blocks.iter().map(|b| Block {
+            min: V3::new(b.min[0], b.min[1], b.min[2]),
+            max: V3::new(b.max[0], b.max[1], b.max[2]),
+            kind: b.kind,
+        }));
         let lights = spec
             .lights
             .iter()
@@ -467,6 +482,37 @@ impl Scene {
                 }
             }
             BlockKind::Screen => [30.0, 30.0, 32.0],
+            BlockKind::Coat => {
+                // Several coats side by side: a colour per 0.15 m, folds along z.
+                const COATS: [Rgb; 4] = [
+                    [55.0, 50.0, 48.0],
+                    [95.0, 70.0, 45.0],
+                    [35.0, 45.0, 75.0],
+                    [110.0, 30.0, 35.0],
+                ];
+                let a = if axis == 0 { l.y } else { l.x };
+                let c = COATS[(fast_floor(a / 0.15).rem_euclid(4)) as usize];
+                let fold = 0.85 + 0.15 * (a * 55.0).sin() * fbm(a * 4.0, l.z * 2.0, self.seed, 1);
+                scale(c, fold)
+            }
+            BlockKind::Metal => scale(
+                [70.0, 74.0, 80.0],
+                0.9 + 0.2 * fbm(l.x * 20.0 + l.y * 20.0, l.z * 20.0, self.seed + 51, 1),
+            ),
+            BlockKind::Fabric => {
+                let (a, c) = if axis == 2 {
+                    (l.x, l.y)
+                } else {
+                    (l.x + l.y, l.z)
+                };
+                let weave = if (fast_floor(a / 0.01) + fast_floor(c / 0.01)) % 2 == 0 {
+                    1.0
+                } else {
+                    0.85
+                };
+                scale([60.0, 95.0, 85.0], weave)
+            }
+            BlockKind::Shade => scale([235.0, 220.0, 180.0], 1.2),
             _ => wood(l.x + l.y, l.z),
         }
     }

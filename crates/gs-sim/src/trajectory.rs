@@ -40,6 +40,27 @@ pub enum Trajectory {
         /// Heading relative to the outward direction, degrees.
         heading_offset_deg: f64,
     },
+    /// A flight along a circular arc around `look_at` (always facing it), from `from_deg` to
+    /// `to_deg` (world heading of the camera position seen from `look_at`) over the
+    /// sequence, bobbing in height and rolling about the optical axis like a drone in wind.
+    Arc {
+        /// The point the camera faces; the arc's centre on the floor is below it.
+        look_at: [f64; 3],
+        /// Distance from the centre on the floor, metres.
+        radius: f64,
+        /// Start angle, degrees.
+        from_deg: f64,
+        /// End angle, degrees.
+        to_deg: f64,
+        /// Mean flight height, metres.
+        height: f64,
+        /// Height variation (three bumps over the sequence), metres.
+        bob: f64,
+        /// Roll amplitude about the optical axis, degrees.
+        roll_deg: f64,
+        /// One full roll oscillation, seconds.
+        roll_period_s: f64,
+    },
     /// A straight move from `from` to `to` with smooth start and stop, looking at `look_at`.
     Dolly {
         /// Start position.
@@ -127,6 +148,37 @@ impl Trajectory {
                 let yaw = a + heading_offset_deg.to_radians();
                 look_along(pos, from_yaw_pitch(yaw, pitch_deg.to_radians()))
             }
+            Trajectory::Arc {
+                look_at,
+                radius,
+                from_deg,
+                to_deg,
+                height,
+                bob,
+                roll_deg,
+                roll_period_s,
+            } => {
+                let s = if duration > 0.0 {
+                    (t / duration).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let a = (from_deg + (to_deg - from_deg) * s).to_radians();
+                let pos = Vector3::new(
+                    look_at[0] + radius * a.cos(),
+                    look_at[1] + radius * a.sin(),
+                    height + bob * (3.0 * TAU * s).sin(),
+                );
+                let roll = if *roll_period_s > 0.0 {
+                    roll_deg.to_radians() * (TAU * t / roll_period_s).sin()
+                } else {
+                    0.0
+                };
+                let p = look_along(pos, v3(*look_at) - pos);
+                // Roll turns the camera about its own optical axis (camera z).
+                let r = p.rotation * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
+                Pose::from_parts(p.translation, r)
+            }
             Trajectory::Dolly { from, to, look_at } => {
                 let s = if duration > 0.0 {
                     (t / duration).clamp(0.0, 1.0)
@@ -154,6 +206,26 @@ mod tests {
         assert!((z - Vector3::x()).norm() < 1e-12);
         // Camera y (down) points to world -z.
         assert!((y + Vector3::z()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn arc_faces_its_centre_and_rolls() {
+        let t = Trajectory::Arc {
+            look_at: [0.0, 0.0, 1.0],
+            radius: 2.0,
+            from_deg: 180.0,
+            to_deg: 270.0,
+            height: 1.5,
+            bob: 0.0,
+            roll_deg: 10.0,
+            roll_period_s: 4.0,
+        };
+        let p = t.pose(1.0, 10.0);
+        let c = p.inverse_transform_point(&nalgebra::Point3::new(0.0, 0.0, 1.0));
+        assert!(c.x.abs() < 1e-9 && c.y.abs() < 1e-9 && c.z > 1.9, "{c:?}");
+        // A quarter period in: full roll, so camera x is tilted by 10 degrees from level.
+        let x = p.rotation * Vector3::x();
+        assert!((x.z.asin().to_degrees().abs() - 10.0).abs() < 0.5, "{x:?}");
     }
 
     #[test]

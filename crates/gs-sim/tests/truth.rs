@@ -156,6 +156,7 @@ fn standing(id: u64, x: f64, y: f64) -> PersonSpec {
         start_offset: 0.0,
         looped: false,
         appearance: Default::default(),
+        build: 1.0,
     }
 }
 

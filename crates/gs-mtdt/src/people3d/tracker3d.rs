@@ -74,6 +74,9 @@ pub struct TrackState3d {
     pub existence: f64,
     /// Frames since it was created.
     pub age: u32,
+    /// Served as a person: confirmed by the rule of [`Tracker3dConfig`] (see
+    /// `Tracker3d::update`); `false` marks a tentative track (or one no longer supported).
+    pub confirmed: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -218,6 +221,8 @@ impl Tracker3d {
                 detection: *d,
                 existence: t.existence,
                 age: t.age,
+                confirmed: t.status == TrackStatus::Validated
+                    && t.visibility == Visibility::Visible,
             })
             .collect();
         let mut it = keep.iter();

@@ -2,3 +2,5 @@
 
 #[allow(dead_code)]
 pub mod pets;
+#[allow(dead_code)]
+pub mod sim3d;

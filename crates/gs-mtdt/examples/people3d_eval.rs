@@ -1,0 +1,83 @@
+//! Scores the 3D people chain on simulated sequences: the tuned family (`people_crossing`,
+//! the sequence the chain was tuned on) and the validation family (`validation_arc`,
+//! `validation_group`: never tuned on), 3D CLEAR MOT in the world frame.
+//!
+//!     cargo run -p gs-mtdt --example people3d_eval -- [frames] [sequence...] [--learnt] [--served old|any|confirmed]
+//!
+//! Sequences: people_crossing, validation_arc, validation_group, tuned, validation (default:
+//! tuned and validation). Prints one line per sequence.
+
+#[allow(dead_code)]
+#[path = "../tests/support/sim3d.rs"]
+mod sim3d;
+
+use gs_mtdt::people3d::People3dConfig;
+use gs_sim::SimConfig;
+use sim3d::{score_sequence, Served};
+
+/// Frames per sequence by default (all of them).
+const DEFAULT_FRAMES: usize = 300;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut frames = DEFAULT_FRAMES;
+    let mut names: Vec<String> = Vec::new();
+    let mut learnt = false;
+    let mut served = Served::Confirmed;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--learnt" => learnt = true,
+            "--served" => {
+                served = match args.next().as_deref() {
+                    Some("old") => Served::ValidatedVisible,
+                    Some("any") => Served::AnyVisible,
+                    Some("confirmed") => Served::Confirmed,
+                    other => {
+                        return Err(format!("--served old|any|confirmed, got {other:?}").into())
+                    }
+                }
+            }
+            _ => match a.parse::<usize>() {
+                Ok(n) => frames = n,
+                Err(_) => names.push(a),
+            },
+        }
+    }
+    if names.is_empty() {
+        names = vec!["tuned".into(), "validation".into()];
+    }
+    let mut seqs: Vec<(String, SimConfig)> = Vec::new();
+    for n in &names {
+        match n.as_str() {
+            "tuned" | "people_crossing" => seqs.push((
+                "people_crossing (tuned)".into(),
+                SimConfig::people_crossing(),
+            )),
+            "validation" => seqs.extend(
+                SimConfig::validation_family()
+                    .into_iter()
+                    .map(|(n, c)| (format!("{n} (validation)"), c)),
+            ),
+            "validation_arc" => seqs.push((n.clone(), SimConfig::validation_arc())),
+            "validation_group" => seqs.push((n.clone(), SimConfig::validation_group())),
+            "close_pair" => seqs.push((n.clone(), SimConfig::close_pair(0.30))),
+            "group_of_three" => seqs.push((n.clone(), SimConfig::group_of_three())),
+            "coat_stand" => seqs.push((n.clone(), SimConfig::coat_stand_scene())),
+            other => return Err(format!("unknown sequence {other}").into()),
+        }
+    }
+    let cfg = if learnt {
+        People3dConfig::default().with_learnt_fusion()
+    } else {
+        People3dConfig::default()
+    };
+    println!(
+        "fusion {}, served {served:?}, {frames} frames",
+        if learnt { "learnt" } else { "hand-set" }
+    );
+    for (name, sim) in seqs {
+        let r = score_sequence(sim, frames, cfg.clone(), served);
+        println!("{name}: {}", r.line());
+    }
+    Ok(())
+}

@@ -1,0 +1,249 @@
+//! Scoring the 3D people chain on a simulated sequence: 3D CLEAR MOT in the world frame
+//! (tracks mapped with the true camera pose), false people per frame and where they come
+//! from. Shared by the tests and `examples/people3d_eval.rs`.
+
+use gs_eval::mot3d::{evaluate_mot3d, Mot3dConfig, Point3Row};
+use gs_eval::MotMetrics;
+use gs_mtdt::people3d::{People3d, People3dConfig, TrackState3d, TrackStatus, Visibility};
+use gs_sim::{SimConfig, SimFrame, Simulator};
+use nalgebra::{Point3, Vector3};
+use std::sync::mpsc;
+use std::time::Instant;
+
+/// Ground-truth people less visible than this are not expected (as `eval people3d`).
+pub const MIN_VISIBILITY: f64 = 0.3;
+/// A false person this close to a true one (any visibility) counts as "near a person".
+const NEAR_PERSON_M: f64 = 1.0;
+/// Rendered frames buffered ahead of the chain (rendering runs on its own thread).
+const RENDER_AHEAD: usize = 4;
+
+/// Which tracks count as people served to the operator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Served {
+    /// Before issue 13: validated and matched this frame (what `eval people3d` counted).
+    ValidatedVisible,
+    /// Every track the tracker returned that is matched this frame, tentative ones too
+    /// (what a consumer ignoring the status would show).
+    AnyVisible,
+    /// `TrackState3d::confirmed` (issue 13).
+    Confirmed,
+}
+
+impl Served {
+    /// Whether track `t` is served as a person this frame.
+    pub fn serves(self, t: &TrackState3d) -> bool {
+        match self {
+            Served::ValidatedVisible => {
+                t.status == TrackStatus::Validated && t.visibility == Visibility::Visible
+            }
+            Served::AnyVisible => t.visibility == Visibility::Visible,
+            Served::Confirmed => t.confirmed,
+        }
+    }
+}
+
+/// The score of one sequence.
+#[derive(Debug, Clone)]
+pub struct SeqReport {
+    /// CLEAR MOT.
+    pub mot: MotMetrics,
+    /// Frames run.
+    pub frames: usize,
+    /// False people per frame.
+    pub fp_per_frame: f64,
+    /// False people where another served track already matches the same true person.
+    pub fp_duplicate: usize,
+    /// False people within 1 m of a true person (offset, or one hidden / barely visible).
+    pub fp_near_person: usize,
+    /// False people far from every person (furniture, walls).
+    pub fp_object: usize,
+    /// Mean chain time per frame, milliseconds (this build; not the speed of record).
+    pub ms_per_frame: f64,
+}
+
+impl SeqReport {
+    /// One line for logs and BENCHMARKS.md.
+    pub fn line(&self) -> String {
+        let m = &self.mot;
+        format!(
+            "MOTA {:.3} MOTP {:.3} m IDF1 {:.3} switches {} FP {} ({:.3}/frame: dup {} near {} object {}) misses {} recall {:.3} precision {:.3} ({} frames, {:.1} ms/frame)",
+            m.mota,
+            m.motp,
+            m.idf1,
+            m.id_switches,
+            m.false_positives,
+            self.fp_per_frame,
+            self.fp_duplicate,
+            self.fp_near_person,
+            self.fp_object,
+            m.misses,
+            m.recall,
+            m.precision,
+            self.frames,
+            self.ms_per_frame
+        )
+    }
+}
+
+/// Renders the first `frames` frames of `sim` on a worker thread, handing them over in order.
+pub fn render_frames(sim: &Simulator, frames: usize, mut each: impl FnMut(usize, SimFrame)) {
+    let n = frames.min(sim.len());
+    let (tx, rx) = mpsc::sync_channel(RENDER_AHEAD);
+    std::thread::scope(|s| {
+        s.spawn(move || {
+            for i in 0..n {
+                let f = sim.render(i).expect("render");
+                if tx.send((i, f)).is_err() {
+                    break;
+                }
+            }
+        });
+        for (i, f) in rx {
+            each(i, f);
+        }
+    });
+}
+
+/// Runs `cfg` over the first `frames` frames of `sim_cfg` and scores the tracks `served`.
+pub fn score_sequence(
+    sim_cfg: SimConfig,
+    frames: usize,
+    cfg: People3dConfig,
+    served: Served,
+) -> SeqReport {
+    let sim = Simulator::new(sim_cfg).expect("sim");
+    let k = sim.config().intrinsics.clone();
+    let mut mtdt = People3d::new(cfg).expect("chain");
+    let (mut gt, mut hyp) = (Vec::new(), Vec::new());
+    let (mut dup, mut near, mut object) = (0, 0, 0);
+    let mut ms = 0.0;
+    let mut n = 0;
+    render_frames(&sim, frames, |i, f| {
+        let depth = f.frame.depth.as_ref().expect("depth");
+        let t0 = Instant::now();
+        let (_, tracks) = mtdt
+            .process(depth, Some(&f.frame.color), &k)
+            .expect("chain");
+        ms += t0.elapsed().as_secs_f64() * 1e3;
+        n += 1;
+        let heads: Vec<(i64, Point3<f64>)> = tracks
+            .iter()
+            .filter(|t| served.serves(t))
+            .map(|t| (t.id.0 as i64, f.pose * Point3::from(t.head)))
+            .collect();
+        let truth: Vec<(i64, Point3<f64>, f64)> = f
+            .people
+            .iter()
+            .map(|p| (p.id as i64, Point3::from(p.head_world), p.visibility))
+            .collect();
+        let (d, nr, o) = classify(&heads, &truth);
+        dup += d;
+        near += nr;
+        object += o;
+        for (id, head) in heads {
+            hyp.push(Point3Row {
+                frame: i as i64,
+                id,
+                head,
+            });
+        }
+        for (id, head, vis) in truth {
+            if vis >= MIN_VISIBILITY {
+                gt.push(Point3Row {
+                    frame: i as i64,
+                    id,
+                    head,
+                });
+            }
+        }
+    });
+    let mot = evaluate_mot3d(&gt, &hyp, &Mot3dConfig::default()).expect("metrics");
+    SeqReport {
+        fp_per_frame: mot.false_positives as f64 / n.max(1) as f64,
+        mot,
+        frames: n,
+        fp_duplicate: dup,
+        fp_near_person: near,
+        fp_object: object,
+        ms_per_frame: ms / n.max(1) as f64,
+    }
+}
+
+/// Counts one frame's false people by cause (a greedy nearest match, for diagnosis only:
+/// the MOT figures come from the evaluator's own assignment).
+fn classify(
+    heads: &[(i64, Point3<f64>)],
+    truth: &[(i64, Point3<f64>, f64)],
+) -> (usize, usize, usize) {
+    let max = Mot3dConfig::default().max_distance_m;
+    let mut taken = vec![false; truth.len()];
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (hi, (_, h)) in heads.iter().enumerate() {
+        for (ti, (_, t, vis)) in truth.iter().enumerate() {
+            let d = (h - t).norm();
+            if *vis >= MIN_VISIBILITY && d <= max {
+                pairs.push((d, hi, ti));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut matched = vec![false; heads.len()];
+    for (_, hi, ti) in pairs {
+        if !matched[hi] && !taken[ti] {
+            matched[hi] = true;
+            taken[ti] = true;
+        }
+    }
+    let (mut dup, mut near, mut object) = (0, 0, 0);
+    for (hi, (_, h)) in heads.iter().enumerate() {
+        if matched[hi] {
+            continue;
+        }
+        let nearest = truth
+            .iter()
+            .enumerate()
+            .map(|(ti, (_, t, _))| (ti, (h - t).norm()))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        match nearest {
+            Some((ti, d)) if d <= max && taken[ti] => dup += 1,
+            Some((_, d)) if d <= NEAR_PERSON_M => near += 1,
+            _ => object += 1,
+        }
+    }
+    (dup, near, object)
+}
+
+/// Frames of a static scene where the chain reports exactly the expected people: each true
+/// head within 0.3 m of one detection and no other detection (detector output, per frame).
+pub fn frames_with_exact_people(sim_cfg: SimConfig, cfg: People3dConfig) -> (usize, usize) {
+    const MATCH_M: f64 = 0.3;
+    let sim = Simulator::new(sim_cfg).expect("sim");
+    let k = sim.config().intrinsics.clone();
+    let mut mtdt = People3d::new(cfg).expect("chain");
+    let (mut good, mut n) = (0, 0);
+    render_frames(&sim, sim.len(), |_, f| {
+        let depth = f.frame.depth.as_ref().expect("depth");
+        let (det, _) = mtdt
+            .process(depth, Some(&f.frame.color), &k)
+            .expect("chain");
+        let truth: Vec<Vector3<f64>> = f.people.iter().map(|p| Vector3::from(p.head_cam)).collect();
+        let ok = det.people.len() == truth.len()
+            && truth.iter().all(|t| {
+                det.people
+                    .iter()
+                    .filter(|p| (p.head - t).norm() < MATCH_M)
+                    .count()
+                    == 1
+            });
+        if !ok {
+            eprintln!(
+                "frame {n}: {} people, heads {:?}",
+                det.people.len(),
+                det.people.iter().map(|p| p.head).collect::<Vec<_>>()
+            );
+        }
+        good += ok as usize;
+        n += 1;
+    });
+    (good, n)
+}
