@@ -22,11 +22,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut frames = DEFAULT_FRAMES;
     let mut names: Vec<String> = Vec::new();
     let mut learnt = false;
+    let mut diag = false;
     let mut served = Served::Confirmed;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--learnt" => learnt = true,
+            "--diag" => diag = true,
             "--served" => {
                 served = match args.next().as_deref() {
                     Some("old") => Served::ValidatedVisible,
@@ -78,6 +80,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (name, sim) in seqs {
         let r = score_sequence(sim, frames, cfg.clone(), served);
         println!("{name}: {}", r.line());
+        if diag {
+            // Where the false people far from everyone stand, on a 0.5 m grid.
+            let mut cells: std::collections::BTreeMap<(i64, i64), (usize, f64)> =
+                Default::default();
+            for p in &r.object_fps {
+                let e = cells
+                    .entry(((p[0] * 2.0).round() as i64, (p[1] * 2.0).round() as i64))
+                    .or_default();
+                e.0 += 1;
+                e.1 += p[2];
+            }
+            let mut v: Vec<_> = cells.into_iter().collect();
+            v.sort_by_key(|e| std::cmp::Reverse(e.1 .0));
+            for ((x, y), (n, z)) in v.iter().take(8) {
+                println!(
+                    "  object FPs at x {:.1} y {:.1} (z {:.2}): {n}",
+                    *x as f64 / 2.0,
+                    *y as f64 / 2.0,
+                    z / *n as f64
+                );
+            }
+        }
     }
     Ok(())
 }

@@ -43,7 +43,7 @@ impl People3d {
                 confidence: p.confidence,
             })
             .collect();
-        let tracks = self.tracker.update(&meas);
+        let tracks = self.tracker.update_with_non_people(&meas, &det.non_people);
         Ok((det, tracks))
     }
 }

@@ -94,10 +94,16 @@ impl Default for ClusterConfig {
 pub struct SubclusterConfig {
     /// Grid cell on the ground plane for the height map, metres.
     pub cell: f64,
-    /// A head is the highest cell within this radius, metres.
+    /// A head is the highest cell within this radius, metres: less than the distance of
+    /// two heads side by side (0.25-0.3 m), more than a head's own half width.
     pub head_radius: f64,
-    /// Two heads closer than this are one person, metres.
+    /// Two heads closer than this are one person, metres (a head is 0.15-0.2 m wide).
     pub min_head_distance: f64,
+    /// Two heads are two people only if the height map between them falls at least this
+    /// far below the lower one (neck and shoulders are 0.2-0.3 m below the top), metres.
+    pub min_saddle_drop: f64,
+    /// The prominence ring spans `head_radius` to `ring_factor * head_radius`.
+    pub ring_factor: i32,
     /// A head's centre is the mean of its points this close to its top, metres.
     pub head_top: f64,
     /// A head is this much higher than most of the ring around it, metres.
@@ -110,8 +116,10 @@ impl Default for SubclusterConfig {
     fn default() -> Self {
         Self {
             cell: 0.06,
-            head_radius: 0.2,
-            min_head_distance: 0.3,
+            head_radius: 0.12,
+            min_head_distance: 0.2,
+            min_saddle_drop: 0.12,
+            ring_factor: 2,
             head_top: 0.15,
             min_prominence: 0.1,
             min_lower_fraction: 0.6,
@@ -135,6 +143,31 @@ pub struct ProposalConfig {
     pub head_size: f64,
     /// Fewest voxels in a person.
     pub min_voxels: usize,
+    /// The lower-body band (shins to thighs, below where coats or a lamp shade hang), as
+    /// fractions of the proposal's height.
+    pub leg_band: [f64; 2],
+    /// Voxels in the band from which it counts as seen (fewer: occluded or out of view).
+    pub min_leg_voxels: usize,
+    /// Narrowest seen lower body across the view, metres between voxel centres (a thigh
+    /// side on is 0.15 m, i.e. at least 0.09 m between the centres of its outer voxels; a
+    /// pole 0.05 m or less).
+    pub min_leg_width: f64,
+    /// A proposal whose lowest point is higher than this above the floor floats; then the
+    /// place below it is probed (see `proposal::floats_over_free_space`), metres.
+    pub max_float: f64,
+    /// Lowest probe above the floor, metres.
+    pub probe_from: f64,
+    /// Vertical step between probes, metres.
+    pub probe_step: f64,
+    /// Probes stand at the bottom's centre and this far to either side (a leg's width), metres.
+    pub probe_half_width: f64,
+    /// A probe sees past the legs' place when the sensor's depth there is this much
+    /// farther (Kinect noise at 5 m is about 0.04 m), metres.
+    pub see_through_margin: f64,
+    /// Probes with a depth reading needed to decide.
+    pub min_probes: usize,
+    /// Share of those that must see past for "nothing stands there".
+    pub min_free_share: f64,
 }
 
 impl Default for ProposalConfig {
@@ -146,6 +179,16 @@ impl Default for ProposalConfig {
             max_width: 1.2,
             head_size: 0.25,
             min_voxels: 12,
+            leg_band: [0.1, 0.4],
+            min_leg_voxels: 6,
+            min_leg_width: 0.09,
+            max_float: 0.45,
+            probe_from: 0.2,
+            probe_step: 0.1,
+            probe_half_width: 0.06,
+            see_through_margin: 0.25,
+            min_probes: 6,
+            min_free_share: 0.5,
         }
     }
 }
@@ -382,6 +425,13 @@ pub struct Tracker3dConfig {
     pub cost_of_non_assignment: f64,
     /// Confident detections a new track needs to be validated.
     pub validate_hits: u32,
+    /// Existence probability a new track needs to be validated.
+    pub validate_existence: f64,
+    /// Frames a place shown not to be a person keeps new tracks there unvalidated.
+    pub non_person_memory: u32,
+    /// Distance of a track from such a place that counts as "there", metres (a camera
+    /// moving 1 m/s shifts a remembered place by 0.03 m per frame).
+    pub non_person_radius: f64,
     /// A new track missed this many times before validation is dropped.
     pub tentative_max_misses: u32,
     /// A missed track whose head is within this angle behind a nearer person is occluded, degrees.
@@ -427,6 +477,9 @@ impl Default for Tracker3dConfig {
             appearance_weight: 2.0,
             cost_of_non_assignment: 8.0,
             validate_hits: 3,
+            validate_existence: 0.5,
+            non_person_memory: 30,
+            non_person_radius: 0.35,
             tentative_max_misses: 2,
             occlusion_angle_deg: 8.0,
             remove_after: 90,

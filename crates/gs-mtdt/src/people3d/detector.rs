@@ -13,7 +13,7 @@ use super::cues::skin;
 use super::cues::{Cue, CueValues, CUE_COUNT};
 use super::fusion::{self, fuse, weights};
 use super::ground::{GroundTracker, Plane};
-use super::proposal::{make_proposal, Proposal};
+use super::proposal::{floats_over_free_space, make_proposal, Proposal};
 use super::subcluster::split_by_heads;
 use super::voxel::VoxelGrid;
 use crate::Result;
@@ -48,6 +48,9 @@ pub struct FrameDetections {
     pub people: Vec<PersonDetection>,
     /// Geometric proposals evaluated (before the confidence cut).
     pub proposals: usize,
+    /// Heads of person-height proposals shown not to be people (nothing stands below them:
+    /// coat stands, lamps), camera frame: the tracker keeps new tracks there tentative.
+    pub non_people: Vec<Vector3<f64>>,
 }
 
 /// The 3D people detector; keeps the floor, the motion voxels and the camera's rays
@@ -148,6 +151,7 @@ impl PeopleDetector {
             .collect();
         let pc = &self.cfg.proposal;
         let mut proposals: Vec<Proposal> = Vec::new();
+        let mut non_people = Vec::new();
         for cluster in cluster_voxels(&grid, &heights, &self.cfg.cluster) {
             for part in split_by_heads(
                 &cluster,
@@ -159,7 +163,13 @@ impl PeopleDetector {
                 if let Some(p) =
                     make_proposal(&part, &grid, &heights, &ground_xy, &plane, intrinsics, pc)
                 {
-                    proposals.push(p);
+                    if floats_over_free_space(
+                        &p.voxels, &grid, &heights, &plane, depth, intrinsics, pc,
+                    ) {
+                        non_people.push(p.head);
+                    } else {
+                        proposals.push(p);
+                    }
                 }
             }
         }
@@ -194,6 +204,7 @@ impl PeopleDetector {
             ground: Some(plane),
             people,
             proposals: proposals.len(),
+            non_people,
         })
     }
 

@@ -3,7 +3,7 @@
 use super::config::ProposalConfig;
 use super::ground::Plane;
 use super::voxel::VoxelGrid;
-use gs_core::{BBox, Intrinsics};
+use gs_core::{BBox, DepthImage, Intrinsics};
 use nalgebra::{Point3, Vector3};
 
 /// A person candidate from the depth geometry alone.
@@ -61,6 +61,9 @@ pub fn make_proposal(
         return None;
     }
     let pos = |i: u32| grid.voxels[i as usize].centroid.cast::<f64>();
+    if !stands_on_legs(voxels, heights, ground_xy, top_i, height, cfg) {
+        return None;
+    }
     let mut weight = 0.0;
     let mut centroid = Vector3::zeros();
     for &i in voxels {
@@ -110,6 +113,97 @@ pub fn make_proposal(
         bbox,
         head_box,
     })
+}
+
+/// False when the proposal's lower body, where it is seen, is only a pole: a person's legs
+/// and hips span at least a thigh's width across the view (0.15 m even side on), a coat
+/// stand's or floor lamp's pole one voxel. A lower body not seen (occluded, out of view)
+/// proves nothing.
+fn stands_on_legs(
+    voxels: &[u32],
+    heights: &[f64],
+    ground_xy: &[(f64, f64)],
+    top_i: u32,
+    height: f64,
+    cfg: &ProposalConfig,
+) -> bool {
+    let (lo, hi) = (cfg.leg_band[0] * height, cfg.leg_band[1] * height);
+    // Across the view: perpendicular to the floor direction from the camera (at the floor
+    // origin of the plane basis) to the top; depth noise spreads points along the view.
+    let (hx, hy) = ground_xy[top_i as usize];
+    let norm = (hx * hx + hy * hy).sqrt().max(f64::EPSILON);
+    let across = (-hy / norm, hx / norm);
+    let (mut n, mut a0, mut a1) = (0usize, f64::MAX, f64::MIN);
+    for &i in voxels {
+        let h = heights[i as usize];
+        if h < lo || h > hi {
+            continue;
+        }
+        let (x, y) = ground_xy[i as usize];
+        let a = x * across.0 + y * across.1;
+        a0 = a0.min(a);
+        a1 = a1.max(a);
+        n += 1;
+    }
+    n < cfg.min_leg_voxels || a1 - a0 >= cfg.min_leg_width
+}
+
+/// True when the proposal floats (its lowest point well above the floor) and the sensor
+/// sees past the place below it where a person's legs would stand: a coat stand's coats on
+/// a thin pole behind them, a lamp shade. A person's legs hidden by something nearer (a
+/// chair, a table) or below the image prove nothing and keep the proposal.
+pub fn floats_over_free_space(
+    voxels: &[u32],
+    grid: &VoxelGrid,
+    heights: &[f64],
+    plane: &Plane,
+    depth: &DepthImage,
+    intrinsics: &Intrinsics,
+    cfg: &ProposalConfig,
+) -> bool {
+    let lowest = voxels
+        .iter()
+        .map(|&i| heights[i as usize])
+        .fold(f64::MAX, f64::min);
+    if lowest <= cfg.max_float {
+        return false;
+    }
+    // The bottom of the proposal (its voxels within one probe step of the lowest).
+    let (mut base, mut n) = (Vector3::zeros(), 0.0);
+    for &i in voxels {
+        if heights[i as usize] <= lowest + cfg.probe_step {
+            base += grid.voxels[i as usize].centroid.cast::<f64>();
+            n += 1.0;
+        }
+    }
+    if n == 0.0 {
+        return false;
+    }
+    let foot = plane.project(&(base / n));
+    let Some(across) = plane.n.cross(&foot).try_normalize(f64::EPSILON) else {
+        return false;
+    };
+    let (mut free, mut blocked) = (0usize, 0usize);
+    let mut h = cfg.probe_from;
+    while h < lowest - cfg.probe_step {
+        for k in [-1.0, 0.0, 1.0] {
+            let q = foot + plane.n * h + across * (k * cfg.probe_half_width);
+            let Some(px) = intrinsics.project(&Point3::from(q)) else {
+                continue;
+            };
+            if px.x < 0.0 || px.y < 0.0 {
+                continue;
+            }
+            let seen = depth.metres(px.x as u32, px.y as u32);
+            match seen {
+                Some(m) if (m as f64) > q.z + cfg.see_through_margin => free += 1,
+                Some(_) => blocked += 1,
+                None => {}
+            }
+        }
+        h += cfg.probe_step;
+    }
+    free + blocked >= cfg.min_probes && free as f64 >= cfg.min_free_share * (free + blocked) as f64
 }
 
 /// The square image box of a head of side `size` metres centred at `head`.

@@ -98,6 +98,9 @@ pub struct Tracker3d {
     cfg: Tracker3dConfig,
     tracks: Vec<Track>,
     next_id: u64,
+    /// Places recently shown not to be a person, with the frame they were last seen.
+    non_people: Vec<(Vector3<f64>, u64)>,
+    frame: u64,
 }
 
 impl Tracker3d {
@@ -107,11 +110,42 @@ impl Tracker3d {
             cfg,
             tracks: Vec::new(),
             next_id: 1,
+            non_people: Vec::new(),
+            frame: 0,
         }
+    }
+
+    /// As [`Tracker3d::update`], also told where this frame's detector showed person-height
+    /// things not to be people (`FrameDetections::non_people`): a track there is not
+    /// validated while such a sighting is at most `non_person_memory` frames old (the thing
+    /// may pass as a person while something hides its base).
+    pub fn update_with_non_people(
+        &mut self,
+        dets: &[Measurement3d],
+        non_people: &[Vector3<f64>],
+    ) -> Vec<TrackState3d> {
+        self.frame += 1;
+        let (frame, memory) = (self.frame, u64::from(self.cfg.non_person_memory));
+        self.non_people
+            .retain(|(_, seen)| frame.saturating_sub(*seen) <= memory);
+        for p in non_people
+            .iter()
+            .filter(|p| p.iter().all(|v| v.is_finite()))
+        {
+            if self.non_people.len() >= self.cfg.max_tracks {
+                break;
+            }
+            self.non_people.push((*p, frame));
+        }
+        self.update_inner(dets)
     }
 
     /// Advances one frame with this frame's measurements; returns every live track.
     pub fn update(&mut self, dets: &[Measurement3d]) -> Vec<TrackState3d> {
+        self.update_with_non_people(dets, &[])
+    }
+
+    fn update_inner(&mut self, dets: &[Measurement3d]) -> Vec<TrackState3d> {
         // A non-finite head would poison its Kalman filter; too many would make the
         // assignment huge. `detection` indices refer to `dets` as given.
         let finite: Vec<usize> = (0..dets.len())
@@ -150,7 +184,15 @@ impl Tracker3d {
             t.visibility = Visibility::Visible;
             t.appearance.blend(&d.appearance, cfg.appearance_blend);
             t.existence = bayes_hit(t.existence, d.confidence, cfg.detection_probability);
-            if t.status == TrackStatus::New && t.hits >= cfg.validate_hits {
+            let vetoed = self
+                .non_people
+                .iter()
+                .any(|(p, _)| (p - t.kf.position()).norm() <= cfg.non_person_radius);
+            if t.status == TrackStatus::New
+                && t.hits >= cfg.validate_hits
+                && t.existence >= cfg.validate_existence
+                && !vetoed
+            {
                 t.status = TrackStatus::Validated;
             }
         }

@@ -59,6 +59,8 @@ pub struct SeqReport {
     pub fp_object: usize,
     /// Mean chain time per frame, milliseconds (this build; not the speed of record).
     pub ms_per_frame: f64,
+    /// World positions (x, y, z) of the false people far from everyone, for diagnosis.
+    pub object_fps: Vec<[f64; 3]>,
 }
 
 impl SeqReport {
@@ -116,6 +118,7 @@ pub fn score_sequence(
     let mut mtdt = People3d::new(cfg).expect("chain");
     let (mut gt, mut hyp) = (Vec::new(), Vec::new());
     let (mut dup, mut near, mut object) = (0, 0, 0);
+    let mut object_fps = Vec::new();
     let mut ms = 0.0;
     let mut n = 0;
     render_frames(&sim, frames, |i, f| {
@@ -139,7 +142,8 @@ pub fn score_sequence(
         let (d, nr, o) = classify(&heads, &truth);
         dup += d;
         near += nr;
-        object += o;
+        object += o.len();
+        object_fps.extend(o);
         for (id, head) in heads {
             hyp.push(Point3Row {
                 frame: i as i64,
@@ -166,6 +170,7 @@ pub fn score_sequence(
         fp_near_person: near,
         fp_object: object,
         ms_per_frame: ms / n.max(1) as f64,
+        object_fps,
     }
 }
 
@@ -174,7 +179,7 @@ pub fn score_sequence(
 fn classify(
     heads: &[(i64, Point3<f64>)],
     truth: &[(i64, Point3<f64>, f64)],
-) -> (usize, usize, usize) {
+) -> (usize, usize, Vec<[f64; 3]>) {
     let max = Mot3dConfig::default().max_distance_m;
     let mut taken = vec![false; truth.len()];
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
@@ -194,7 +199,7 @@ fn classify(
             taken[ti] = true;
         }
     }
-    let (mut dup, mut near, mut object) = (0, 0, 0);
+    let (mut dup, mut near, mut object) = (0, 0, Vec::new());
     for (hi, (_, h)) in heads.iter().enumerate() {
         if matched[hi] {
             continue;
@@ -207,7 +212,7 @@ fn classify(
         match nearest {
             Some((ti, d)) if d <= max && taken[ti] => dup += 1,
             Some((_, d)) if d <= NEAR_PERSON_M => near += 1,
-            _ => object += 1,
+            _ => object.push([h.x, h.y, h.z]),
         }
     }
     (dup, near, object)
