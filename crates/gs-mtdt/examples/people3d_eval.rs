@@ -4,8 +4,9 @@
 //!
 //!     cargo run -p gs-mtdt --example people3d_eval -- [frames] [sequence...] [--learnt] [--served old|any|confirmed]
 //!
-//! Sequences: people_crossing, validation_arc, validation_group, tuned, validation (default:
-//! tuned and validation). Prints one line per sequence.
+//! Sequences: people_crossing (= tuned), tuned_all (people_crossing, demo, loop_flight),
+//! validation_arc, validation_group, validation (both), close_pair, group_of_three,
+//! coat_stand (default: tuned and validation). Prints one line per sequence.
 
 #[allow(dead_code)]
 #[path = "../tests/support/sim3d.rs"]
@@ -55,6 +56,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "people_crossing (tuned)".into(),
                 SimConfig::people_crossing(),
             )),
+            "tuned_all" => {
+                seqs.push((
+                    "people_crossing (tuned)".into(),
+                    SimConfig::people_crossing(),
+                ));
+                seqs.push(("demo (tuned, fusion fit)".into(), SimConfig::demo()));
+                seqs.push((
+                    "loop_flight (tuned, fusion fit)".into(),
+                    SimConfig::loop_flight(),
+                ));
+            }
             "validation" => seqs.extend(
                 SimConfig::validation_family()
                     .into_iter()

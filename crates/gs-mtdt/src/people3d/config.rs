@@ -152,6 +152,9 @@ pub struct ProposalConfig {
     /// side on is 0.15 m, i.e. at least 0.09 m between the centres of its outer voxels; a
     /// pole 0.05 m or less).
     pub min_leg_width: f64,
+    /// A head point this close to the image's top edge means the top is cut off, pixels
+    /// (voxel centres sit up to half a voxel inside what they sample: 4 px at 4 m).
+    pub top_border_px: f64,
     /// A proposal whose lowest point is higher than this above the floor floats; then the
     /// place below it is probed (see `proposal::floats_over_free_space`), metres.
     pub max_float: f64,
@@ -182,6 +185,7 @@ impl Default for ProposalConfig {
             leg_band: [0.1, 0.4],
             min_leg_voxels: 6,
             min_leg_width: 0.09,
+            top_border_px: 6.0,
             max_float: 0.45,
             probe_from: 0.2,
             probe_step: 0.1,

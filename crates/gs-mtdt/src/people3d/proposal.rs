@@ -80,6 +80,9 @@ pub fn make_proposal(
         .collect();
     let head = head_pts.iter().sum::<Vector3<f64>>() / head_pts.len().max(1) as f64;
     let top = pos(top_i);
+    if head_cut_off(&head_pts, intrinsics, cfg) {
+        return None;
+    }
     let foot = plane.project(&head);
     // The image box spans the projected voxels and the foot point (legs may be cut off).
     let (mut u0, mut v0, mut u1, mut v1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
@@ -148,6 +151,16 @@ fn stands_on_legs(
     n < cfg.min_leg_voxels || a1 - a0 >= cfg.min_leg_width
 }
 
+/// True when a head point lies on the image's top edge: the object goes on above the view,
+/// so its highest point seen is where the view ends (a shelf, a wall piece, a door frame
+/// cut by a tilted or rolled camera slopes there and looks like a head), not a head.
+fn head_cut_off(head_pts: &[Vector3<f64>], k: &Intrinsics, cfg: &ProposalConfig) -> bool {
+    head_pts.iter().any(|p| {
+        k.project(&Point3::from(*p))
+            .is_some_and(|px| px.y < cfg.top_border_px)
+    })
+}
+
 /// True when the proposal floats (its lowest point well above the floor) and the sensor
 /// sees past the place below it where a person's legs would stand: a coat stand's coats on
 /// a thin pole behind them, a lamp shade. A person's legs hidden by something nearer (a
@@ -191,10 +204,12 @@ pub fn floats_over_free_space(
             let Some(px) = intrinsics.project(&Point3::from(q)) else {
                 continue;
             };
-            if px.x < 0.0 || px.y < 0.0 {
+            // Outside the image (legs below the view) is unknown, not free.
+            let (u, v) = (px.x.floor(), px.y.floor());
+            if u < 0.0 || v < 0.0 || u >= depth.width as f64 || v >= depth.height as f64 {
                 continue;
             }
-            let seen = depth.metres(px.x as u32, px.y as u32);
+            let seen = depth.metres(u as u32, v as u32);
             match seen {
                 Some(m) if (m as f64) > q.z + cfg.see_through_margin => free += 1,
                 Some(_) => blocked += 1,

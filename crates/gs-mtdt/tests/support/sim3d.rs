@@ -53,8 +53,12 @@ pub struct SeqReport {
     pub fp_per_frame: f64,
     /// False people where another served track already matches the same true person.
     pub fp_duplicate: usize,
-    /// False people within 1 m of a true person (offset, or one hidden / barely visible).
+    /// False people within 1 m of a true person seen enough to be expected (a head
+    /// estimate more than 0.5 m off, or a piece of that person).
     pub fp_near_person: usize,
+    /// False people within 1 m of a person too hidden to be expected (visibility < 0.3):
+    /// seen, but not counted as a person by the evaluation.
+    pub fp_hidden_person: usize,
     /// False people far from every person (furniture, walls).
     pub fp_object: usize,
     /// Mean chain time per frame, milliseconds (this build; not the speed of record).
@@ -68,7 +72,7 @@ impl SeqReport {
     pub fn line(&self) -> String {
         let m = &self.mot;
         format!(
-            "MOTA {:.3} MOTP {:.3} m IDF1 {:.3} switches {} FP {} ({:.3}/frame: dup {} near {} object {}) misses {} recall {:.3} precision {:.3} ({} frames, {:.1} ms/frame)",
+            "MOTA {:.3} MOTP {:.3} m IDF1 {:.3} switches {} FP {} ({:.3}/frame: dup {} near {} hidden {} object {}) misses {} recall {:.3} precision {:.3} ({} frames, {:.1} ms/frame)",
             m.mota,
             m.motp,
             m.idf1,
@@ -77,6 +81,7 @@ impl SeqReport {
             self.fp_per_frame,
             self.fp_duplicate,
             self.fp_near_person,
+            self.fp_hidden_person,
             self.fp_object,
             m.misses,
             m.recall,
@@ -117,7 +122,7 @@ pub fn score_sequence(
     let k = sim.config().intrinsics.clone();
     let mut mtdt = People3d::new(cfg).expect("chain");
     let (mut gt, mut hyp) = (Vec::new(), Vec::new());
-    let (mut dup, mut near, mut object) = (0, 0, 0);
+    let (mut dup, mut near, mut hidden, mut object) = (0, 0, 0, 0);
     let mut object_fps = Vec::new();
     let mut ms = 0.0;
     let mut n = 0;
@@ -139,9 +144,10 @@ pub fn score_sequence(
             .iter()
             .map(|p| (p.id as i64, Point3::from(p.head_world), p.visibility))
             .collect();
-        let (d, nr, o) = classify(&heads, &truth);
+        let (d, nr, hd, o) = classify(&heads, &truth);
         dup += d;
         near += nr;
+        hidden += hd;
         object += o.len();
         object_fps.extend(o);
         for (id, head) in heads {
@@ -168,6 +174,7 @@ pub fn score_sequence(
         frames: n,
         fp_duplicate: dup,
         fp_near_person: near,
+        fp_hidden_person: hidden,
         fp_object: object,
         ms_per_frame: ms / n.max(1) as f64,
         object_fps,
@@ -179,7 +186,7 @@ pub fn score_sequence(
 fn classify(
     heads: &[(i64, Point3<f64>)],
     truth: &[(i64, Point3<f64>, f64)],
-) -> (usize, usize, Vec<[f64; 3]>) {
+) -> (usize, usize, usize, Vec<[f64; 3]>) {
     let max = Mot3dConfig::default().max_distance_m;
     let mut taken = vec![false; truth.len()];
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
@@ -199,7 +206,7 @@ fn classify(
             taken[ti] = true;
         }
     }
-    let (mut dup, mut near, mut object) = (0, 0, Vec::new());
+    let (mut dup, mut near, mut hidden, mut object) = (0, 0, 0, Vec::new());
     for (hi, (_, h)) in heads.iter().enumerate() {
         if matched[hi] {
             continue;
@@ -211,11 +218,12 @@ fn classify(
             .min_by(|a, b| a.1.total_cmp(&b.1));
         match nearest {
             Some((ti, d)) if d <= max && taken[ti] => dup += 1,
+            Some((ti, d)) if d <= NEAR_PERSON_M && truth[ti].2 < MIN_VISIBILITY => hidden += 1,
             Some((_, d)) if d <= NEAR_PERSON_M => near += 1,
             _ => object.push([h.x, h.y, h.z]),
         }
     }
-    (dup, near, object)
+    (dup, near, hidden, object)
 }
 
 /// Frames of a static scene where the chain reports exactly the expected people: each true
