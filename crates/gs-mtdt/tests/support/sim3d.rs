@@ -63,6 +63,9 @@ pub struct SeqReport {
     pub fp_object: usize,
     /// Mean chain time per frame, milliseconds (this build; not the speed of record).
     pub ms_per_frame: f64,
+    /// CLEAR MOT with the MOTChallenge "don't care" rule: a served person on a true person
+    /// too hidden to be expected (0 < visibility < 0.3) is neither right nor false.
+    pub mot_dont_care: MotMetrics,
     /// World positions (x, y, z) of the false people far from everyone, for diagnosis.
     pub object_fps: Vec<[f64; 3]>,
 }
@@ -71,7 +74,8 @@ impl SeqReport {
     /// One line for logs and BENCHMARKS.md.
     pub fn line(&self) -> String {
         let m = &self.mot;
-        format!(
+        let dc = &self.mot_dont_care;
+        let strict = format!(
             "MOTA {:.3} MOTP {:.3} m IDF1 {:.3} switches {} FP {} ({:.3}/frame: dup {} near {} hidden {} object {}) misses {} recall {:.3} precision {:.3} ({} frames, {:.1} ms/frame)",
             m.mota,
             m.motp,
@@ -88,6 +92,12 @@ impl SeqReport {
             m.precision,
             self.frames,
             self.ms_per_frame
+        );
+        format!(
+            "{strict}; don't-care hidden people: MOTA {:.3} FP {} ({:.3}/frame)",
+            dc.mota,
+            dc.false_positives,
+            dc.false_positives as f64 / self.frames.max(1) as f64
         )
     }
 }
@@ -121,7 +131,7 @@ pub fn score_sequence(
     let sim = Simulator::new(sim_cfg).expect("sim");
     let k = sim.config().intrinsics.clone();
     let mut mtdt = People3d::new(cfg).expect("chain");
-    let (mut gt, mut hyp) = (Vec::new(), Vec::new());
+    let (mut gt, mut hyp, mut hyp_dc) = (Vec::new(), Vec::new(), Vec::new());
     let (mut dup, mut near, mut hidden, mut object) = (0, 0, 0, 0);
     let mut object_fps = Vec::new();
     let mut ms = 0.0;
@@ -145,6 +155,14 @@ pub fn score_sequence(
             .map(|p| (p.id as i64, Point3::from(p.head_world), p.visibility))
             .collect();
         let (d, nr, hd, o) = classify(&heads, &truth);
+        let cares = cared_for(&heads, &truth);
+        for ((id, head), _) in heads.iter().zip(&cares).filter(|(_, c)| **c) {
+            hyp_dc.push(Point3Row {
+                frame: i as i64,
+                id: *id,
+                head: *head,
+            });
+        }
         dup += d;
         near += nr;
         hidden += hd;
@@ -168,9 +186,11 @@ pub fn score_sequence(
         }
     });
     let mot = evaluate_mot3d(&gt, &hyp, &Mot3dConfig::default()).expect("metrics");
+    let mot_dont_care = evaluate_mot3d(&gt, &hyp_dc, &Mot3dConfig::default()).expect("metrics");
     SeqReport {
         fp_per_frame: mot.false_positives as f64 / n.max(1) as f64,
         mot,
+        mot_dont_care,
         frames: n,
         fp_duplicate: dup,
         fp_near_person: near,
@@ -179,6 +199,23 @@ pub fn score_sequence(
         ms_per_frame: ms / n.max(1) as f64,
         object_fps,
     }
+}
+
+/// Per served head, false when it lies on a person too hidden to be expected and on no
+/// expected one (the MOTChallenge "don't care" rule for distractors).
+fn cared_for(heads: &[(i64, Point3<f64>)], truth: &[(i64, Point3<f64>, f64)]) -> Vec<bool> {
+    let max = Mot3dConfig::default().max_distance_m;
+    heads
+        .iter()
+        .map(|(_, h)| {
+            let near = |keep: &dyn Fn(f64) -> bool| {
+                truth
+                    .iter()
+                    .any(|(_, t, vis)| keep(*vis) && (h - t).norm() <= max)
+            };
+            near(&|v| v >= MIN_VISIBILITY) || !near(&|v| v > 0.0 && v < MIN_VISIBILITY)
+        })
+        .collect()
 }
 
 /// Counts one frame's false people by cause (a greedy nearest match, for diagnosis only:
