@@ -1,7 +1,7 @@
 //! Runs the whole 3D people chain (detection + tracking) over pre-rendered simulator frames
 //! many times, so a profiler (`perf record`) sees the chain and not the renderer.
 //!
-//!     cargo run -p gs-mtdt --example people3d_profile -- [frames] [passes]
+//!     cargo run -p gs-mtdt --example people3d_profile -- [frames] [passes] [validation_arc|validation_group]
 //!
 //! Prints the mean milliseconds per frame of each pass and the best pass. The benchmark of record is
 //! `groundstation bench people3d` (release build, against PCL).
@@ -28,14 +28,22 @@ const STEP: usize = 3;
 const FIRST: usize = 30;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<usize> = std::env::args()
-        .skip(1)
+    let raw: Vec<String> = std::env::args().skip(1).collect();
+    // A trailing sequence name profiles a validation sequence instead of the crossing.
+    let sim_cfg = match raw.last().map(String::as_str) {
+        Some("validation_arc") => SimConfig::validation_arc(),
+        Some("validation_group") => SimConfig::validation_group(),
+        _ => SimConfig::people_crossing(),
+    };
+    let args: Vec<usize> = raw
+        .iter()
+        .filter(|a| !a.starts_with("validation"))
         .map(|a| a.parse())
         .collect::<Result<_, _>>()?;
     let frames = args.first().copied().unwrap_or(DEFAULT_FRAMES);
     let passes = args.get(1).copied().unwrap_or(DEFAULT_PASSES);
     opencv::core::set_num_threads(1)?;
-    let sim = Simulator::new(SimConfig::people_crossing())?;
+    let sim = Simulator::new(sim_cfg)?;
     let k = sim.config().intrinsics.clone();
     let rendered = match std::env::var_os(CACHE_ENV) {
         Some(path) => cached(&sim, frames, std::path::Path::new(&path))?,

@@ -430,6 +430,31 @@ mod tests {
     }
 
     #[test]
+    fn a_track_where_a_non_person_was_just_seen_stays_tentative() {
+        let red = look([200, 30, 30]);
+        let cfg = Tracker3dConfig::default();
+        let memory = cfg.non_person_memory as usize;
+        let mut t = Tracker3d::new(cfg);
+        let stand = Vector3::new(0.0, -0.3, 3.0);
+        // The detector rejects the stand for a while, then (its base hidden) reports it.
+        for _ in 0..5 {
+            t.update_with_non_people(&[], &[stand]);
+        }
+        let mut out = Vec::new();
+        for _ in 0..memory {
+            out = t.update(&[meas(0.0, 3.0, &red)]);
+            assert!(out
+                .iter()
+                .all(|s| !s.confirmed && s.status == TrackStatus::New));
+        }
+        // Once the sighting is older than the memory, a detection there can validate.
+        for _ in 0..5 {
+            out = t.update(&[meas(0.0, 3.0, &red)]);
+        }
+        assert!(out.iter().any(|s| s.confirmed), "{out:?}");
+    }
+
+    #[test]
     fn spurious_single_detections_never_validate() {
         let red = look([200, 30, 30]);
         let mut t = Tracker3d::new(Tracker3dConfig::default());
