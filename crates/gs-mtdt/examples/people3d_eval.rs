@@ -2,7 +2,10 @@
 //! the sequence the chain was tuned on) and the validation family (`validation_arc`,
 //! `validation_group`: never tuned on), 3D CLEAR MOT in the world frame.
 //!
-//!     cargo run -p gs-mtdt --example people3d_eval -- [frames] [sequence...] [--learnt] [--served old|any|confirmed]
+//!     cargo run -p gs-mtdt --example people3d_eval -- [frames] [sequence...] [--learnt] [--served old|any|confirmed] [--world] [--diag]
+//!
+//! `--world` tracks in the world frame with the true camera pose (`process_in_world`);
+//! `--diag` prints where the false people far from everyone stand.
 //!
 //! Sequences: people_crossing (= tuned), tuned_all (people_crossing, demo, loop_flight),
 //! validation_arc, validation_group, validation (both), close_pair, group_of_three,
@@ -14,7 +17,7 @@ mod sim3d;
 
 use gs_mtdt::people3d::People3dConfig;
 use gs_sim::SimConfig;
-use sim3d::{score_sequence, Served};
+use sim3d::{score_sequence_in, Served};
 
 /// Frames per sequence by default (all of them).
 const DEFAULT_FRAMES: usize = 300;
@@ -24,12 +27,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut names: Vec<String> = Vec::new();
     let mut learnt = false;
     let mut diag = false;
+    let mut world = false;
     let mut served = Served::Confirmed;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--learnt" => learnt = true,
             "--diag" => diag = true,
+            "--world" => world = true,
             "--served" => {
                 served = match args.next().as_deref() {
                     Some("old") => Served::ValidatedVisible,
@@ -86,11 +91,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         People3dConfig::default()
     };
     println!(
-        "fusion {}, served {served:?}, {frames} frames",
-        if learnt { "learnt" } else { "hand-set" }
+        "fusion {}, served {served:?}, {} frame, {frames} frames",
+        if learnt { "learnt" } else { "hand-set" },
+        if world { "world" } else { "camera" }
     );
     for (name, sim) in seqs {
-        let r = score_sequence(sim, frames, cfg.clone(), served);
+        let r = score_sequence_in(sim, frames, cfg.clone(), served, world);
         println!("{name}: {}", r.line());
         if diag {
             // Where the false people far from everyone stand, on a 0.5 m grid.

@@ -5,7 +5,8 @@ use super::config::People3dConfig;
 use super::detector::{FrameDetections, PeopleDetector};
 use super::tracker3d::{Measurement3d, TrackState3d, Tracker3d};
 use crate::Result;
-use gs_core::{ColorImage, DepthImage, Intrinsics};
+use gs_core::{ColorImage, DepthImage, Intrinsics, Pose};
+use nalgebra::Point3;
 
 /// Detector and tracker of one camera.
 #[derive(Debug)]
@@ -33,17 +34,49 @@ impl People3d {
         color: Option<&ColorImage>,
         intrinsics: &Intrinsics,
     ) -> Result<(FrameDetections, Vec<TrackState3d>)> {
+        self.run(depth, color, intrinsics, None)
+    }
+
+    /// As [`People3d::process`], tracking in the world frame of `world_from_camera` (the
+    /// camera pose, e.g. from SLAM): people standing still stay still while the camera
+    /// moves. Detections stay in the camera frame; the tracks are in the world frame. Use
+    /// one of the two methods for the life of a `People3d`.
+    pub fn process_in_world(
+        &mut self,
+        depth: &DepthImage,
+        color: Option<&ColorImage>,
+        intrinsics: &Intrinsics,
+        world_from_camera: &Pose,
+    ) -> Result<(FrameDetections, Vec<TrackState3d>)> {
+        self.run(depth, color, intrinsics, Some(world_from_camera))
+    }
+
+    fn run(
+        &mut self,
+        depth: &DepthImage,
+        color: Option<&ColorImage>,
+        intrinsics: &Intrinsics,
+        pose: Option<&Pose>,
+    ) -> Result<(FrameDetections, Vec<TrackState3d>)> {
         let det = self.detector.detect(depth, color, intrinsics)?;
+        let to_track = |p: &nalgebra::Vector3<f64>| match pose {
+            Some(w) => (w * Point3::from(*p)).coords,
+            None => *p,
+        };
+        if let Some(w) = pose {
+            self.tracker.set_viewpoint(w.translation.vector);
+        }
         let meas: Vec<Measurement3d> = det
             .people
             .iter()
             .map(|p| Measurement3d {
-                head: p.head,
+                head: to_track(&p.head),
                 appearance: p.appearance.clone(),
                 confidence: p.confidence,
             })
             .collect();
-        let tracks = self.tracker.update_with_non_people(&meas, &det.non_people);
+        let non_people: Vec<_> = det.non_people.iter().map(to_track).collect();
+        let tracks = self.tracker.update_with_non_people(&meas, &non_people);
         Ok((det, tracks))
     }
 }

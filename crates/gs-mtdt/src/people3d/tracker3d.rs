@@ -101,6 +101,8 @@ pub struct Tracker3d {
     /// Places recently shown not to be a person, with the frame they were last seen.
     non_people: Vec<(Vector3<f64>, u64)>,
     frame: u64,
+    /// The camera centre in the tracker's frame (occlusion is judged from it).
+    viewpoint: Vector3<f64>,
 }
 
 impl Tracker3d {
@@ -112,6 +114,16 @@ impl Tracker3d {
             next_id: 1,
             non_people: Vec::new(),
             frame: 0,
+            viewpoint: Vector3::zeros(),
+        }
+    }
+
+    /// Where the camera is in the tracker's frame, for the next updates: the origin when
+    /// measurements are in the camera frame (the default), the camera's position when they
+    /// are in a world frame (`People3d::process_in_world`). A non-finite one is ignored.
+    pub fn set_viewpoint(&mut self, camera: Vector3<f64>) {
+        if camera.iter().all(|v| v.is_finite()) {
+            self.viewpoint = camera;
         }
     }
 
@@ -289,9 +301,12 @@ impl Tracker3d {
     /// A head hidden behind a nearer seen head, seen from the camera at the origin.
     fn is_occluded(&self, p: &Vector3<f64>, seen: &[Vector3<f64>]) -> bool {
         let cos_max = self.cfg.occlusion_angle_deg.to_radians().cos();
+        let p = p - self.viewpoint;
         let (pn, dir) = (p.norm(), p.normalize());
-        seen.iter()
-            .any(|s| s.norm() < pn && s.normalize().dot(&dir) >= cos_max)
+        seen.iter().any(|s| {
+            let s = s - self.viewpoint;
+            s.norm() < pn && s.normalize().dot(&dir) >= cos_max
+        })
     }
 
     /// The unseen validated track this unmatched detection most resembles, if close enough.

@@ -128,6 +128,18 @@ pub fn score_sequence(
     cfg: People3dConfig,
     served: Served,
 ) -> SeqReport {
+    score_sequence_in(sim_cfg, frames, cfg, served, false)
+}
+
+/// As [`score_sequence`]; `world` tracks in the world frame given the true camera pose
+/// (`People3d::process_in_world`, as with a SLAM pose) instead of the camera frame.
+pub fn score_sequence_in(
+    sim_cfg: SimConfig,
+    frames: usize,
+    cfg: People3dConfig,
+    served: Served,
+    world: bool,
+) -> SeqReport {
     let sim = Simulator::new(sim_cfg).expect("sim");
     let k = sim.config().intrinsics.clone();
     let mut mtdt = People3d::new(cfg).expect("chain");
@@ -139,15 +151,21 @@ pub fn score_sequence(
     render_frames(&sim, frames, |i, f| {
         let depth = f.frame.depth.as_ref().expect("depth");
         let t0 = Instant::now();
-        let (_, tracks) = mtdt
-            .process(depth, Some(&f.frame.color), &k)
-            .expect("chain");
+        let (_, tracks) = if world {
+            mtdt.process_in_world(depth, Some(&f.frame.color), &k, &f.pose)
+        } else {
+            mtdt.process(depth, Some(&f.frame.color), &k)
+        }
+        .expect("chain");
         ms += t0.elapsed().as_secs_f64() * 1e3;
         n += 1;
         let heads: Vec<(i64, Point3<f64>)> = tracks
             .iter()
             .filter(|t| served.serves(t))
-            .map(|t| (t.id.0 as i64, f.pose * Point3::from(t.head)))
+            .map(|t| {
+                let head = Point3::from(t.head);
+                (t.id.0 as i64, if world { head } else { f.pose * head })
+            })
             .collect();
         let truth: Vec<(i64, Point3<f64>, f64)> = f
             .people
