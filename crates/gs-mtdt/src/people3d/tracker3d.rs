@@ -470,6 +470,30 @@ mod tests {
     }
 
     #[test]
+    fn occlusion_is_judged_from_the_viewpoint() {
+        let (red, blue) = (look([200, 30, 30]), look([30, 30, 200]));
+        let mut t = Tracker3d::new(Tracker3dConfig::default());
+        // World frame: the camera stands at x = 5 looking back along -x; blue at x = 3
+        // hides red at x = 1 (seen from the origin red would be the nearer one, not hidden).
+        t.set_viewpoint(Vector3::new(5.0, -0.3, 0.0));
+        let at = |x: f64, app: &Appearance| Measurement3d {
+            head: Vector3::new(x, -0.3, 0.0),
+            appearance: app.clone(),
+            confidence: 0.9,
+        };
+        for _ in 0..5 {
+            t.update(&[at(3.0, &blue), at(1.0, &red)]);
+        }
+        let out = t.update(&[at(3.0, &blue)]);
+        let red_state = out
+            .iter()
+            .find(|s| s.detection.is_none())
+            .expect("red kept");
+        assert_eq!(red_state.visibility, Visibility::Occluded);
+        assert!(!red_state.confirmed);
+    }
+
+    #[test]
     fn spurious_single_detections_never_validate() {
         let red = look([200, 30, 30]);
         let mut t = Tracker3d::new(Tracker3dConfig::default());
