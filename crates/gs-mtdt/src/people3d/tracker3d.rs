@@ -74,6 +74,9 @@ pub struct TrackState3d {
     pub existence: f64,
     /// Frames since it was created.
     pub age: u32,
+    /// Served as a person: confirmed by the rule of [`Tracker3dConfig`] (see
+    /// `Tracker3d::update`); `false` marks a tentative track (or one no longer supported).
+    pub confirmed: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -95,6 +98,11 @@ pub struct Tracker3d {
     cfg: Tracker3dConfig,
     tracks: Vec<Track>,
     next_id: u64,
+    /// Places recently shown not to be a person, with the frame they were last seen.
+    non_people: Vec<(Vector3<f64>, u64)>,
+    frame: u64,
+    /// The camera centre in the tracker's frame (occlusion is judged from it).
+    viewpoint: Vector3<f64>,
 }
 
 impl Tracker3d {
@@ -104,11 +112,52 @@ impl Tracker3d {
             cfg,
             tracks: Vec::new(),
             next_id: 1,
+            non_people: Vec::new(),
+            frame: 0,
+            viewpoint: Vector3::zeros(),
         }
+    }
+
+    /// Where the camera is in the tracker's frame, for the next updates: the origin when
+    /// measurements are in the camera frame (the default), the camera's position when they
+    /// are in a world frame (`People3d::process_in_world`). A non-finite one is ignored.
+    pub fn set_viewpoint(&mut self, camera: Vector3<f64>) {
+        if camera.iter().all(|v| v.is_finite()) {
+            self.viewpoint = camera;
+        }
+    }
+
+    /// As [`Tracker3d::update`], also told where this frame's detector showed person-height
+    /// things not to be people (`FrameDetections::non_people`): a track there is not
+    /// validated while such a sighting is at most `non_person_memory` frames old (the thing
+    /// may pass as a person while something hides its base).
+    pub fn update_with_non_people(
+        &mut self,
+        dets: &[Measurement3d],
+        non_people: &[Vector3<f64>],
+    ) -> Vec<TrackState3d> {
+        self.frame += 1;
+        let (frame, memory) = (self.frame, u64::from(self.cfg.non_person_memory));
+        self.non_people
+            .retain(|(_, seen)| frame.saturating_sub(*seen) <= memory);
+        for p in non_people
+            .iter()
+            .filter(|p| p.iter().all(|v| v.is_finite()))
+        {
+            if self.non_people.len() >= self.cfg.max_tracks {
+                break;
+            }
+            self.non_people.push((*p, frame));
+        }
+        self.update_inner(dets)
     }
 
     /// Advances one frame with this frame's measurements; returns every live track.
     pub fn update(&mut self, dets: &[Measurement3d]) -> Vec<TrackState3d> {
+        self.update_with_non_people(dets, &[])
+    }
+
+    fn update_inner(&mut self, dets: &[Measurement3d]) -> Vec<TrackState3d> {
         // A non-finite head would poison its Kalman filter; too many would make the
         // assignment huge. `detection` indices refer to `dets` as given.
         let finite: Vec<usize> = (0..dets.len())
@@ -147,7 +196,15 @@ impl Tracker3d {
             t.visibility = Visibility::Visible;
             t.appearance.blend(&d.appearance, cfg.appearance_blend);
             t.existence = bayes_hit(t.existence, d.confidence, cfg.detection_probability);
-            if t.status == TrackStatus::New && t.hits >= cfg.validate_hits {
+            let vetoed = self
+                .non_people
+                .iter()
+                .any(|(p, _)| (p - t.kf.position()).norm() <= cfg.non_person_radius);
+            if t.status == TrackStatus::New
+                && t.hits >= cfg.validate_hits
+                && t.existence >= cfg.validate_existence
+                && !vetoed
+            {
                 t.status = TrackStatus::Validated;
             }
         }
@@ -218,6 +275,8 @@ impl Tracker3d {
                 detection: *d,
                 existence: t.existence,
                 age: t.age,
+                confirmed: t.status == TrackStatus::Validated
+                    && t.visibility == Visibility::Visible,
             })
             .collect();
         let mut it = keep.iter();
@@ -242,9 +301,12 @@ impl Tracker3d {
     /// A head hidden behind a nearer seen head, seen from the camera at the origin.
     fn is_occluded(&self, p: &Vector3<f64>, seen: &[Vector3<f64>]) -> bool {
         let cos_max = self.cfg.occlusion_angle_deg.to_radians().cos();
+        let p = p - self.viewpoint;
         let (pn, dir) = (p.norm(), p.normalize());
-        seen.iter()
-            .any(|s| s.norm() < pn && s.normalize().dot(&dir) >= cos_max)
+        seen.iter().any(|s| {
+            let s = s - self.viewpoint;
+            s.norm() < pn && s.normalize().dot(&dir) >= cos_max
+        })
     }
 
     /// The unseen validated track this unmatched detection most resembles, if close enough.
@@ -380,6 +442,55 @@ mod tests {
         }
         let out = t.update(&[meas(1.0, 3.0, &green)]);
         assert!(out.iter().all(|s| s.id != TrackId(1)), "red never removed");
+    }
+
+    #[test]
+    fn a_track_where_a_non_person_was_just_seen_stays_tentative() {
+        let red = look([200, 30, 30]);
+        let cfg = Tracker3dConfig::default();
+        let memory = cfg.non_person_memory as usize;
+        let mut t = Tracker3d::new(cfg);
+        let stand = Vector3::new(0.0, -0.3, 3.0);
+        // The detector rejects the stand for a while, then (its base hidden) reports it.
+        for _ in 0..5 {
+            t.update_with_non_people(&[], &[stand]);
+        }
+        let mut out = Vec::new();
+        for _ in 0..memory {
+            out = t.update(&[meas(0.0, 3.0, &red)]);
+            assert!(out
+                .iter()
+                .all(|s| !s.confirmed && s.status == TrackStatus::New));
+        }
+        // Once the sighting is older than the memory, a detection there can validate.
+        for _ in 0..5 {
+            out = t.update(&[meas(0.0, 3.0, &red)]);
+        }
+        assert!(out.iter().any(|s| s.confirmed), "{out:?}");
+    }
+
+    #[test]
+    fn occlusion_is_judged_from_the_viewpoint() {
+        let (red, blue) = (look([200, 30, 30]), look([30, 30, 200]));
+        let mut t = Tracker3d::new(Tracker3dConfig::default());
+        // World frame: the camera stands at x = 5 looking back along -x; blue at x = 3
+        // hides red at x = 1 (seen from the origin red would be the nearer one, not hidden).
+        t.set_viewpoint(Vector3::new(5.0, -0.3, 0.0));
+        let at = |x: f64, app: &Appearance| Measurement3d {
+            head: Vector3::new(x, -0.3, 0.0),
+            appearance: app.clone(),
+            confidence: 0.9,
+        };
+        for _ in 0..5 {
+            t.update(&[at(3.0, &blue), at(1.0, &red)]);
+        }
+        let out = t.update(&[at(3.0, &blue)]);
+        let red_state = out
+            .iter()
+            .find(|s| s.detection.is_none())
+            .expect("red kept");
+        assert_eq!(red_state.visibility, Visibility::Occluded);
+        assert!(!red_state.confirmed);
     }
 
     #[test]
