@@ -20,7 +20,14 @@ struct Span {
     first_seq: u64,
     last_seen: u64,
     length: u64,
+    /// gs-mtdt confirmed the track as a person on some frame (validated, matched, not at a
+    /// place where a person-height object stood).
+    confirmed: bool,
 }
+
+/// A state the chain saw but did not confirm as a person this frame (new, or at a place
+/// where a non-person stood): stored and served marked so, never as a live person.
+const TENTATIVE: &str = "tentative";
 
 /// The 3D people stage of one session.
 pub struct Mtdt3dStage {
@@ -119,7 +126,9 @@ impl Stage for Mtdt3dStage {
                 first_seq: frame.seq,
                 last_seen: frame.seq,
                 length: 0,
+                confirmed: false,
             });
+            span.confirmed |= t.confirmed;
             if seen {
                 span.last_seen = frame.seq;
             }
@@ -127,8 +136,15 @@ impl Stage for Mtdt3dStage {
             span.length = span.last_seen.saturating_sub(span.first_seq) + 1;
             let head_map = world.map(|w| (w * Point3::from(t.head)).coords);
             let status = match t.visibility {
-                Visibility::Visible | Visibility::Occluded => "confirmed",
                 Visibility::Lost => "lost",
+                _ if span.confirmed => "confirmed",
+                _ => TENTATIVE,
+            };
+            // Per frame: a seen state the chain did not confirm is tentative.
+            let state = if seen && !t.confirmed {
+                TENTATIVE
+            } else {
+                t.visibility.as_str()
             };
             ctx.outputs.tracks.push(TrackUpsert {
                 track_id: t.id.0,
@@ -145,7 +161,7 @@ impl Stage for Mtdt3dStage {
                 velocity: arr(&t.velocity).to_vec(),
                 head: Some(arr(&t.head)),
                 head_map: head_map.as_ref().map(arr),
-                state: t.visibility.as_str().into(),
+                state: state.into(),
                 predicted: !seen,
                 backfill_seq: None,
             });
@@ -155,10 +171,11 @@ impl Stage for Mtdt3dStage {
                 bbox: t.detection.map(|d| out.people[d].bbox),
                 velocity: arr(&t.velocity).to_vec(),
                 head: Some(arr(&t.head)),
-                state: t.visibility.as_str().into(),
+                state: state.into(),
             };
             ctx.events.extend(self.changes.observe(frame.seq, o));
-            if t.visibility != Visibility::Lost {
+            // The live people are the confirmed ones (a tentative track is not yet a person).
+            if t.visibility != Visibility::Lost && span.confirmed && state != TENTATIVE {
                 ctx.live.people.push(proto::Person3D {
                     id: t.id.0,
                     x: t.head.x,
