@@ -2,6 +2,8 @@
 //! the session manager, plus frame validation/decoding.
 
 pub mod decode;
+#[cfg(test)]
+mod hostile_tests;
 pub mod limits;
 mod stream;
 pub mod synth;

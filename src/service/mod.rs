@@ -6,7 +6,7 @@ pub mod auth;
 pub mod job_recovery;
 pub mod jobs;
 pub mod limits;
-mod open;
+pub(crate) mod open;
 pub mod products;
 
 pub use open::{OpenRequest, Opened};

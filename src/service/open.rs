@@ -43,7 +43,8 @@ pub struct Opened {
     pub pipelines: Vec<PipelineKind>,
 }
 
-fn intrinsics(req: &OpenRequest, max_pixels: u64) -> Result<Intrinsics> {
+/// The session camera of a request, checked against the physical ranges.
+pub(crate) fn intrinsics(req: &OpenRequest, max_pixels: u64) -> Result<Intrinsics> {
     let p = req
         .intrinsics
         .as_ref()
