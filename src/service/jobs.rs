@@ -134,9 +134,11 @@ impl JobRunner {
         while self.pending() > 0 && tokio::time::Instant::now() < deadline {
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
-        self.permits.close();
+        // Taken before the semaphore closes: a queued job whose wait fails on the closed
+        // semaphore removes itself from the map, and would never be marked failed.
         let left: Vec<(String, tokio::task::JoinHandle<()>)> =
             self.lock().by_session.drain().map(|(_, v)| v).collect();
+        self.permits.close();
         for (job, task) in left {
             task.abort();
             tracing::warn!(%job, "{SHUTDOWN_REASON}");
