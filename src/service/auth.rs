@@ -236,7 +236,14 @@ struct Cache {
 pub struct Auth {
     store: Option<Store>,
     cache: Mutex<Cache>,
+    /// Argon2 checks running at once: each holds 19 MiB and a core for ~80 ms, so a flood of
+    /// wrong secrets for a known token id must queue here instead of filling the blocking pool.
+    verify_slots: tokio::sync::Semaphore,
 }
+
+/// Argon2 verifications at once (a first use per token is rare; more would only buy a
+/// guesser more CPU and memory).
+const VERIFY_SLOTS: usize = 2;
 
 impl std::fmt::Debug for Auth {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -252,6 +259,7 @@ impl Auth {
         Self {
             store: Some(store),
             cache: Mutex::default(),
+            verify_slots: tokio::sync::Semaphore::new(VERIFY_SLOTS),
         }
     }
 
@@ -260,6 +268,7 @@ impl Auth {
         Self {
             store: None,
             cache: Mutex::default(),
+            verify_slots: tokio::sync::Semaphore::new(VERIFY_SLOTS),
         }
     }
 
@@ -293,6 +302,11 @@ impl Auth {
         }
         let hash = rec.secret_hash.clone();
         let secret = secret.to_string();
+        let _slot = self
+            .verify_slots
+            .acquire()
+            .await
+            .map_err(|e| Error::Internal(format!("token check slots: {e}")))?;
         let ok = tokio::task::spawn_blocking(move || {
             PasswordHash::new(&hash)
                 .map(|h| {

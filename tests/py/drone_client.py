@@ -9,20 +9,11 @@ import struct
 import sys
 import tempfile
 
-from grpc_tools import protoc
 import grpc
 
+from stubs import load_stubs
+
 W, H = 32, 24
-
-
-def load_stubs(proto_dir, out):
-    rc = protoc.main(["protoc", f"-I{proto_dir}", f"--python_out={out}",
-                      f"--grpc_python_out={out}", "groundstation/v1/ingest.proto"])
-    if rc != 0:
-        raise SystemExit(f"protoc failed: {rc}")
-    sys.path.insert(0, out)
-    from groundstation.v1 import ingest_pb2, ingest_pb2_grpc  # noqa: E402
-    return ingest_pb2, ingest_pb2_grpc
 
 
 def main():

@@ -15,14 +15,10 @@ const H: u32 = 12;
 const REVOKE_WITHIN: Duration = Duration::from_millis(1500);
 
 fn authed<T>(msg: T, token: Option<&str>) -> tonic::Request<T> {
-    let mut r = tonic::Request::new(msg);
-    if let Some(t) = token {
-        r.metadata_mut().insert(
-            "authorization",
-            format!("Bearer {t}").parse().expect("ascii"),
-        );
+    match token {
+        Some(t) => bearer(msg, t),
+        None => tonic::Request::new(msg),
     }
-    r
 }
 
 fn drone_open(drone: &str) -> proto::OpenSessionRequest {
