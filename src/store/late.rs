@@ -42,18 +42,7 @@ impl Store {
         }
         let seq_i = to_i64(seq, "seq")?;
         // `insert_outputs` reads the outputs, the session and the time from a frame record.
-        let rec = FrameRecord {
-            session_id: session_id.to_owned(),
-            seq,
-            timestamp_ns: 0,
-            received_at: at,
-            width: 0,
-            height: 0,
-            has_depth: false,
-            color: None,
-            depth: None,
-            outputs: outputs.clone(),
-        };
+        let rec = FrameRecord::outputs_only(session_id, seq, at, outputs.clone());
         on_pool!(self, |pool| {
             let mut tx = pool.begin().await?;
             let exists: bool = sqlx::query_scalar(

@@ -29,21 +29,9 @@ impl StageCommit {
         at: DateTime<Utc>,
         outputs: StageOutputs,
     ) -> Self {
-        let frame = FrameRecord {
-            session_id: session_id.to_owned(),
-            seq,
-            timestamp_ns: 0,
-            received_at: at,
-            width: 0,
-            height: 0,
-            has_depth: false,
-            color: None,
-            depth: None,
-            outputs,
-        };
         Self {
             stage: stage.to_owned(),
-            frame,
+            frame: FrameRecord::outputs_only(session_id, seq, at, outputs),
         }
     }
 

@@ -201,6 +201,31 @@ pub struct FrameRecord {
     pub outputs: StageOutputs,
 }
 
+impl FrameRecord {
+    /// A record that carries only `outputs` for frame `seq` of a session, finished at `at`
+    /// (what `insert_outputs` reads for results stored after their frame); the other frame
+    /// fields are not written.
+    pub(crate) fn outputs_only(
+        session_id: &str,
+        seq: u64,
+        at: chrono::DateTime<chrono::Utc>,
+        outputs: StageOutputs,
+    ) -> Self {
+        Self {
+            session_id: session_id.to_owned(),
+            seq,
+            timestamp_ns: 0,
+            received_at: at,
+            width: 0,
+            height: 0,
+            has_depth: false,
+            color: None,
+            depth: None,
+            outputs,
+        }
+    }
+}
+
 /// What the perception stages produced for one frame; later stages add fields here.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct StageOutputs {
