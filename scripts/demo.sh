@@ -4,6 +4,8 @@
 # Pass --exit to stop after the flight; otherwise it keeps serving until Ctrl-C.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/deps.sh
+bash scripts/deps.sh python3-pip
+# The learned person detector (without it the 2D stage falls back to HOG with a warning).
+bash scripts/models.sh
 cargo build --release --bin groundstation
 exec ./target/release/groundstation demo "$@"

@@ -12,6 +12,16 @@ pub enum MtdtError {
     /// A configuration value is out of range or a model file is missing.
     #[error("config: {0}")]
     Config(String),
+    /// A model file is missing, unreadable, corrupt or refused by OpenCV.
+    #[error("model {}: {reason}; fetch it with `{fetch}`", path.display())]
+    Model {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong with it.
+        reason: String,
+        /// The command that fetches it.
+        fetch: String,
+    },
     /// The input (frame, detections, matrix) is malformed.
     #[error("invalid input: {0}")]
     InvalidInput(String),

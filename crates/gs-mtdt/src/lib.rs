@@ -9,6 +9,7 @@ pub mod cascade;
 pub mod error;
 pub mod hog;
 pub mod kalman;
+pub mod learned;
 pub mod motion;
 pub mod mtdt2d;
 pub mod people3d;

@@ -3,6 +3,7 @@
 use crate::appearance::{AppearanceConfig, AppearanceExtractor};
 use crate::cascade::SOURCE as CASCADE_SOURCE;
 use crate::hog::{HogConfig, HogPeople};
+use crate::learned::{LearnedConfig, LearnedPeople};
 use crate::motion::{Blob, MotionConfig, MotionDetector};
 use crate::tracker2d::{TrackEvent, TrackState, Tracker2d, TrackerConfig};
 use crate::upper_body::{UpperBodyConfig, UpperBodyDetector};
@@ -34,6 +35,9 @@ pub enum DetectorKind {
     External,
     /// The thesis's Viola-Jones upper-body cascade in motion regions with hue CAMShift.
     UpperBody,
+    /// A learned person detector (SSDLite-MobileNetV2) on the whole frame; no background
+    /// model, so it works from a moving camera.
+    Learned,
 }
 
 /// Configuration of the 2D pipeline.
@@ -65,6 +69,8 @@ pub struct Mtdt2dConfig {
     pub appearance: AppearanceConfig,
     /// Upper-body cascade and CAMShift (the `UpperBody` detector).
     pub upper_body: UpperBodyConfig,
+    /// The learned detector (the `Learned` detector).
+    pub learned: LearnedConfig,
 }
 
 impl Default for Mtdt2dConfig {
@@ -85,6 +91,7 @@ impl Default for Mtdt2dConfig {
             external_size_smoothing: Some(EXTERNAL_SIZE_SMOOTHING),
             appearance: AppearanceConfig::default(),
             upper_body: UpperBodyConfig::default(),
+            learned: LearnedConfig::default(),
         }
     }
 }
@@ -102,6 +109,14 @@ impl Mtdt2dConfig {
     pub fn upper_body() -> Self {
         Self {
             detector: DetectorKind::UpperBody,
+            ..Self::default()
+        }
+    }
+
+    /// The learned detector on every frame.
+    pub fn learned() -> Self {
+        Self {
+            detector: DetectorKind::Learned,
             ..Self::default()
         }
     }
@@ -142,6 +157,7 @@ pub struct Mtdt2d {
     hog: Option<HogPeople>,
     appearance: Option<AppearanceExtractor>,
     upper: Option<UpperBodyDetector>,
+    learned: Option<LearnedPeople>,
     tracker: Tracker2d,
     frame: u64,
     /// Last frame each track overlapped a motion blob.
@@ -152,7 +168,7 @@ impl Mtdt2d {
     /// A pipeline with fresh background and tracks.
     pub fn new(cfg: Mtdt2dConfig) -> Result<Self> {
         let motion = match cfg.detector {
-            DetectorKind::External => None,
+            DetectorKind::External | DetectorKind::Learned => None,
             _ => Some(MotionDetector::new(cfg.motion.clone())?),
         };
         let hog = match cfg.detector {
@@ -161,6 +177,10 @@ impl Mtdt2d {
         };
         let upper = match cfg.detector {
             DetectorKind::UpperBody => Some(UpperBodyDetector::new(cfg.upper_body.clone())?),
+            _ => None,
+        };
+        let learned = match cfg.detector {
+            DetectorKind::Learned => Some(LearnedPeople::new(cfg.learned.clone())?),
             _ => None,
         };
         let appearance = cfg
@@ -178,6 +198,7 @@ impl Mtdt2d {
             hog,
             appearance,
             upper,
+            learned,
             frame: 0,
             motion_seen: HashMap::new(),
         })
@@ -235,6 +256,10 @@ impl Mtdt2d {
                     None => Vec::new(),
                 }
             }
+            DetectorKind::Learned => match &mut self.learned {
+                Some(l) => l.detect(bgr)?,
+                None => Vec::new(),
+            },
             DetectorKind::UpperBody => {
                 blobs = self.motion_blobs(bgr)?;
                 let motion: Vec<BBox> = blobs.iter().map(|b| b.bbox).collect();

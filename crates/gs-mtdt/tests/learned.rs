@@ -1,0 +1,134 @@
+//! The learned person detector with the real model (fetched by `bash scripts/models.sh` into
+//! models/, or env GS_MODELS_DIR): it loads, finds the people of a PETS09-S2L1 frame where the
+//! ground truth has them and nothing in an empty frame, and the 2D pipeline on it tracks the
+//! PETS09 slice; a missing or corrupt model is refused with the file's name. The model is
+//! required (the test fails with the fetch command when it is absent); PETS09 is shared data,
+//! skipped with a note when absent.
+
+mod support;
+
+use gs_core::BBox;
+use gs_eval::readers::read_mot;
+use gs_mtdt::learned::{LearnedConfig, LearnedPeople, FETCH_COMMAND, MODEL_FILE};
+use gs_mtdt::{DetectorKind, Mtdt2d, Mtdt2dConfig, MtdtError};
+use opencv::core::{Mat, Scalar, CV_8UC3};
+use opencv::prelude::*;
+use opencv::videoio::{VideoCapture, CAP_ANY};
+use std::path::PathBuf;
+use support::pets;
+
+/// Frames of the PETS09 slice tracked with the learned detector.
+const FRAMES: u64 = 150;
+/// Floors on the slice (measured MOTA 0.275, IDF1 0.485 with the defaults, 2026-12-17: the
+/// 300x300 input loses PETS09's small people; the motion + HOG default scores 0.709 / 0.782).
+const MOTA_FLOOR: f64 = 0.2;
+/// See [`MOTA_FLOOR`].
+const IDF1_FLOOR: f64 = 0.4;
+
+fn model_path() -> PathBuf {
+    std::env::var_os("GS_MODELS_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models"))
+        .join(MODEL_FILE)
+}
+
+fn config() -> LearnedConfig {
+    LearnedConfig {
+        model: model_path(),
+        ..LearnedConfig::default()
+    }
+}
+
+fn load() -> LearnedPeople {
+    LearnedPeople::new(config()).unwrap_or_else(|e| panic!("{e} (run `{FETCH_COMMAND}` first)"))
+}
+
+#[test]
+fn the_model_loads_and_sees_no_one_in_an_empty_frame() {
+    let mut det = load();
+    let grey = Mat::new_rows_cols_with_default(480, 640, CV_8UC3, Scalar::all(128.0)).expect("mat");
+    assert!(det.detect(&grey).expect("detect").is_empty());
+    assert!(
+        det.detect(&Mat::default()).is_err(),
+        "an empty Mat is refused"
+    );
+}
+
+#[test]
+fn the_model_finds_the_people_of_a_pets09_frame() {
+    let Some(dir) = pets::pets_dir() else { return };
+    let mut det = load();
+    let mut cap = VideoCapture::from_file(dir.join("vtest.avi").to_str().expect("utf-8"), CAP_ANY)
+        .expect("open");
+    let mut frame = Mat::default();
+    assert!(cap.read(&mut frame).expect("read"));
+    let gt: Vec<BBox> = read_mot(&dir.join("gt/gt.txt"))
+        .expect("gt")
+        .into_iter()
+        .filter(|r| r.frame == 1)
+        .map(|r| r.bbox)
+        .collect();
+    let found = det.detect(&frame).expect("detect");
+    let matched = gt
+        .iter()
+        .filter(|g| found.iter().any(|d| d.bbox.iou(g) >= 0.5))
+        .count();
+    eprintln!(
+        "frame 1: {} ground-truth people, {} found, {matched} matched",
+        gt.len(),
+        found.len()
+    );
+    assert!(gt.len() >= 3);
+    assert!(matched >= 2, "{found:?}");
+    assert!(found.len() <= gt.len() + 1, "{found:?}");
+}
+
+#[test]
+fn a_missing_or_corrupt_model_is_refused_by_name() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let missing = dir.path().join(MODEL_FILE);
+    let cfg = Mtdt2dConfig {
+        learned: LearnedConfig {
+            model: missing.clone(),
+            ..LearnedConfig::default()
+        },
+        ..Mtdt2dConfig::learned()
+    };
+    match Mtdt2d::new(cfg.clone()) {
+        Err(MtdtError::Model { path, reason, .. }) => {
+            assert_eq!(path, missing);
+            assert_eq!(reason, "missing");
+        }
+        other => panic!("expected a model error, got {:?}", other.err()),
+    }
+    // The real model with its last byte flipped.
+    let mut bytes = std::fs::read(model_path())
+        .unwrap_or_else(|e| panic!("{}: {e} (run `{FETCH_COMMAND}`)", model_path().display()));
+    if let Some(b) = bytes.last_mut() {
+        *b ^= 0xff;
+    }
+    std::fs::write(&missing, &bytes).expect("write");
+    let msg = Mtdt2d::new(cfg).err().expect("refused").to_string();
+    assert!(msg.contains("corrupt") && msg.contains(MODEL_FILE), "{msg}");
+}
+
+#[test]
+fn the_learned_pipeline_tracks_the_pets09_slice() {
+    let Some(dir) = pets::pets_dir() else { return };
+    let cfg = Mtdt2dConfig {
+        learned: config(),
+        ..Mtdt2dConfig::learned()
+    };
+    assert_eq!(cfg.detector, DetectorKind::Learned);
+    let run = pets::run(&dir, cfg, FRAMES);
+    eprintln!(
+        "learned: MOTA {:.3} IDF1 {:.3} ({} rows, {:.1} ms/frame CPU)",
+        run.metrics.mota,
+        run.metrics.idf1,
+        run.rows.len(),
+        run.cpu_seconds * 1e3 / run.frames as f64
+    );
+    assert_eq!(run.frames, FRAMES);
+    assert!(run.metrics.mota >= MOTA_FLOOR, "{:?}", run.metrics);
+    assert!(run.metrics.idf1 >= IDF1_FLOOR, "{:?}", run.metrics);
+}
