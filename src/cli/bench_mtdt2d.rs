@@ -2,7 +2,9 @@
 //! one thread: (a) the Rust classical motion path (GMM, morphology, blobs, Kalman, Hungarian),
 //! (b) the same pipeline in OpenCV-Python (bench/peers/mtdt2d_classical.py), (c) the whole
 //! `PIPELINE_MTDT_2D` stage with its person cues, (d) tracking alone on det.txt, averaged over
-//! many repetitions. With ground truth each run is also scored (MOTA, IDF1).
+//! many repetitions, (e) the stage with the learned detector. With ground truth each run is
+//! also scored (MOTA, IDF1). The person detectors alone (learned in Rust and in
+//! OpenCV-Python, HOG over the whole frame) are compared too (bench_detectors).
 //!
 //! Frame decoding is outside the clock for every run (the peer does the same), so what is
 //! compared is the pipeline.
@@ -15,7 +17,7 @@ use gs_core::{Detection2D, Intrinsics, RgbdFrame};
 use gs_eval::readers::{read_mot, MotRow};
 use gs_eval::{evaluate_mot_challenge, Mot2dConfig};
 use gs_mtdt::report::TrackLog;
-use gs_mtdt::{Mtdt2d, Mtdt2dConfig};
+use gs_mtdt::{DetectorKind, Mtdt2d, Mtdt2dConfig};
 use indicatif::{ProgressBar, ProgressStyle};
 use opencv::core::Mat;
 use opencv::prelude::*;
@@ -65,6 +67,9 @@ pub struct BenchMtdt2dArgs {
     /// Repetitions of the whole det.txt sequence for the tracking-alone timing.
     #[arg(long, default_value_t = 200)]
     pub repetitions: u32,
+    /// Folder of the learned models (default: env GS_MODELS_DIR, else models/).
+    #[arg(long)]
+    pub models_dir: Option<PathBuf>,
 }
 
 /// This thread's on-CPU time (Linux schedstat); None where the kernel does not say.
@@ -178,9 +183,15 @@ fn run_motion(video: &Path, limit: u64) -> anyhow::Result<RunResult> {
     })
 }
 
-/// (c) The service's 2D stage (RGB frame in, stored records and live tracks out); rows are
-/// what tracks.csv would serve: states of confirmed tracks up to their last detection.
-fn run_stage(video: &Path, limit: u64) -> anyhow::Result<RunResult> {
+/// (c, e) The service's 2D stage with configuration `cfg` (RGB frame in, stored records and
+/// live tracks out); rows are what tracks.csv would serve: states of confirmed tracks up to
+/// their last detection.
+fn run_stage(
+    video: &Path,
+    limit: u64,
+    cfg: Mtdt2dConfig,
+    name: &'static str,
+) -> anyhow::Result<RunResult> {
     let mut stage: Option<(Mtdt2dStage, Arc<SessionInfo>)> = None;
     // (frame, track) -> (box, predicted); a back-filled state replaces what was stored for
     // its earlier frame, as the store's upsert does.
@@ -203,10 +214,10 @@ fn run_stage(video: &Path, limit: u64) -> anyhow::Result<RunResult> {
                     frame_rate: 0.0,
                     pipelines: vec![PipelineKind::Mtdt2d],
                     store_frames: false,
-                    detector_2d: None,
+                    detector_2d: Some(cfg.detector),
                     wait_for_perception: false,
                 });
-                stage.insert((Mtdt2dStage::new(&info)?, info))
+                stage.insert((Mtdt2dStage::with_config(&info, cfg.clone())?, info))
             }
         };
         let frame = RgbdFrame {
@@ -247,7 +258,7 @@ fn run_stage(video: &Path, limit: u64) -> anyhow::Result<RunResult> {
         })
         .collect();
     Ok(RunResult {
-        name: "rust 2D stage (person cues)",
+        name,
         frames,
         seconds: clock.wall,
         cpu_seconds: clock.cpu,
@@ -369,7 +380,34 @@ pub fn run(a: BenchMtdt2dArgs) -> anyhow::Result<()> {
     let gt = a.gt.as_deref().map(read_mot).transpose()?;
     let motion = run_motion(&video, limit)?;
     let peer = run_peer(&a, &video, limit)?;
-    let stage = run_stage(&video, limit)?;
+    let stage = run_stage(
+        &video,
+        limit,
+        crate::pipeline::detector2d::config_for(None),
+        "rust 2D stage (person cues)",
+    )?;
+    let models_dir = a
+        .models_dir
+        .clone()
+        .unwrap_or_else(crate::pipeline::detector2d::models_dir);
+    let model = models_dir.join(gs_mtdt::learned::MODEL_FILE);
+    let learned = match gs_mtdt::learned::read_checked(&model, gs_mtdt::learned::MODEL_SHA256) {
+        Ok(_) => {
+            let mut cfg = crate::pipeline::detector2d::config_for(Some(DetectorKind::Learned));
+            cfg.learned.model = model.clone();
+            Some(run_stage(
+                &video,
+                limit,
+                cfg,
+                "rust 2D stage (learned detector)",
+            )?)
+        }
+        Err(e) => {
+            eprintln!("note: learned stage skipped: {e}");
+            None
+        }
+    };
+    let detectors = crate::cli::bench_detectors::run_all(&a.python, &video, limit, &models_dir)?;
     let assoc = match &a.detections {
         Some(d) => Some(run_assoc(d, limit, a.repetitions)?),
         None => None,
@@ -378,6 +416,7 @@ pub fn run(a: BenchMtdt2dArgs) -> anyhow::Result<()> {
         .as_ref()
         .map(|p| judged_fps(&motion) / judged_fps(p).max(f64::EPSILON));
     let stage_fps = judged_fps(&stage);
+    let learned_fps = learned.as_ref().map(judged_fps);
     let assoc_ms = assoc
         .as_ref()
         .map(|r| r.cpu_ms_per_frame().unwrap_or_else(|| r.ms_per_frame()));
@@ -387,23 +426,27 @@ pub fn run(a: BenchMtdt2dArgs) -> anyhow::Result<()> {
             "met": speedup.map(|s| s >= TARGET_MOTION_SPEEDUP) },
         "stage_fps": { "measured": stage_fps, "target": TARGET_STAGE_FPS,
             "met": stage_fps >= TARGET_STAGE_FPS },
+        "learned_stage_fps": { "measured": learned_fps, "target": TARGET_STAGE_FPS,
+            "met": learned_fps.map(|f| f >= TARGET_STAGE_FPS) },
         "assoc_ms_per_frame": { "measured": assoc_ms, "target": TARGET_ASSOC_MS,
             "met": assoc_ms.map(|m| m <= TARGET_ASSOC_MS) },
     });
     let runs: Vec<RunResult> = std::iter::once(motion)
         .chain(peer)
         .chain(std::iter::once(stage))
+        .chain(learned)
         .chain(assoc)
         .collect();
     let summary = speedup
         .map(|s| format!("motion path vs peer: {s:.2}x (target >= {TARGET_MOTION_SPEEDUP}x)"));
-    report(&video, &runs, gt.as_deref(), summary, targets)
+    report(&video, &runs, &detectors, gt.as_deref(), summary, targets)
 }
 
 /// Scores each run against `gt` and prints the table, the summary line, then the JSON.
 fn report(
     video: &Path,
     runs: &[RunResult],
+    detectors: &[crate::cli::bench_detectors::DetectorRun],
     gt: Option<&[MotRow]>,
     summary: Option<String>,
     targets: Value,
@@ -449,10 +492,23 @@ fn report(
             "metrics": metrics,
         }));
     }
+    table.push(String::new());
+    table.push(format!(
+        "| detector alone | frames | ms/frame (wall) | ms/frame (CPU) | recall@{iou} | precision@{iou} |",
+        iou = crate::cli::bench_detectors::MATCH_IOU
+    ));
+    table.push("| --- | ---: | ---: | ---: | ---: | ---: |".into());
+    let mut json_detectors = Vec::new();
+    for d in detectors {
+        let (row, v) = d.report(gt);
+        table.push(row);
+        json_detectors.push(v);
+    }
     let out = json!({
         "video": video,
         "threads": 1,
         "runs": json_runs,
+        "detectors": json_detectors,
         "targets": targets,
     });
     println!("{}", table.join("\n"));

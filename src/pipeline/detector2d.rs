@@ -2,14 +2,23 @@
 //! name and the 2D stage configuration it selects.
 
 use crate::proto;
-use gs_mtdt::{DetectorKind, Mtdt2dConfig};
+use gs_mtdt::learned::{LearnedConfig, MODEL_FILE};
+use gs_mtdt::{DetectorKind, Mtdt2d, Mtdt2dConfig, MtdtError};
+use std::path::PathBuf;
 
 /// Name and detector of every choice a drone can make (stored names = gs-mtdt's serde names).
-const CHOICES: [(&str, DetectorKind); 3] = [
+const CHOICES: [(&str, DetectorKind); 4] = [
     ("motion_hog", DetectorKind::MotionHog),
     ("classical", DetectorKind::Classical),
     ("upper_body", DetectorKind::UpperBody),
+    ("learned", DetectorKind::Learned),
 ];
+
+/// Environment variable naming the folder of the learned models.
+pub const MODELS_DIR_ENV: &str = "GS_MODELS_DIR";
+/// The models folder when the variable is unset (relative to the working directory, where
+/// `scripts/models.sh` puts them).
+pub const DEFAULT_MODELS_DIR: &str = "models";
 
 /// The stored name of the proto choice; `Ok(None)` for UNSPECIFIED (the server's default).
 pub fn name_from_proto(v: i32) -> Result<Option<&'static str>, String> {
@@ -18,6 +27,7 @@ pub fn name_from_proto(v: i32) -> Result<Option<&'static str>, String> {
         Ok(proto::PersonDetector::MotionHog) => DetectorKind::MotionHog,
         Ok(proto::PersonDetector::Classical) => DetectorKind::Classical,
         Ok(proto::PersonDetector::UpperBody) => DetectorKind::UpperBody,
+        Ok(proto::PersonDetector::Learned) => DetectorKind::Learned,
         Err(_) => {
             return Err(format!(
                 "detector_2d {v} is not a known PersonDetector value"
@@ -32,12 +42,40 @@ pub fn from_name(name: &str) -> Option<DetectorKind> {
     CHOICES.iter().find(|(n, _)| *n == name).map(|(_, k)| *k)
 }
 
+/// The folder of the learned models (env `GS_MODELS_DIR`, else `models`).
+pub fn models_dir() -> PathBuf {
+    std::env::var_os(MODELS_DIR_ENV)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_MODELS_DIR))
+}
+
 /// The 2D stage configuration of a session's choice (`None` = the default).
 pub fn config_for(choice: Option<DetectorKind>) -> Mtdt2dConfig {
     match choice {
         Some(DetectorKind::Classical) => Mtdt2dConfig::classical(),
         Some(DetectorKind::UpperBody) => Mtdt2dConfig::upper_body(),
+        Some(DetectorKind::Learned) => Mtdt2dConfig {
+            learned: LearnedConfig {
+                model: models_dir().join(MODEL_FILE),
+                ..LearnedConfig::default()
+            },
+            ..Mtdt2dConfig::learned()
+        },
         _ => Mtdt2dConfig::default(),
+    }
+}
+
+/// The 2D pipeline of `cfg`; a learned detector whose model is missing or corrupt falls back
+/// to the default (motion + HOG) with a warning naming the file and the fetch command.
+pub fn build(cfg: Mtdt2dConfig) -> Result<(Mtdt2d, Mtdt2dConfig), MtdtError> {
+    match Mtdt2d::new(cfg.clone()) {
+        Ok(m) => Ok((m, cfg)),
+        Err(e @ MtdtError::Model { .. }) => {
+            tracing::warn!("2D stage: {e}; falling back to motion + HOG");
+            let fallback = Mtdt2dConfig::default();
+            Ok((Mtdt2d::new(fallback.clone())?, fallback))
+        }
+        Err(e) => Err(e),
     }
 }
 
@@ -52,6 +90,7 @@ mod tests {
             (proto::PersonDetector::MotionHog, DetectorKind::MotionHog),
             (proto::PersonDetector::Classical, DetectorKind::Classical),
             (proto::PersonDetector::UpperBody, DetectorKind::UpperBody),
+            (proto::PersonDetector::Learned, DetectorKind::Learned),
         ] {
             let name = name_from_proto(v as i32).expect("known").expect("named");
             assert_eq!(from_name(name), Some(kind));
@@ -60,5 +99,20 @@ mod tests {
         assert!(name_from_proto(99).unwrap_err().contains("99"));
         assert_eq!(from_name("bogus"), None);
         assert_eq!(config_for(None).detector, DetectorKind::MotionHog);
+    }
+
+    #[test]
+    fn a_learned_choice_without_its_model_falls_back_to_motion_hog() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let cfg = Mtdt2dConfig {
+            learned: LearnedConfig {
+                model: dir.path().join(MODEL_FILE),
+                ..LearnedConfig::default()
+            },
+            ..Mtdt2dConfig::learned()
+        };
+        let (m, used) = build(cfg).expect("falls back");
+        assert_eq!(used.detector, DetectorKind::MotionHog);
+        assert_eq!(m.config().detector, DetectorKind::MotionHog);
     }
 }

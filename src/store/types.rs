@@ -22,7 +22,8 @@ pub struct NewSession {
     pub pipelines: Vec<String>,
     /// Whether colour and depth blobs of every frame are stored.
     pub store_frames: bool,
-    /// The built-in 2D detector ("motion_hog", "classical", "upper_body"); None = default.
+    /// The built-in 2D detector ("motion_hog", "classical", "upper_body",
+    /// "learned"); None = default.
     pub detector_2d: Option<String>,
     /// A replay: acks wait until every stage took the frame (none is skipped).
     pub wait_for_perception: bool,

@@ -110,4 +110,22 @@ fn bench_mtdt2d_smoke_with_ground_truth() {
         "1",
     ]);
     assert!(v.is_object(), "{v}");
+    // The detectors alone, scored: the learned one (model from scripts/models.sh) and HOG.
+    let detectors = v["detectors"].as_array().expect("detectors");
+    let recall = |prefix: &str| {
+        detectors
+            .iter()
+            .find(|d| d["name"].as_str().is_some_and(|n| n.starts_with(prefix)))
+            .and_then(|d| d["recall"].as_f64())
+            .unwrap_or_else(|| panic!("no scored {prefix} run (bash scripts/models.sh?): {v}"))
+    };
+    // Measured 0.65 and 0.57 on these frames.
+    assert!(recall("rust learned") >= 0.5, "{v}");
+    assert!(recall("rust HOG") >= 0.4, "{v}");
+    assert!(
+        v["targets"]["learned_stage_fps"]["measured"]
+            .as_f64()
+            .is_some(),
+        "{v}"
+    );
 }

@@ -32,14 +32,14 @@ const MIN_IDF1: f64 = 0.60;
 /// Generous bound on the whole replay (a hang guard, not a timing target).
 const REPLAY_TIMEOUT: Duration = Duration::from_secs(600);
 
-fn shared_data() -> PathBuf {
+pub(crate) fn shared_data() -> PathBuf {
     std::env::var_os("GS_SHARED_DATA")
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
 }
 
 /// Writes the first `n` frames of `src` as an MJPEG AVI; returns the frame size.
-fn write_clip(src: &Path, dst: &Path, n: usize) -> (u32, u32) {
+pub(crate) fn write_clip(src: &Path, dst: &Path, n: usize) -> (u32, u32) {
     let mut cap = VideoCapture::from_file(src.to_str().expect("utf-8"), CAP_ANY).expect("open");
     assert!(
         cap.is_opened().expect("opened"),

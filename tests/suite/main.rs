@@ -23,6 +23,7 @@ mod e2e_durability;
 mod e2e_grpc_std;
 mod e2e_ingest;
 mod e2e_job_recovery;
+mod e2e_learned;
 mod e2e_limits;
 mod e2e_people3d;
 mod e2e_python;

@@ -72,10 +72,12 @@ impl Mtdt2dStage {
         Self::with_config(session, cfg)
     }
 
-    /// A stage with an explicit configuration.
+    /// A stage with an explicit configuration (a learned detector without its model falls
+    /// back to motion + HOG with a warning).
     pub fn with_config(_session: &SessionInfo, cfg: Mtdt2dConfig) -> Result<Self, StageError> {
+        let (mtdt, cfg) = crate::pipeline::detector2d::build(cfg).map_err(err)?;
         Ok(Self {
-            mtdt: Mtdt2d::new(cfg.clone()).map_err(err)?,
+            mtdt,
             cfg,
             spans: HashMap::new(),
             backfill: BackfillLog::new(DEFAULT_MAX_BRIDGED_GAP),
