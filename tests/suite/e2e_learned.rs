@@ -15,8 +15,9 @@ use std::path::{Path, PathBuf};
 
 /// Frames of the clip (the learned detector needs no background training frames).
 const CLIP_FRAMES: usize = 60;
-/// Floors of the learned stage on the clip (measured MOTA 0.413, IDF1 0.564 on 2026-12-17
-/// 09:33 UTC; the margin absorbs small changes, a broken detector scores near zero).
+/// Floors of the learned stage on the clip (measured MOTA 0.435, IDF1 0.517 on 2026-12-17
+/// 10:03 UTC with the detector on every 3rd frame, 0.413 / 0.564 on every frame; the margin
+/// absorbs small changes, a broken detector scores near zero).
 const MIN_MOTA: f64 = 0.30;
 /// See [`MIN_MOTA`].
 const MIN_IDF1: f64 = 0.45;

@@ -7,6 +7,7 @@ pub mod assign;
 pub mod camshift;
 pub mod cascade;
 pub mod error;
+pub mod flow;
 pub mod hog;
 pub mod kalman;
 pub mod learned;

@@ -2,6 +2,7 @@
 
 use crate::appearance::{AppearanceConfig, AppearanceExtractor};
 use crate::cascade::SOURCE as CASCADE_SOURCE;
+use crate::flow::{BoxFlow, FlowConfig, SOURCE as FLOW_SOURCE};
 use crate::hog::{HogConfig, HogPeople};
 use crate::learned::{LearnedConfig, LearnedPeople};
 use crate::motion::{Blob, MotionConfig, MotionDetector};
@@ -19,6 +20,9 @@ pub const MOTION_SCALE: f64 = 0.5;
 
 /// Box-size smoothing of tracks on external detections in the default pipeline.
 pub const EXTERNAL_SIZE_SMOOTHING: f64 = 0.5;
+
+/// The learned detector's frame interval in the default pipeline (flow in between).
+pub const LEARNED_EVERY: u32 = 3;
 
 /// Source label of motion-blob detections.
 pub const MOTION_SOURCE: &str = "motion";
@@ -71,6 +75,11 @@ pub struct Mtdt2dConfig {
     pub upper_body: UpperBodyConfig,
     /// The learned detector (the `Learned` detector).
     pub learned: LearnedConfig,
+    /// The learned detector runs on every k-th frame (1: every frame); in between, the boxes
+    /// of the tracks seen in the previous frame are followed by optical flow.
+    pub learned_every: u32,
+    /// Optical flow between learned detections.
+    pub flow: FlowConfig,
 }
 
 impl Default for Mtdt2dConfig {
@@ -92,6 +101,11 @@ impl Default for Mtdt2dConfig {
             appearance: AppearanceConfig::default(),
             upper_body: UpperBodyConfig::default(),
             learned: LearnedConfig::default(),
+            // The detector costs ~85-100 ms a VGA frame on one core here, flow and tracking
+            // ~5 ms: every 3rd frame is the smallest k above 20 frames/s of CPU (25 measured on
+            // PETS09; k = 2 gave 19, k = 4 29 and k = 6 lost 0.07 MOTA; see BENCHMARKS.md).
+            learned_every: LEARNED_EVERY,
+            flow: FlowConfig::default(),
         }
     }
 }
@@ -158,6 +172,9 @@ pub struct Mtdt2d {
     appearance: Option<AppearanceExtractor>,
     upper: Option<UpperBodyDetector>,
     learned: Option<LearnedPeople>,
+    flow: Option<BoxFlow>,
+    /// Boxes of the tracks matched in the previous frame (followed by `flow`).
+    last_visible: Vec<BBox>,
     tracker: Tracker2d,
     frame: u64,
     /// Last frame each track overlapped a motion blob.
@@ -183,6 +200,8 @@ impl Mtdt2d {
             DetectorKind::Learned => Some(LearnedPeople::new(cfg.learned.clone())?),
             _ => None,
         };
+        let flow = (cfg.detector == DetectorKind::Learned && cfg.learned_every > 1)
+            .then(|| BoxFlow::new(cfg.flow.clone()));
         let appearance = cfg
             .appearance
             .enabled
@@ -199,6 +218,8 @@ impl Mtdt2d {
             appearance,
             upper,
             learned,
+            flow,
+            last_visible: Vec::new(),
             frame: 0,
             motion_seen: HashMap::new(),
         })
@@ -256,10 +277,7 @@ impl Mtdt2d {
                     None => Vec::new(),
                 }
             }
-            DetectorKind::Learned => match &mut self.learned {
-                Some(l) => l.detect(bgr)?,
-                None => Vec::new(),
-            },
+            DetectorKind::Learned => self.learned_or_flow(bgr)?,
             DetectorKind::UpperBody => {
                 blobs = self.motion_blobs(bgr)?;
                 let motion: Vec<BBox> = blobs.iter().map(|b| b.bbox).collect();
@@ -281,12 +299,45 @@ impl Mtdt2d {
         if let Some(u) = &mut self.upper {
             learn_hues(u, &tracks, &detections, self.cfg.upper_body.covered_iou)?;
         }
+        if self.flow.is_some() {
+            self.last_visible = tracks
+                .iter()
+                .filter(|t| t.is_visible())
+                .map(|t| t.bbox)
+                .collect();
+        }
         Ok(FrameResult {
             detections,
             blobs,
             tracks,
             events,
         })
+    }
+
+    /// The learned detector on every `learned_every`-th frame, flow-propagated boxes between.
+    fn learned_or_flow(&mut self, bgr: &Mat) -> Result<Vec<Detection2D>> {
+        let k = u64::from(self.cfg.learned_every.max(1));
+        let detect_now = (self.frame - 1).is_multiple_of(k);
+        let follow: &[BBox] = if detect_now { &[] } else { &self.last_visible };
+        let moved = match &mut self.flow {
+            Some(f) => f.advance(bgr, follow)?,
+            None => Vec::new(),
+        };
+        if !detect_now {
+            return Ok(moved
+                .into_iter()
+                .flatten()
+                .map(|bbox| Detection2D {
+                    bbox,
+                    score: 1.0,
+                    source: FLOW_SOURCE.into(),
+                })
+                .collect());
+        }
+        match &mut self.learned {
+            Some(l) => l.detect(bgr),
+            None => Ok(Vec::new()),
+        }
     }
 
     /// Predicted boxes of the tracks that motion explained recently.

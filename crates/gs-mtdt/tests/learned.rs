@@ -10,7 +10,7 @@ mod support;
 use gs_core::BBox;
 use gs_eval::readers::read_mot;
 use gs_mtdt::learned::{LearnedConfig, LearnedPeople, FETCH_COMMAND, MODEL_FILE};
-use gs_mtdt::{DetectorKind, Mtdt2d, Mtdt2dConfig, MtdtError};
+use gs_mtdt::{flow, learned, DetectorKind, Mtdt2d, Mtdt2dConfig, MtdtError};
 use opencv::core::{Mat, Scalar, CV_8UC3};
 use opencv::prelude::*;
 use opencv::videoio::{VideoCapture, CAP_ANY};
@@ -19,8 +19,9 @@ use support::pets;
 
 /// Frames of the PETS09 slice tracked with the learned detector.
 const FRAMES: u64 = 150;
-/// Floors on the slice (measured MOTA 0.275, IDF1 0.485 with the defaults, 2026-12-17: the
-/// 300x300 input loses PETS09's small people; the motion + HOG default scores 0.709 / 0.782).
+/// Floors on the slice (measured MOTA 0.299, IDF1 0.489 with the defaults, detector every 3rd
+/// frame, 2026-12-17; 0.275 / 0.485 on every frame: the 300x300 input loses PETS09's small
+/// people; the motion + HOG default scores 0.709 / 0.782).
 const MOTA_FLOOR: f64 = 0.2;
 /// See [`MOTA_FLOOR`].
 const IDF1_FLOOR: f64 = 0.4;
@@ -131,4 +132,73 @@ fn the_learned_pipeline_tracks_the_pets09_slice() {
     assert_eq!(run.frames, FRAMES);
     assert!(run.metrics.mota >= MOTA_FLOOR, "{:?}", run.metrics);
     assert!(run.metrics.idf1 >= IDF1_FLOOR, "{:?}", run.metrics);
+}
+
+#[test]
+fn the_committed_text_graph_is_what_the_generator_writes() {
+    let python = "/usr/bin/python3";
+    let has_cv2 = std::process::Command::new(python)
+        .args(["-c", "import cv2"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !has_cv2 {
+        eprintln!("note: {python} without cv2 (apt-get install python3-opencv), skipped");
+        return;
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("graph.pbtxt");
+    let status = std::process::Command::new(python)
+        .arg(root.join("../../scripts/ssd_text_graph.py"))
+        .arg(model_path())
+        .arg(&out)
+        .status()
+        .expect("run the generator");
+    assert!(status.success());
+    let written = std::fs::read_to_string(&out).expect("generated");
+    let committed = std::fs::read_to_string(root.join("graphs/ssdlite_mobilenet_v2_person.pbtxt"))
+        .expect("committed");
+    assert!(
+        written == committed,
+        "regenerate graphs/ with scripts/ssd_text_graph.py"
+    );
+}
+
+#[test]
+fn between_detector_frames_the_tracks_are_followed_by_flow() {
+    let Some(dir) = pets::pets_dir() else { return };
+    let cfg = Mtdt2dConfig {
+        learned: config(),
+        learned_every: 3,
+        ..Mtdt2dConfig::learned()
+    };
+    let mut m = Mtdt2d::new(cfg).expect("pipeline");
+    let mut cap = VideoCapture::from_file(dir.join("vtest.avi").to_str().expect("utf-8"), CAP_ANY)
+        .expect("open");
+    let mut frame = Mat::default();
+    let mut by_frame = Vec::new();
+    for _ in 0..7 {
+        assert!(cap.read(&mut frame).expect("read"));
+        by_frame.push(m.process_bgr(&frame, &[]).expect("process").detections);
+    }
+    for (i, dets) in by_frame.iter().enumerate() {
+        let want = if i % 3 == 0 {
+            learned::SOURCE
+        } else {
+            flow::SOURCE
+        };
+        assert!(!dets.is_empty(), "frame {}: people are there", i + 1);
+        assert!(
+            dets.iter().all(|d| d.source == want),
+            "frame {}: {dets:?}",
+            i + 1
+        );
+    }
+    // Followed boxes land where the detector finds the people again (frame 3 -> 4).
+    let (followed, detected) = (&by_frame[2], &by_frame[3]);
+    let close = followed
+        .iter()
+        .filter(|f| detected.iter().any(|d| d.bbox.iou(&f.bbox) >= 0.5))
+        .count();
+    assert!(close * 2 >= followed.len(), "{followed:?} vs {detected:?}");
 }
