@@ -90,6 +90,8 @@ async fn main() -> anyhow::Result<()> {
             store_frames: true,
             detector_2d: None,
             wait_for_perception: false,
+            gps_sigma_m: None,
+            mavlink_system_id: None,
             started_at: Utc::now(),
         })
         .await?;
@@ -114,6 +116,7 @@ async fn main() -> anyhow::Result<()> {
                     width: WIDTH,
                     height: HEIGHT,
                     has_depth: true,
+                    gps: None,
                     color: Some(Blob {
                         mime: "image/jpeg".into(),
                         data: jpeg.clone(),

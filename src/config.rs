@@ -35,6 +35,9 @@ pub struct Config {
     pub http: HttpConfig,
     /// TLS on both listeners.
     pub tls: TlsConfig,
+    /// Listen for MAVLink telemetry (GLOBAL_POSITION_INT, ATTITUDE) on this UDP address
+    /// (`--mavlink-udp` / `GS_MAVLINK_UDP`, e.g. `0.0.0.0:14550`); none (the default) = off.
+    pub mavlink_udp: Option<String>,
 }
 
 /// TLS (rustls) on the gRPC and HTTP listeners: both when a certificate and key are given,
@@ -84,6 +87,11 @@ pub struct HttpConfig {
     /// Origins (`https://host:port`) other than the dashboard's own that may call the API from
     /// a browser; empty (the default) = no cross-origin calls, the dashboard is same-origin.
     pub cors_origins: Vec<String>,
+    /// A tile server for the SAR map (`https://tiles.example/{z}/{x}/{y}.png`, often a local
+    /// one: offline tiles are common in the field); none (the default) = a local metric grid.
+    pub map_tiles: Option<String>,
+    /// The tiles' attribution shown on the map.
+    pub map_attribution: Option<String>,
 }
 
 /// The bounded runner of batch jobs.
@@ -191,6 +199,7 @@ impl Default for Config {
             auth: AuthConfig::default(),
             http: HttpConfig::default(),
             tls: TlsConfig::default(),
+            mavlink_udp: None,
         }
     }
 }
@@ -316,6 +325,12 @@ impl Config {
             if let Some(v) = get(key).filter(|v| !v.is_empty()) {
                 *slot = Some(v.into());
             }
+        }
+        if let Some(v) = get("GS_MAVLINK_UDP").filter(|v| !v.trim().is_empty()) {
+            self.mavlink_udp = Some(v.trim().to_owned());
+        }
+        if let Some(v) = get("GS_MAP_TILES").filter(|v| !v.trim().is_empty()) {
+            self.http.map_tiles = Some(v.trim().to_owned());
         }
         if let Some(v) = get("GS_CORS_ORIGINS") {
             self.http.cors_origins = v

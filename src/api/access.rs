@@ -29,7 +29,8 @@ enum Class {
 
 fn classify(path: &str) -> Class {
     match path {
-        "/healthz" | "/readyz" | "/" | "/dashboard/app.js" | "/dashboard/style.css" => Class::Open,
+        "/healthz" | "/readyz" | "/" | "/map" => Class::Open,
+        p if super::dashboard::ASSETS.iter().any(|(a, _, _)| *a == p) => Class::Open,
         "/metrics" => Class::Metrics,
         super::OPENAPI_PATH => Class::Docs,
         p if p == super::DOCS_PATH || p.starts_with("/docs/") => Class::Docs,

@@ -20,9 +20,17 @@ pub fn session_stream(
     bus: &EventBus,
     session_id: String,
 ) -> impl Stream<Item = Result<SseEvent, Infallible>> {
+    filtered_stream(bus, move |e| e.session_id == session_id)
+}
+
+/// The SSE stream of the events `keep` selects.
+fn filtered_stream(
+    bus: &EventBus,
+    keep: impl Fn(&Event) -> bool + Send + 'static,
+) -> impl Stream<Item = Result<SseEvent, Infallible>> {
     BroadcastStream::new(bus.subscribe()).filter_map(move |item| {
         let out = match item {
-            Ok(e) if e.session_id == session_id => Some(
+            Ok(e) if keep(&e) => Some(
                 SseEvent::default()
                     .event(e.kind.clone())
                     .json_data(&e)
@@ -60,6 +68,10 @@ pub fn session_stream(
 ///   SLAM backend's live optimisation (e.g. after a loop closed, or its last keyframes at
 ///   close) or by a job; `session_id`, `map_version`, `keyframes`, `loops` (loop-closure
 ///   edges), `source` ("backend" or "job"). Refetch the trajectory and map products then.
+/// - `sighting` (payload SightingEvent): a confirmed 3D person of a frame placed on Earth
+///   (sessions whose frames carry `gps`); `lat`, `lon`, `alt`, `sigma_m`, `track_id`, `seq`.
+/// - `find` (payload FindEvent): the search map changed because of this session's sighting;
+///   `change` is `new`, `updated` or `merged` (with `merged_from`), `find` the find now.
 /// - `lagged` (data `{"missed": N}`): this subscriber fell behind and lost N events.
 #[utoipa::path(
     get,
@@ -79,4 +91,22 @@ pub async fn session_events(
         return Err(crate::Error::NotFound(format!("session {id}")));
     }
     Ok(Sse::new(session_stream(&state.events, id)).keep_alive(KeepAlive::default()))
+}
+
+/// Live events of every session as Server-Sent Events: the same kinds and payloads as a
+/// session's stream (each Event names its `session_id`), for the whole search. `find` events
+/// (payload FindEvent: `change` new / updated / merged, `find`, `merged_from`) follow each
+/// change of the search map within a second of the frame that caused it.
+#[utoipa::path(
+    get,
+    path = "/api/v1/events",
+    tag = "finds",
+    responses(
+        (status = 200, description = "text/event-stream of Event objects (event: kind, data: Event JSON)", content_type = "text/event-stream", body = Event),
+    )
+)]
+pub async fn all_events(
+    State(state): State<ApiState>,
+) -> Sse<impl Stream<Item = Result<SseEvent, Infallible>>> {
+    Sse::new(filtered_stream(&state.events, |_| true)).keep_alive(KeepAlive::default())
 }

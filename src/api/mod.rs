@@ -8,8 +8,10 @@
 pub mod access;
 mod dashboard;
 pub mod events;
+pub mod finds;
 mod health;
 pub mod occupancy_frame;
+pub mod octomap;
 mod query;
 pub mod sessions;
 pub mod slam;
@@ -56,6 +58,8 @@ pub struct ApiState {
     pub access: access::Access,
     /// Browser-facing settings (CORS).
     pub http: crate::config::HttpConfig,
+    /// The search map's finds.
+    pub search: Arc<crate::service::search_map::SearchMap>,
 }
 
 impl ApiState {
@@ -71,9 +75,14 @@ impl ApiState {
             // No live sessions without the service.
             Arc::new(|_: &str| false),
         );
+        let events = EventBus::default();
         Self {
+            search: Arc::new(crate::service::search_map::SearchMap::new(
+                store.clone(),
+                events.clone(),
+            )),
             store,
-            events: EventBus::default(),
+            events,
             products: Arc::default(),
             jobs: Arc::new(jobs),
             auth: Arc::new(crate::service::auth::Auth::insecure()),
@@ -113,6 +122,7 @@ pub struct ErrorDetail {
         (name = "sessions", description = "Drone sessions and what they stored"),
         (name = "tracks", description = "2D and 3D people tracks of a session"),
         (name = "slam", description = "SLAM trajectory, keyframes, maps and map jobs of a session"),
+        (name = "finds", description = "The SAR map: finds of every drone, flight paths, live events of the search"),
         (name = "health", description = "Liveness, readiness and Prometheus metrics"),
     ),
     components(schemas(
@@ -122,7 +132,9 @@ pub struct ErrorDetail {
         events::FrameEvent,
         events::SessionEvent,
         events::MapEvent,
-        events::StageFailedEvent
+        events::StageFailedEvent,
+        crate::pipeline::events::SightingEvent,
+        crate::service::search_map::FindEvent
     )),
     modifiers(&BearerScheme),
     security(("bearer" = []))
@@ -210,10 +222,18 @@ fn api_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(slam::keyframe_depth))
         .routes(routes!(slam::map_ply))
         .routes(routes!(slam::map_pcd))
+        .routes(routes!(octomap::map_bt))
         .routes(routes!(slam::map_occupancy))
         .routes(routes!(slam::map_occupancy_frame))
         .routes(routes!(slam_jobs::create_job))
         .routes(routes!(slam_jobs::get_job))
+        .routes(routes!(finds::list_finds))
+        .routes(routes!(finds::finds_geojson))
+        .routes(routes!(finds::finds_kml))
+        .routes(routes!(finds::find_crop))
+        .routes(routes!(finds::path_geojson))
+        .routes(routes!(finds::path_gpx))
+        .routes(routes!(events::all_events))
         .routes(routes!(health::healthz))
         .routes(routes!(health::readyz))
         .routes(routes!(health::metrics))
@@ -246,7 +266,7 @@ pub fn router(state: ApiState) -> Router {
     document_access(&mut spec);
     let cors = access::cors(&state.http);
     let app = api
-        .merge(dashboard::router())
+        .merge(dashboard::router(&state.http))
         .merge(SwaggerUi::new(DOCS_PATH).url(OPENAPI_PATH, spec))
         .fallback(no_route)
         // The default predicate leaves text/event-stream uncompressed, so SSE is not buffered.

@@ -1,5 +1,5 @@
 //! SLAM endpoints: a session's trajectory (JSON or TUM), keyframes and their images, and the
-//! map products (PLY, PCD, occupancy PNG) built from the keyframes at their latest poses.
+//! map products (PLY, PCD, occupancy PNG, OctoMap octree) built from the keyframes at their latest poses.
 
 use super::occupancy_frame::GridFrame;
 use super::query::{page_of, Paging, MAX_PAGE};
@@ -21,6 +21,10 @@ const PLY: &str = "ply";
 const PCD: &str = "pcd";
 const OCCUPANCY: &str = "occupancy";
 const OCCUPANCY_FRAME: &str = "occupancy_frame";
+/// The OctoMap octree at the default leaf size.
+pub(super) const OCTREE: &str = "octree";
+/// OctoMap's binary files have no registered media type.
+pub(super) const OCTREE_MIME: &str = "application/octet-stream";
 
 /// How to serve the trajectory.
 #[derive(Debug, Deserialize, IntoParams)]
@@ -321,6 +325,9 @@ pub(super) async fn cache_products(
     if let Ok(png) = &p.occupancy {
         items.push((OCCUPANCY, "image/png", png.clone()));
     }
+    if let Ok(bt) = &p.octree {
+        items.push((OCTREE, OCTREE_MIME, bt.clone()));
+    }
     if let Some(info) = occupancy_info(session_id, version, p)? {
         items.push((OCCUPANCY_FRAME, "application/json", info));
     }
@@ -361,7 +368,11 @@ fn occupancy_info(
 /// One map product: from the store's cache when the session is no longer recording (its map
 /// changes only through jobs, which make new versions); for an open session from the memory
 /// cache, built at most once per map state (version, keyframes), concurrent GETs sharing it.
-async fn map_product(state: &ApiState, id: &str, format: &'static str) -> crate::Result<Response> {
+pub(super) async fn map_product(
+    state: &ApiState,
+    id: &str,
+    format: &'static str,
+) -> crate::Result<Response> {
     let session = require_session(state, id).await?;
     let settled = session.status != SessionStatus::Open;
     if settled {
@@ -385,6 +396,12 @@ async fn map_product(state: &ApiState, id: &str, format: &'static str) -> crate:
     let (mime, data) = match format {
         PLY => ("application/x-ply", p.ply.clone()),
         PCD => ("application/x-pcd", p.pcd.clone()),
+        OCTREE => (
+            OCTREE_MIME,
+            p.octree.clone().map_err(|e| {
+                crate::Error::FailedPrecondition(format!("no octree for this map: {e}"))
+            })?,
+        ),
         OCCUPANCY_FRAME => (
             "application/json",
             occupancy_info(id, version, p)?.ok_or_else(|| {

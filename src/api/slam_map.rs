@@ -9,9 +9,11 @@ use crate::store::{EdgeRecord, KeyframeImages, KeyframeMeta, KeyframePose, Traje
 use gs_core::pose::pose_from_tum;
 use gs_core::{Intrinsics, KeyFrameId, Pose};
 use gs_slam::cloud::Cloud;
+use gs_slam::config::OctreeConfig;
 use gs_slam::features::Features;
 use gs_slam::keyframes::{KeyFrame, KeyFrames};
 use gs_slam::map::{fuse_keyframes, occupancy, to_pcd, to_ply};
+use gs_slam::octree::OcTree;
 use gs_slam::pose_graph::{optimise, Edge, EdgeKind, OptimiseReport};
 use gs_slam::SlamConfig;
 use nalgebra::Matrix6;
@@ -31,6 +33,8 @@ pub struct MapProducts {
     pub pcd: Vec<u8>,
     /// Occupancy grid PNG, or why it could not be made.
     pub occupancy: Result<Vec<u8>, String>,
+    /// OctoMap binary octree at the default leaf size, or why it could not be made.
+    pub octree: Result<Vec<u8>, String>,
     /// Points in the fused cloud.
     pub points: usize,
     /// Grid size in cells (0 when it failed).
@@ -73,13 +77,13 @@ pub fn latest_trajectory(
         .collect()
 }
 
-/// Builds the fused cloud (PLY, PCD) and the occupancy grid from stored keyframes.
-pub fn build_products(
+/// The stored keyframes as an arena of clouds at their latest poses (no features).
+fn keyframe_arena(
     keyframes: &[KeyframeImages],
     intrinsics: &Intrinsics,
     depth_scale: f32,
-) -> crate::Result<MapProducts> {
-    let mut cfg = SlamConfig::default();
+    cfg: &SlamConfig,
+) -> crate::Result<KeyFrames> {
     let mut arena = KeyFrames::default();
     for k in keyframes {
         let bad = |e: String| crate::Error::Internal(format!("keyframe {}: {e}", k.kf_id));
@@ -100,6 +104,40 @@ pub fn build_products(
             dense: None,
         });
     }
+    Ok(arena)
+}
+
+/// The OctoMap binary octree of these keyframes at this leaf size, or why there is none.
+fn octree_bt(arena: &KeyFrames, cfg: &OctreeConfig) -> Result<Vec<u8>, String> {
+    OcTree::from_keyframes(arena, cfg)
+        .and_then(|t| t.to_bt())
+        .map_err(|e| e.to_string())
+}
+
+/// The octree alone at a leaf size other than the default (not cached: asked for rarely).
+pub fn build_octree(
+    keyframes: &[KeyframeImages],
+    intrinsics: &Intrinsics,
+    depth_scale: f32,
+    resolution: f64,
+) -> crate::Result<Result<Vec<u8>, String>> {
+    let cfg = SlamConfig::default();
+    let arena = keyframe_arena(keyframes, intrinsics, depth_scale, &cfg)?;
+    let octree = OctreeConfig {
+        resolution,
+        ..cfg.map.octree
+    };
+    Ok(octree_bt(&arena, &octree))
+}
+
+/// Builds the fused cloud (PLY, PCD), the occupancy grid and the octree from stored keyframes.
+pub fn build_products(
+    keyframes: &[KeyframeImages],
+    intrinsics: &Intrinsics,
+    depth_scale: f32,
+) -> crate::Result<MapProducts> {
+    let mut cfg = SlamConfig::default();
+    let arena = keyframe_arena(keyframes, intrinsics, depth_scale, &cfg)?;
     if arena
         .iter()
         .next()
@@ -116,6 +154,7 @@ pub fn build_products(
         ply: to_ply(&map),
         pcd: to_pcd(&map),
         occupancy: png,
+        octree: octree_bt(&arena, &cfg.map.octree),
         points: map.points.len(),
         grid: size,
         frame,

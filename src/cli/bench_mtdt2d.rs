@@ -216,6 +216,7 @@ fn run_stage(
                     store_frames: false,
                     detector_2d: Some(cfg.detector),
                     wait_for_perception: false,
+                    gps_sigma_m: None,
                 });
                 stage.insert((Mtdt2dStage::with_config(&info, cfg.clone())?, info))
             }
@@ -226,6 +227,7 @@ fn run_stage(
             color,
             depth: None,
             pose_hint: None,
+            gps: None,
         };
         let mut ctx = StageContext::new(Arc::clone(info));
         clock.time(|| st.process(&frame, &mut ctx))?;

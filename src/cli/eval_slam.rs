@@ -65,6 +65,7 @@ pub fn read_frame(f: &RgbdFrameRef, i: usize, depth_scale: f64) -> anyhow::Resul
         color: read_color(&f.rgb)?,
         depth: Some(read_depth(&f.depth, depth_scale as f32)?),
         pose_hint: None,
+        gps: None,
     })
 }
 

@@ -52,6 +52,10 @@ pub struct ServeArgs {
     /// GS_TLS_CLIENT_CA.
     #[arg(long)]
     pub tls_client_ca: Option<PathBuf>,
+    /// Listen for MAVLink telemetry on this UDP address (e.g. 0.0.0.0:14550): sessions opened
+    /// with a mavlink_system_id take their frames' positions from it. Env GS_MAVLINK_UDP.
+    #[arg(long)]
+    pub mavlink_udp: Option<String>,
 }
 
 impl ServeArgs {
@@ -81,6 +85,9 @@ impl ServeArgs {
         }
         if let Some(p) = &self.tls_client_ca {
             c.tls.client_ca = Some(p.clone());
+        }
+        if let Some(a) = &self.mavlink_udp {
+            c.mavlink_udp = Some(a.clone());
         }
         c.validate()?;
         Ok(c)
@@ -160,10 +167,23 @@ pub async fn start(cfg: Config) -> anyhow::Result<Server> {
     let idle_check = Duration::from_secs(cfg.ingest.session_idle_timeout_s.max(1))
         .div_f64(4.0)
         .min(IDLE_CHECK_MAX);
+    let mavlink = cfg.mavlink_udp.clone();
     let sessions = Sessions::new(store.clone(), Arc::new(cfg));
     let (stop, stop_rx) = watch::channel(false);
     sessions.auth().spawn_revocation_poll(poll, stop_rx.clone());
     sessions.spawn_idle_sweeper(idle_check, stop_rx.clone());
+    sessions
+        .search()
+        .start(stop_rx.clone())
+        .await
+        .context("loading the search map's finds")?;
+    if let Some(addr) = mavlink {
+        let l = crate::ingest::mavlink::MavlinkListener::bind(&addr, sessions.telemetry())
+            .await
+            .with_context(|| format!("binding MAVLink UDP {addr}"))?;
+        println!("mavlink listening on {}", l.local_addr()?);
+        tokio::spawn(l.run(stop_rx.clone()));
+    }
 
     let (health, health_svc) = tonic_health::server::health_reporter();
     health

@@ -12,5 +12,6 @@ pub fn router(sessions: Sessions) -> axum::Router {
         auth: std::sync::Arc::clone(sessions.auth()),
         access: (&sessions.config().auth).into(),
         http: sessions.config().http.clone(),
+        search: std::sync::Arc::clone(sessions.search()),
     })
 }

@@ -37,6 +37,9 @@ pub struct Decoded {
     pub color_blob: Option<Blob>,
     /// Encoded depth to store (when the session stores frames).
     pub depth_blob: Option<Blob>,
+    /// What was left out of a frame that is still valid (a gps fix outside the Earth: the
+    /// images are worth keeping), for the ack's reason.
+    pub note: Option<String>,
 }
 
 fn encoding_name(e: i32) -> String {
@@ -251,6 +254,14 @@ pub fn decode_frame(
         ),
         None => None,
     };
+    // A GNSS receiver without a fix sends zeros or NaN: the frame is kept, the fix is not.
+    let (gps, note) = match &f.gps {
+        Some(g) => match gs_core::GeoFix::new(g.lat, g.lon, g.alt) {
+            Ok(fix) => (Some(fix), None),
+            Err(e) => (None, Some(format!("stored without its gps: {e}"))),
+        },
+        None => (None, None),
+    };
     let (color_blob, depth_blob) = if spec.store_frames {
         (
             Some(color_blob(cimg, &color)?),
@@ -269,9 +280,11 @@ pub fn decode_frame(
             color,
             depth,
             pose_hint,
+            gps,
         },
         color_blob,
         depth_blob,
+        note,
     })
 }
 

@@ -5,8 +5,10 @@ pub mod decode;
 #[cfg(test)]
 mod hostile_tests;
 pub mod limits;
+pub mod mavlink;
 mod stream;
 pub mod synth;
+pub mod telemetry;
 
 use crate::pipeline::PipelineKind;
 use crate::proto::{self, ingest_server::Ingest};
@@ -68,9 +70,28 @@ pub fn open_request(r: proto::OpenSessionRequest) -> Result<OpenRequest, Error> 
         resume_session_id: r.resume_session_id,
         store_frames: r.store_frames,
         wait_for_perception: r.wait_for_perception.unwrap_or(false),
+        gps_sigma_m: match r.gps_sigma_m {
+            Some(s) if !(s.is_finite() && s > 0.0 && s <= MAX_GPS_SIGMA_M) => {
+                return Err(Error::InvalidArgument(format!(
+                    "gps_sigma_m {s} is not in (0, {MAX_GPS_SIGMA_M}] metres"
+                )))
+            }
+            s => s,
+        },
+        mavlink_system_id: match r.mavlink_system_id {
+            Some(id) if !(1..=u32::from(u8::MAX)).contains(&id) => {
+                return Err(Error::InvalidArgument(format!(
+                    "mavlink_system_id {id} is not in [1, 255]"
+                )))
+            }
+            id => id,
+        },
         detector_2d: detector_2d.map(str::to_string),
     })
 }
+
+/// Least precise GNSS a session may declare, metres (beyond it a fix places nobody).
+const MAX_GPS_SIGMA_M: f64 = 1000.0;
 
 #[tonic::async_trait]
 impl Ingest for IngestService {

@@ -131,6 +131,23 @@ pub fn encode_rgbd(f: &gs_core::RgbdFrame) -> proto::Frame {
             height: d.height,
             data: encode_depth_png(d.width, d.height, d.data.clone()),
         }),
+        pose_hint: f.pose_hint.map(|p| {
+            let [tx, ty, tz, qx, qy, qz, qw] = gs_core::pose::pose_to_tum(&p);
+            proto::Pose {
+                tx,
+                ty,
+                tz,
+                qx,
+                qy,
+                qz,
+                qw,
+            }
+        }),
+        gps: f.gps.map(|g| proto::Gps {
+            lat: g.lat,
+            lon: g.lon,
+            alt: g.alt,
+        }),
         ..Default::default()
     }
 }

@@ -32,6 +32,8 @@ async fn session(store: &Store, k: gs_core::Intrinsics, pipelines: Vec<String>) 
             store_frames: false,
             detector_2d: None,
             wait_for_perception: false,
+            gps_sigma_m: None,
+            mavlink_system_id: None,
             started_at: chrono::Utc::now(),
         })
         .await

@@ -19,6 +19,10 @@ pub const KIND_SESSION: &str = "session";
 pub const KIND_MAP: &str = "map";
 /// Event kind of a stage turned off for a session after it failed.
 pub const KIND_STAGE_FAILED: &str = "stage_failed";
+/// Event kind of a confirmed 3D person placed on Earth (the search map merges these).
+pub const KIND_SIGHTING: &str = "sighting";
+/// Event kind of a change on the search map (a find new, updated or merged).
+pub const KIND_FIND: &str = "find";
 
 /// One live event of a session.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
@@ -145,4 +149,25 @@ pub struct MapEvent {
 /// Serialises a payload struct (these structs always serialise; `Null` is never reached).
 pub fn payload<T: Serialize>(p: &T) -> serde_json::Value {
     serde_json::to_value(p).unwrap_or(serde_json::Value::Null)
+}
+
+/// Payload of a "sighting" event: a confirmed 3D person of a frame placed on Earth (the
+/// session's GPS track, with its local map aligned to it). The search map merges sightings of
+/// all sessions into finds.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, utoipa::ToSchema)]
+pub struct SightingEvent {
+    /// The drone.
+    pub drone_id: String,
+    /// The session's 3D track.
+    pub track_id: u64,
+    /// The frame.
+    pub seq: u64,
+    /// Where: latitude, longitude (WGS84 degrees), height above the ellipsoid (m), and the
+    /// horizontal standard deviation (m).
+    #[serde(flatten)]
+    pub at: crate::pipeline::stages::geo_locate::Located,
+    /// The person's box in the colour image (left, top, width, height), if seen.
+    pub bbox: Option<[f64; 4]>,
+    /// The detector's confidence.
+    pub confidence: f64,
 }

@@ -52,6 +52,9 @@ struct State {
     stored: HashSet<u64>,
     /// Counter increments not yet written to the store.
     pending: CountDelta,
+    /// What was left out of an in-flight frame that is still stored (e.g. a bad gps fix): its
+    /// ACK_STORED says so in `reason`.
+    notes: HashMap<u64, String>,
 }
 
 /// What the worker, writer and stream tasks share.
@@ -82,10 +85,15 @@ impl Shared {
     }
 
     /// Sends the outcome of an in-flight frame to its sender and to resends waiting on it.
-    fn resolve(&self, seq: u64, outcome: FrameAck) {
+    fn resolve(&self, seq: u64, mut outcome: FrameAck) {
         let mut st = self.lock();
         let waiters = st.in_flight.remove(&seq).unwrap_or_default();
         let status = AckStatus::try_from(outcome.status).unwrap_or(AckStatus::AckUnspecified);
+        if let Some(note) = st.notes.remove(&seq) {
+            if status == AckStatus::AckStored && outcome.reason.is_empty() {
+                outcome.reason = note;
+            }
+        }
         for (i, tx) in waiters.into_iter().enumerate() {
             let a = match status {
                 AckStatus::AckStored if i > 0 => ack(
@@ -102,6 +110,11 @@ impl Shared {
         if status == AckStatus::AckStored {
             st.stored.insert(seq);
         }
+    }
+
+    /// Notes what was left out of frame `seq`, for its ack.
+    fn note(&self, seq: u64, what: String) {
+        self.lock().notes.insert(seq, what);
     }
 
     fn take_counts(&self) -> CountDelta {
@@ -151,7 +164,13 @@ pub struct Pipeline {
     writer: Mutex<Option<tokio::task::JoinHandle<()>>>,
     /// When the pipeline started or last took a frame (for the idle-session sweep).
     last_activity: Mutex<std::time::Instant>,
+    /// Where frames without gps get a position (the drone's MAVLink telemetry).
+    positions: Mutex<Option<PositionSource>>,
 }
+
+/// The drone's position at a moment (ground-station clock), when something knows it.
+pub type PositionSource =
+    Arc<dyn Fn(chrono::DateTime<chrono::Utc>) -> Option<gs_core::GeoFix> + Send + Sync>;
 
 impl Pipeline {
     /// Starts the ingest thread, the writer task and a thread for each registered stage of the
@@ -248,6 +267,7 @@ impl Pipeline {
             threads: Mutex::new(threads),
             writer: Mutex::new(Some(writer)),
             last_activity: Mutex::new(std::time::Instant::now()),
+            positions: Mutex::new(None),
         }))
     }
 
@@ -277,7 +297,7 @@ impl Pipeline {
 
     /// Takes one frame from a stream; the receiver yields its single ack. Never blocks on the
     /// stages: a full queue evicts its oldest frame instead.
-    pub async fn submit(&self, frame: proto::Frame) -> oneshot::Receiver<FrameAck> {
+    pub async fn submit(&self, mut frame: proto::Frame) -> oneshot::Receiver<FrameAck> {
         let (tx, rx) = oneshot::channel();
         let seq = frame.seq;
         *self.last_activity.lock().unwrap_or_else(|p| p.into_inner()) = std::time::Instant::now();
@@ -313,10 +333,11 @@ impl Pipeline {
             }
             st.in_flight.insert(seq, vec![tx]);
         }
-        let job = Job {
-            frame,
-            received_at: chrono::Utc::now(),
-        };
+        let received_at = chrono::Utc::now();
+        if frame.gps.is_none() {
+            frame.gps = self.position_at(received_at);
+        }
+        let job = Job { frame, received_at };
         let pushed = self.queue.push(job);
         crate::metrics::queue_depth(&self.shared.info.id, self.queue.len());
         match pushed {
@@ -340,6 +361,24 @@ impl Pipeline {
             ),
         }
         rx
+    }
+
+    /// Frames without gps of their own take their position from `src` from now on.
+    pub fn set_position_source(&self, src: PositionSource) {
+        *self.positions.lock().unwrap_or_else(|p| p.into_inner()) = Some(src);
+    }
+
+    fn position_at(&self, t: chrono::DateTime<chrono::Utc>) -> Option<proto::Gps> {
+        let src = self
+            .positions
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .clone()?;
+        src(t).map(|f| proto::Gps {
+            lat: f.lat,
+            lon: f.lon,
+            alt: f.alt,
+        })
     }
 
     fn queue_capacity(&self) -> usize {

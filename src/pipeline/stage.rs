@@ -30,6 +30,8 @@ pub struct SessionInfo {
     pub detector_2d: Option<gs_mtdt::DetectorKind>,
     /// A replay: acks wait until every stage took the frame, so no stage skips one.
     pub wait_for_perception: bool,
+    /// The drone's GNSS accuracy (horizontal standard deviation, metres); `None` = default.
+    pub gps_sigma_m: Option<f64>,
 }
 
 /// Live results sent back in the frame's ack.

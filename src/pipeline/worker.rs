@@ -55,6 +55,9 @@ fn run(shared: &Shared, queue: &super::DropOldestQueue<Job>, tx: &mpsc::Sender<T
                 continue;
             }
         };
+        if let Some(note) = decoded.note {
+            shared.note(seq, note);
+        }
         let external = crate::pipeline::stages::mtdt2d::external_detections(&job.frame.detections);
         let record = FrameRecord {
             session_id: shared.info.id.clone(),
@@ -64,6 +67,7 @@ fn run(shared: &Shared, queue: &super::DropOldestQueue<Job>, tx: &mpsc::Sender<T
             width: decoded.frame.color.width,
             height: decoded.frame.color.height,
             has_depth: decoded.frame.depth.is_some(),
+            gps: decoded.frame.gps,
             color: decoded.color_blob,
             depth: decoded.depth_blob,
             outputs: StageOutputs::default(),

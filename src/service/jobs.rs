@@ -183,6 +183,8 @@ mod tests {
                 store_frames: false,
                 detector_2d: None,
                 wait_for_perception: false,
+                gps_sigma_m: None,
+                mavlink_system_id: None,
                 started_at: chrono::Utc::now(),
             })
             .await

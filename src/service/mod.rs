@@ -8,6 +8,7 @@ pub mod jobs;
 pub mod limits;
 pub(crate) mod open;
 pub mod products;
+pub mod search_map;
 
 pub use open::{OpenRequest, Opened};
 
@@ -63,6 +64,9 @@ pub struct Sessions {
     products: Arc<products::ProductCache<crate::api::slam_map::VersionedProducts>>,
     jobs: Arc<jobs::JobRunner>,
     auth: Arc<auth::Auth>,
+    search: Arc<search_map::SearchMap>,
+    /// MAVLink telemetry heard by `serve --mavlink-udp` (empty without a listener).
+    telemetry: Arc<crate::ingest::telemetry::Telemetry>,
 }
 
 impl Sessions {
@@ -88,15 +92,24 @@ impl Sessions {
         } else {
             auth::Auth::insecure()
         });
+        let events = EventBus::default();
+        let search = Arc::new(search_map::SearchMap::new(store.clone(), events.clone()));
         Self {
             store,
             cfg,
             live,
-            events: EventBus::default(),
+            events,
             products: Arc::default(),
             jobs,
             auth,
+            search,
+            telemetry: Arc::new(crate::ingest::telemetry::Telemetry::default()),
         }
+    }
+
+    /// The search map (finds of every session).
+    pub fn search(&self) -> &Arc<search_map::SearchMap> {
+        &self.search
     }
 
     /// Who may call, for gRPC and REST alike.
@@ -202,6 +215,11 @@ impl Sessions {
         Ok(rec)
     }
 
+    /// The MAVLink telemetry the sessions read (the listener writes it).
+    pub fn telemetry(&self) -> Arc<crate::ingest::telemetry::Telemetry> {
+        Arc::clone(&self.telemetry)
+    }
+
     /// The running pipeline of a session, started (or restarted after a crash) on demand.
     pub async fn attach(&self, id: &str) -> Result<Arc<Pipeline>> {
         {
@@ -244,6 +262,10 @@ impl Sessions {
             }
         };
         if let (Some(p), None) = (&winner, &extra) {
+            if let Some(sys) = rec.mavlink_system_id.and_then(|s| u8::try_from(s).ok()) {
+                let tel = Arc::clone(&self.telemetry);
+                p.set_position_source(Arc::new(move |t| tel.position_at(sys, t)));
+            }
             self.note_slam_restart(p).await;
         }
         if let Some(extra) = extra {
@@ -368,6 +390,7 @@ pub fn info_from_record(r: &SessionRecord) -> SessionInfo {
         pipelines,
         store_frames: r.store_frames,
         wait_for_perception: r.wait_for_perception,
+        gps_sigma_m: r.gps_sigma_m,
         detector_2d: r
             .detector_2d
             .as_deref()

@@ -28,6 +28,10 @@ pub struct OpenRequest {
     pub store_frames: Option<bool>,
     /// A replay: acks wait until every stage took the frame.
     pub wait_for_perception: bool,
+    /// The drone's GNSS accuracy, metres; `None` = the default.
+    pub gps_sigma_m: Option<f64>,
+    /// The drone's MAVLink system id (1-255); `None` = no telemetry.
+    pub mavlink_system_id: Option<u32>,
     /// The built-in 2D detector's stored name; `None` = the default.
     pub detector_2d: Option<String>,
 }
@@ -125,6 +129,8 @@ impl Sessions {
                     .store_frames
                     .unwrap_or(self.config().ingest.store_frames),
                 wait_for_perception: req.wait_for_perception,
+                gps_sigma_m: req.gps_sigma_m,
+                mavlink_system_id: req.mavlink_system_id,
                 detector_2d: req.detector_2d.clone(),
                 started_at: chrono::Utc::now(),
             })

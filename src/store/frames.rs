@@ -24,8 +24,8 @@ impl Store {
                 let seq = to_i64(f.seq, "seq")?;
                 let inserted = sqlx::query(
                     "INSERT INTO frames (session_id, seq, timestamp_ns, received_at, width, \
-                     height, has_depth, pose, tracking_state) \
-                     VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9) \
+                     height, has_depth, pose, tracking_state, gps_lat, gps_lon, gps_alt) \
+                     VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12) \
                      ON CONFLICT (session_id, seq) DO NOTHING",
                 )
                 .bind(&f.session_id)
@@ -37,6 +37,9 @@ impl Store {
                 .bind(f.has_depth)
                 .bind(f.outputs.pose.as_ref().map(super::to_json).transpose()?)
                 .bind(f.outputs.tracking_state.as_deref())
+                .bind(f.gps.map(|g| g.lat))
+                .bind(f.gps.map(|g| g.lon))
+                .bind(f.gps.map(|g| g.alt))
                 .execute(&mut *tx)
                 .await?
                 .rows_affected();
@@ -114,7 +117,7 @@ impl Store {
                    AND b.seq = f.seq AND b.kind = 'color') AS has_color_blob, \
                  EXISTS (SELECT 1 FROM frame_blobs b WHERE b.session_id = f.session_id \
                    AND b.seq = f.seq AND b.kind = 'depth') AS has_depth_blob, \
-                 f.pose, f.tracking_state, f.stages \
+                 f.pose, f.tracking_state, f.stages, f.gps_lat, f.gps_lon, f.gps_alt \
                  FROM frames f WHERE f.session_id = $1 AND f.seq >= $2 AND f.seq <= $3 \
                  ORDER BY f.seq LIMIT $4",
             )
@@ -126,6 +129,30 @@ impl Store {
             .await?
         });
         rows.into_iter().map(FrameRow::into_meta).collect()
+    }
+
+    /// The frames of a session that carried a GNSS fix, in seq order: (seq, received_at, fix).
+    pub async fn gps_path(
+        &self,
+        session_id: &str,
+    ) -> crate::Result<Vec<(u64, chrono::DateTime<chrono::Utc>, gs_core::GeoFix)>> {
+        let rows: Vec<(i64, chrono::DateTime<chrono::Utc>, f64, f64, f64)> =
+            on_pool!(self, |pool| {
+                sqlx::query_as(
+                    "SELECT seq, received_at, gps_lat, gps_lon, gps_alt FROM frames \
+                 WHERE session_id = $1 AND gps_lat IS NOT NULL ORDER BY seq",
+                )
+                .bind(session_id)
+                .fetch_all(pool)
+                .await?
+            });
+        rows.into_iter()
+            .map(|(seq, at, lat, lon, alt)| {
+                let fix = gs_core::GeoFix::new(lat, lon, alt)
+                    .map_err(|e| crate::Error::Internal(format!("stored fix of seq {seq}: {e}")))?;
+                Ok((to_u64(seq, "seq")?, at, fix))
+            })
+            .collect()
     }
 
     /// A stored frame image: `kind` is "color" or "depth".

@@ -6,6 +6,7 @@
 
 pub mod admin;
 mod connect;
+mod finds;
 mod frames;
 mod jobs;
 mod late;
@@ -19,6 +20,7 @@ mod tokens;
 mod tracks;
 mod types;
 
+pub use finds::{FindRecord, SightingRef};
 pub use jobs::{JobRecord, JobStatus};
 pub use slam::{KeyframeImages, MapSummary, TrajectoryRow};
 pub use slam_restarts::SlamRestart;

@@ -7,7 +7,7 @@ use chrono::{DateTime, Utc};
 macro_rules! session_columns {
     () => {
         "id, drone_id, status, started_at, ended_at, intrinsics, depth_scale, frame_rate, \
-         pipelines, store_frames, detector_2d, wait_for_perception, frames_received, frames_stored, \
+         pipelines, store_frames, detector_2d, wait_for_perception, gps_sigma_m, mavlink_system_id, frames_received, frames_stored, \
          frames_duplicate, frames_dropped, frames_rejected"
     };
 }
@@ -28,6 +28,8 @@ pub(crate) struct SessionRow {
     store_frames: bool,
     detector_2d: Option<String>,
     wait_for_perception: bool,
+    gps_sigma_m: Option<f64>,
+    mavlink_system_id: Option<i64>,
     frames_received: i64,
     frames_stored: i64,
     frames_duplicate: i64,
@@ -48,6 +50,11 @@ impl SessionRow {
             store_frames: self.store_frames,
             detector_2d: self.detector_2d,
             wait_for_perception: self.wait_for_perception,
+            gps_sigma_m: self.gps_sigma_m,
+            mavlink_system_id: self
+                .mavlink_system_id
+                .map(|v| to_u32(v, "mavlink_system_id"))
+                .transpose()?,
             frames_received: to_u64(self.frames_received, "frames_received")?,
             frames_stored: to_u64(self.frames_stored, "frames_stored")?,
             frames_duplicate: to_u64(self.frames_duplicate, "frames_duplicate")?,
@@ -78,6 +85,9 @@ pub(crate) struct FrameRow {
     pose: Option<String>,
     tracking_state: Option<String>,
     stages: String,
+    gps_lat: Option<f64>,
+    gps_lon: Option<f64>,
+    gps_alt: Option<f64>,
 }
 
 impl FrameRow {
@@ -98,6 +108,10 @@ impl FrameRow {
                 .map(|p| from_json(p, "pose"))
                 .transpose()?,
             tracking_state: self.tracking_state,
+            gps: match (self.gps_lat, self.gps_lon, self.gps_alt) {
+                (Some(lat), Some(lon), Some(alt)) => gs_core::GeoFix::new(lat, lon, alt).ok(),
+                _ => None,
+            },
             stages: self
                 .stages
                 .split(',')

@@ -24,8 +24,8 @@ impl Store {
             .await?;
             let inserted = sqlx::query(
                 "INSERT INTO sessions (id, drone_id, status, started_at, intrinsics, depth_scale, \
-                 frame_rate, pipelines, store_frames, detector_2d, wait_for_perception) \
-                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11) ON CONFLICT (id) DO NOTHING",
+                 frame_rate, pipelines, store_frames, detector_2d, wait_for_perception, gps_sigma_m, \
+                 mavlink_system_id) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13) ON CONFLICT (id) DO NOTHING",
             )
             .bind(&s.id)
             .bind(&s.drone_id)
@@ -38,6 +38,8 @@ impl Store {
             .bind(s.store_frames)
             .bind(&s.detector_2d)
             .bind(s.wait_for_perception)
+            .bind(s.gps_sigma_m)
+            .bind(s.mavlink_system_id.map(i64::from))
             .execute(&mut *tx)
             .await?
             .rows_affected();

@@ -27,6 +27,10 @@ pub struct NewSession {
     pub detector_2d: Option<String>,
     /// A replay: acks wait until every stage took the frame (none is skipped).
     pub wait_for_perception: bool,
+    /// The drone's GNSS accuracy (horizontal standard deviation, metres); None = the default.
+    pub gps_sigma_m: Option<f64>,
+    /// The drone's MAVLink system id, whose telemetry positions its frames; None = none.
+    pub mavlink_system_id: Option<u32>,
     /// When it was opened.
     pub started_at: DateTime<Utc>,
 }
@@ -128,6 +132,11 @@ pub struct SessionRecord {
     pub detector_2d: Option<String>,
     /// A replay of recorded data: acks wait until every stage took the frame, none is skipped.
     pub wait_for_perception: bool,
+    /// The drone's GNSS accuracy (horizontal standard deviation of its fixes, metres); null =
+    /// the default 1.5 m.
+    pub gps_sigma_m: Option<f64>,
+    /// The drone's MAVLink system id (its autopilot's telemetry positions frames without gps).
+    pub mavlink_system_id: Option<u32>,
     /// Frames that arrived on the stream.
     pub frames_received: u64,
     /// Frames committed to the database.
@@ -194,6 +203,8 @@ pub struct FrameRecord {
     pub height: u32,
     /// Whether the frame carried depth.
     pub has_depth: bool,
+    /// The GNSS fix it came with, if any.
+    pub gps: Option<gs_core::GeoFix>,
     /// Colour blob, stored when the session asks for it.
     pub color: Option<Blob>,
     /// Depth blob, stored when the session asks for it.
@@ -220,6 +231,7 @@ impl FrameRecord {
             width: 0,
             height: 0,
             has_depth: false,
+            gps: None,
             color: None,
             depth: None,
             outputs,
@@ -439,6 +451,10 @@ pub struct FrameMeta {
     pub pose: Option<[f64; 7]>,
     /// SLAM tracking state.
     pub tracking_state: Option<String>,
+    /// The GNSS fix it came with (WGS84 `lat`, `lon` degrees, `alt` metres above the
+    /// ellipsoid), if any.
+    #[schema(value_type = Option<Object>)]
+    pub gps: Option<gs_core::GeoFix>,
     /// The stages that processed this frame, in the order they finished.
     pub stages: Vec<String>,
 }

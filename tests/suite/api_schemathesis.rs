@@ -59,9 +59,11 @@ async fn schemathesis_finds_nothing() {
             "--max-examples",
             MAX_EXAMPLES,
             "--generation-deterministic",
-            // A live SSE stream never ends; tests/suite/api_events.rs covers it.
+            // Live SSE streams never end; tests/suite/api_events.rs and e2e_sar_map.rs cover them.
             "--exclude-path",
             "/api/v1/sessions/{id}/events",
+            "--exclude-path",
+            "/api/v1/events",
         ])
         .env("NO_COLOR", "1")
         .output()

@@ -39,6 +39,7 @@ fn recorded() -> &'static Vec<FrameRecord> {
             store_frames: false,
             detector_2d: None,
             wait_for_perception: false,
+            gps_sigma_m: None,
         });
         let mut stage = SlamStage::new(&info).expect("stage");
         let mut out = Vec::new();
@@ -76,6 +77,8 @@ async fn record_session(store: &Store) {
             store_frames: false,
             detector_2d: None,
             wait_for_perception: false,
+            gps_sigma_m: None,
+            mavlink_system_id: None,
             started_at: at(0),
         })
         .await
@@ -324,6 +327,7 @@ async fn rest_endpoints(store: Store) {
     let grid = image::load_from_memory(&occ.bytes().await.expect("bytes")).expect("png");
     assert!(grid.width() > 0 && grid.height() > 0);
     check_grid_frame(&s, &grid, &kfs).await;
+    crate::api_slam_octree::check_octree(&s, &ply, &kfs).await;
 
     for path in [
         "trajectory",
@@ -331,6 +335,7 @@ async fn rest_endpoints(store: Store) {
         "map.ply",
         "map/occupancy.png",
         "map/occupancy.json",
+        "map.bt",
     ] {
         let e = get_json(
             &format!("{base}/api/v1/sessions/nope/{path}"),

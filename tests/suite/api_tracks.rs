@@ -57,6 +57,7 @@ async fn record_session(store: &Store) {
         store_frames: false,
         detector_2d: None,
         wait_for_perception: false,
+        gps_sigma_m: None,
     });
     let mut stage = Mtdt2dStage::new(&info).expect("stage");
     let (w, h) = (640, 480);
@@ -67,6 +68,7 @@ async fn record_session(store: &Store) {
             color: ColorImage::new(w, h, vec![80; (w * h * 3) as usize]).expect("image"),
             depth: None,
             pose_hint: None,
+            gps: None,
         };
         let mut ctx = StageContext::new(info.clone());
         ctx.external = external_detections(&boxes(seq));

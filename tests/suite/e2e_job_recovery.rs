@@ -41,6 +41,8 @@ async fn jobs_of_a_dead_process_are_failed_at_start_up() {
                 store_frames: false,
                 detector_2d: None,
                 wait_for_perception: false,
+                gps_sigma_m: None,
+                mavlink_system_id: None,
                 started_at: Utc::now(),
             })
             .await

@@ -12,6 +12,9 @@ pub enum CoreError {
     /// A pose that is not a rigid transform (NaN, zero quaternion).
     #[error("invalid pose: {0}")]
     InvalidPose(String),
+    /// A GNSS fix outside the Earth (latitude, longitude or altitude out of range, NaN).
+    #[error("invalid gps fix: {0}")]
+    InvalidGeo(String),
     /// A conversion to or from OpenCV failed.
     #[error("opencv: {0}")]
     OpenCv(String),

@@ -124,6 +124,7 @@ impl FrameSpec {
             color: self.color_image(),
             depth: Some(self.depth_image()),
             pose_hint: None,
+            gps: None,
         }
     }
 }

@@ -93,4 +93,6 @@ pub struct RgbdFrame {
     pub depth: Option<DepthImage>,
     /// Odometry hint (camera-to-world), if the drone sent one.
     pub pose_hint: Option<Pose>,
+    /// GNSS fix taken with this frame, if the drone sent one (not every frame has one).
+    pub gps: Option<crate::GeoFix>,
 }

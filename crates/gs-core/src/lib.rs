@@ -6,6 +6,7 @@ pub mod camera;
 pub mod cv;
 pub mod detection;
 pub mod error;
+pub mod geo;
 #[cfg(any(test, feature = "proptest"))]
 pub mod hostile;
 pub mod ids;
@@ -15,6 +16,7 @@ pub mod pose;
 pub use camera::{Distortion, Intrinsics};
 pub use detection::{BBox, Detection2D};
 pub use error::CoreError;
+pub use geo::GeoFix;
 pub use ids::{KeyFrameId, TrackId};
 pub use image::{ColorImage, DepthImage, RgbdFrame};
 pub use pose::Pose;

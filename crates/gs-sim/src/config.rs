@@ -219,6 +219,36 @@ pub struct SimConfig {
     pub room: RoomSpec,
     /// Timestamp of frame 0, nanoseconds (frame i is at `start_time_ns + i / fps`).
     pub start_time_ns: i64,
+    /// Where on Earth the world is and what the drone's GNSS and odometry send (none: no
+    /// `gps`, no pose hint).
+    #[serde(default)]
+    pub geo: Option<GeoSpec>,
+}
+
+/// The world placed on Earth: world x east, y north, z up (ENU) from a geodetic origin; the
+/// drone's GNSS fixes and odometry.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GeoSpec {
+    /// The world origin (WGS84 degrees, metres above the ellipsoid).
+    pub origin: gs_core::GeoFix,
+    /// Horizontal standard deviation of each fix, metres (vertical: the same).
+    pub sigma_m: f64,
+    /// A fix every this many frames (30 fps and a 10 Hz receiver: 3).
+    pub every: usize,
+    /// Send the true camera pose as the pose hint (the drone's visual-inertial odometry).
+    pub pose_hint: bool,
+}
+
+impl GeoSpec {
+    /// A field at `origin` with a consumer receiver: 1.5 m, 10 Hz at 30 fps, odometry on.
+    pub fn at(origin: gs_core::GeoFix) -> Self {
+        Self {
+            origin,
+            sigma_m: 1.5,
+            every: 3,
+            pose_hint: true,
+        }
+    }
 }
 
 impl Default for SimConfig {

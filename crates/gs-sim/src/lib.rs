@@ -19,7 +19,8 @@ pub mod trajectory;
 pub mod tum;
 
 pub use config::{
-    Appearance, BlockSpec, ClothPattern, DepthNoise, Light, PersonSpec, RoomSpec, SimConfig,
+    Appearance, BlockSpec, ClothPattern, DepthNoise, GeoSpec, Light, PersonSpec, RoomSpec,
+    SimConfig,
 };
 pub use error::SimError;
 pub use scene::BlockKind;

@@ -77,6 +77,7 @@ fn base(trajectory: Trajectory, frames: usize, people: Vec<PersonSpec>, seed: u6
         people,
         room: RoomSpec::default(),
         start_time_ns: PRESET_START_NS,
+        geo: None,
     }
 }
 

@@ -142,6 +142,19 @@ impl Simulator {
             .pose(self.time_s(index), self.cfg.duration_s())
     }
 
+    /// The GNSS fix of frame `index` at camera pose `pose`: the true position plus seeded
+    /// noise, on every `geo.every`-th frame.
+    fn gps(&self, index: usize, pose: &Pose) -> Option<gs_core::GeoFix> {
+        let g = self.cfg.geo.as_ref()?;
+        if !index.is_multiple_of(g.every.max(1)) {
+            return None;
+        }
+        // Its own stream (seed + 1) so depth and colour noise stay as they were.
+        let mut rng = crate::noise::NoiseRng::for_frame(self.cfg.seed.wrapping_add(1), index);
+        let noise = Vector3::new(rng.gauss(), rng.gauss(), rng.gauss()) * g.sigma_m;
+        gs_geo::EnuFrame::new(g.origin).to_geo(&(pose.translation.vector + noise))
+    }
+
     /// Renders frame `index`: the same index always gives the same bytes.
     pub fn render(&self, index: usize) -> Result<SimFrame, SimError> {
         if index >= self.cfg.frames {
@@ -167,7 +180,8 @@ impl Simulator {
             timestamp_ns: self.timestamp_ns(index),
             color,
             depth: Some(depth),
-            pose_hint: None,
+            pose_hint: self.cfg.geo.as_ref().filter(|g| g.pose_hint).map(|_| pose),
+            gps: self.gps(index, &pose),
         };
         Ok(SimFrame {
             frame,

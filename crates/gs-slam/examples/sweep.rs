@@ -78,6 +78,7 @@ fn main() {
                 color: ColorImage::new(w, h, rgb.into_raw()).unwrap(),
                 depth: Some(DepthImage::new(w, h, d.into_raw(), seq.depth_scale as f32).unwrap()),
                 pose_hint: None,
+                gps: None,
             };
             let c0 = cpu();
             let out = slam.track(&frame).unwrap();

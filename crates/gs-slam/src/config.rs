@@ -379,6 +379,9 @@ pub struct MapConfig {
     pub band_below: f64,
     /// ... to this far above it.
     pub band_above: f64,
+    /// The OctoMap octree (`map.bt`).
+    #[serde(default)]
+    pub octree: OctreeConfig,
 }
 
 impl Default for MapConfig {
@@ -389,6 +392,41 @@ impl Default for MapConfig {
             up: [0.0, 0.0, 1.0],
             band_below: 0.5,
             band_above: 0.3,
+            octree: OctreeConfig::default(),
+        }
+    }
+}
+
+/// The OctoMap occupancy octree: OctoMap's own sensor-model defaults (hit 0.7, miss 0.4,
+/// clamping 0.12 / 0.97, occupied above 0.5), as log-odds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct OctreeConfig {
+    /// Leaf edge, metres (OctoMap's usual 5 cm).
+    pub resolution: f64,
+    /// Rays longer than this clear space up to it and mark no obstacle, metres.
+    pub max_range: f64,
+    /// Log-odds added to a cell a point ends in: ln(0.7 / 0.3).
+    pub hit_log_odds: f32,
+    /// Log-odds added to a cell a ray crosses: ln(0.4 / 0.6).
+    pub miss_log_odds: f32,
+    /// Lower clamp: ln(0.1192 / 0.8808).
+    pub clamp_min_log_odds: f32,
+    /// Upper clamp: ln(0.971 / 0.029).
+    pub clamp_max_log_odds: f32,
+    /// Occupied above this log-odds (probability 0.5).
+    pub occupied_log_odds: f32,
+}
+
+impl Default for OctreeConfig {
+    fn default() -> Self {
+        Self {
+            resolution: 0.05,
+            max_range: 5.0,
+            hit_log_odds: 0.847,
+            miss_log_odds: -0.405,
+            clamp_min_log_odds: -2.0,
+            clamp_max_log_odds: 3.5,
+            occupied_log_odds: 0.0,
         }
     }
 }

@@ -15,6 +15,7 @@ pub mod keyframes;
 pub mod loop_closure;
 pub mod map;
 pub mod matching;
+pub mod octree;
 pub mod places;
 pub mod pose_graph;
 pub mod pyramid;

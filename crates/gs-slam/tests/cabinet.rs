@@ -51,6 +51,7 @@ fn cabinet_keyframes_ate_below_target() {
                 DepthImage::new(w, h, d.into_raw(), seq.depth_scale as f32).expect("depth"),
             ),
             pose_hint: None,
+            gps: None,
         };
         let out = slam.process(&frame).expect("process");
 

@@ -82,6 +82,7 @@ fn flat(width: u32, height: u32, depth: u16) -> RgbdFrame {
         color: ColorImage::new(width, height, bars.collect()).expect("rgb"),
         depth: Some(DepthImage::new(width, height, vec![depth; n], 5000.0).expect("depth")),
         pose_hint: None,
+        gps: None,
     }
 }
 

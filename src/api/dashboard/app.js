@@ -1,30 +1,6 @@
 // groundstation dashboard: plain JS against the REST API (/api/v1) and its SSE events.
 "use strict";
-// The operator's token (`groundstation token create --role operator`), asked for once and kept
-// for this tab only (sessionStorage); sent as a header, never in a URL.
-const TOKEN_KEY = "groundstation.token";
-const token = () => sessionStorage.getItem(TOKEN_KEY);
-function authFetch(p, opts = {}) {
-  const headers = new Headers(opts.headers || {});
-  const t = token();
-  if (t) headers.set("Authorization", `Bearer ${t}`);
-  return fetch(p, { ...opts, headers }).then((r) => {
-    if (r.status === 401) showLogin(token() ? "That token was refused (unknown or revoked)." : "");
-    if (r.status === 403) showLogin("This token may not read the operator API (an operator or admin token is needed).");
-    return r;
-  });
-}
-const api = (p) => authFetch(p).then((r) => (r.ok ? r.json() : Promise.reject(r.status)));
-// Images and downloads need the header too: fetched as blobs, shown through object URLs.
-const blobUrls = new Map();
-async function blobUrl(p, slot) {
-  const r = await authFetch(p);
-  if (!r.ok) throw r.status;
-  const u = URL.createObjectURL(await r.blob());
-  if (blobUrls.has(slot)) URL.revokeObjectURL(blobUrls.get(slot));
-  blobUrls.set(slot, u);
-  return u;
-}
+// The token, authFetch, api, blobUrl, showLogin and readEvents live in auth.js.
 function downloadLink(a, p, name) {
   a.href = "#";
   a.onclick = async (e) => {
@@ -33,21 +9,7 @@ function downloadLink(a, p, name) {
     catch (err) { addEvent(`download of ${name} failed: ${err}`); }
   };
 }
-function showLogin(why) {
-  const f = document.getElementById("login");
-  f.hidden = false;
-  document.getElementById("login-why").textContent = why || "This server wants a token.";
-}
-document.getElementById("login").onsubmit = (e) => {
-  e.preventDefault();
-  const v = document.getElementById("token-input").value.trim();
-  if (!v) return;
-  sessionStorage.setItem(TOKEN_KEY, v);
-  document.getElementById("token-input").value = "";
-  document.getElementById("login").hidden = true;
-  loadSessions();
-};
-document.getElementById("logout").onclick = (e) => { e.preventDefault(); sessionStorage.removeItem(TOKEN_KEY); location.reload(); };
+function onToken() { loadSessions(); }
 let current = null;
 let source = null;
 // The selected session's occupancy grid (occupancy.json) once its PNG has loaded, and the
@@ -65,7 +27,6 @@ const liveBox = document.getElementById("live");
 liveBox.checked = new URLSearchParams(location.search).get("live") !== "0";
 liveBox.onchange = () => { if (current) connectEvents(current); };
 
-function el(tag, text) { const e = document.createElement(tag); if (text !== undefined) e.textContent = text; return e; }
 
 async function health() {
   const h = document.getElementById("health");
@@ -119,27 +80,8 @@ function connectEvents(id) {
     if (kind === "map") { addEvent(`map: ${data}`); scheduleMap(); return; } // a new map version moves keyframes
     addEvent(kind === "message" ? data : `${kind}: ${data}`);
   };
-  (async () => {
-    const r = await authFetch(`/api/v1/sessions/${id}/events`, { signal: ctl.signal, headers: { Accept: "text/event-stream" } });
-    if (!r.ok || !r.body) return;
-    const reader = r.body.pipeThrough(new TextDecoderStream()).getReader();
-    let buf = "";
-    for (;;) {
-      const { value, done } = await reader.read();
-      if (done) return;
-      buf += value;
-      let cut;
-      while ((cut = buf.indexOf("\n\n")) >= 0) {
-        const block = buf.slice(0, cut); buf = buf.slice(cut + 2);
-        let kind = "message"; const data = [];
-        for (const line of block.split("\n")) {
-          if (line.startsWith("event:")) kind = line.slice(6).trim();
-          else if (line.startsWith("data:")) data.push(line.slice(5).replace(/^ /, ""));
-        }
-        if (data.length) onEvent(kind, data.join("\n"));
-      }
-    }
-  })().catch(() => { /* aborted or the stream ended */ });
+  readEvents(`/api/v1/sessions/${id}/events`, ctl.signal, onEvent)
+    .catch(() => { /* aborted or the stream ended */ });
 }
 
 function scheduleMap() {

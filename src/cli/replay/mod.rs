@@ -72,6 +72,14 @@ pub struct ReplayArgs {
     /// with (the default with `--fps` or the recorded rate).
     #[arg(long, conflicts_with = "live")]
     pub every_frame: bool,
+    /// The drone's GNSS accuracy (horizontal standard deviation of its fixes, metres) when the
+    /// frames carry gps; the server's default is 1.5 (a consumer receiver).
+    #[arg(long)]
+    pub gps_sigma_m: Option<f64>,
+    /// The drone's MAVLink system id: a server listening for MAVLink telemetry positions the
+    /// frames from that autopilot.
+    #[arg(long)]
+    pub mavlink_system_id: Option<u32>,
     /// Behave as a live camera even with `--fast` (see `--every-frame`).
     #[arg(long)]
     pub live: bool,
@@ -166,6 +174,8 @@ fn open_request(
         store_frames: args.store_frames.then_some(true),
         detector_2d: detector_2d_proto(args.detector_2d.as_deref()) as i32,
         wait_for_perception: Some(args.every_frame || (args.fast && !args.live)),
+        gps_sigma_m: args.gps_sigma_m,
+        mavlink_system_id: args.mavlink_system_id,
     })
 }
 

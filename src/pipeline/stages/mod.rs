@@ -4,6 +4,7 @@
 //! return your stage from the matching arm of [`build_stage`]. A pipeline whose stage is not
 //! registered yet is simply not run (its frames are still stored).
 
+pub mod geo_locate;
 pub mod mtdt2d;
 pub mod mtdt3d;
 pub mod slam;

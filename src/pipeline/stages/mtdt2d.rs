@@ -243,6 +243,7 @@ mod tests {
             store_frames: false,
             detector_2d: None,
             wait_for_perception: false,
+            gps_sigma_m: None,
         })
     }
 
@@ -253,6 +254,7 @@ mod tests {
             color: ColorImage::new(W, H, vec![90; (W * H * 3) as usize]).expect("image"),
             depth: None,
             pose_hint: None,
+            gps: None,
         }
     }
 

@@ -2,11 +2,15 @@
 //! gs-mtdt's `People3d` chain (the same one `eval people3d` and `bench people3d` run), stored
 //! with the frame and sent live in the acks.
 
+use super::geo_locate::GeoLocator;
+use crate::pipeline::events::{SightingEvent, StageEvent, KIND_SIGHTING};
 use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
 use crate::pipeline::track_events::{Observed, TrackChanges};
+use crate::pipeline::PipelineKind;
 use crate::proto;
 use crate::store::{DetectionRecord, TrackStateRecord, TrackUpsert};
 use gs_core::{Intrinsics, RgbdFrame};
+use gs_geo::AlignConfig;
 use gs_mtdt::people3d::{People3d, People3dConfig, TrackStatus, Visibility};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde_json::json;
@@ -36,6 +40,12 @@ pub struct Mtdt3dStage {
     spans: HashMap<u64, Span>,
     /// Track changes for the event bus.
     changes: TrackChanges,
+    /// Where people are on Earth (sessions with GPS).
+    geo: GeoLocator,
+    /// The local map people are placed in: SLAM's when the session runs it, else the drone's
+    /// pose hints (mixing the two would break the GPS alignment).
+    uses_slam: bool,
+    drone_id: String,
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -61,6 +71,13 @@ impl Mtdt3dStage {
             intrinsics: session.intrinsics.clone(),
             spans: HashMap::new(),
             changes: TrackChanges::new("3d"),
+            geo: GeoLocator::new(
+                session
+                    .gps_sigma_m
+                    .map_or_else(AlignConfig::default, AlignConfig::for_gps_sigma),
+            ),
+            uses_slam: session.pipelines.contains(&PipelineKind::Slam),
+            drone_id: session.drone_id.clone(),
         })
     }
 }
@@ -97,6 +114,12 @@ impl Stage for Mtdt3dStage {
             .process(depth, Some(&frame.color), &self.intrinsics)
             .map_err(err)?;
         let world = ctx.live.pose.as_ref().map(pose_of);
+        let local = if self.uses_slam {
+            world
+        } else {
+            frame.pose_hint
+        };
+        self.geo.observe(frame.gps.as_ref(), local.as_ref());
         for p in &out.people {
             let cues: serde_json::Map<String, serde_json::Value> = p
                 .cues
@@ -175,7 +198,25 @@ impl Stage for Mtdt3dStage {
             };
             ctx.events.extend(self.changes.observe(frame.seq, o));
             // The live people are the confirmed ones (a tentative track is not yet a person).
-            if t.visibility != Visibility::Lost && span.confirmed && state != TENTATIVE {
+            let person = t.visibility != Visibility::Lost && span.confirmed && state != TENTATIVE;
+            if let (true, Some(d)) = (person, t.detection) {
+                if let Some(at) = self.geo.locate(&t.head, local.as_ref()) {
+                    let b = out.people[d].bbox;
+                    let ev = SightingEvent {
+                        drone_id: self.drone_id.clone(),
+                        track_id: t.id.0,
+                        seq: frame.seq,
+                        at,
+                        bbox: Some([b.x, b.y, b.w, b.h]),
+                        confidence: out.people[d].confidence,
+                    };
+                    ctx.events.push(StageEvent {
+                        kind: KIND_SIGHTING,
+                        payload: json!(ev),
+                    });
+                }
+            }
+            if person {
                 ctx.live.people.push(proto::Person3D {
                     id: t.id.0,
                     x: t.head.x,
@@ -203,7 +244,6 @@ impl Stage for Mtdt3dStage {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pipeline::PipelineKind;
     use gs_sim::{SimConfig, Simulator};
     use std::sync::Arc;
 
@@ -220,6 +260,7 @@ mod tests {
             store_frames: false,
             detector_2d: None,
             wait_for_perception: false,
+            gps_sigma_m: None,
         });
         let mut stage = Mtdt3dStage::new(&session).expect("stage");
         assert!(stage.needs_depth());
@@ -266,6 +307,7 @@ mod tests {
             store_frames: false,
             detector_2d: None,
             wait_for_perception: false,
+            gps_sigma_m: None,
         });
         let mut cfg = People3dConfig::default();
         cfg.tracker.frame_rate = sim.config().fps;
@@ -324,6 +366,7 @@ mod tests {
             store_frames: false,
             detector_2d: None,
             wait_for_perception: false,
+            gps_sigma_m: None,
         });
         let mut stage = Mtdt3dStage::new(&session).expect("stage");
         let mut last = None;

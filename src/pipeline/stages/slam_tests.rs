@@ -27,6 +27,7 @@ fn session(sim: &Simulator) -> Arc<SessionInfo> {
         store_frames: false,
         detector_2d: None,
         wait_for_perception: false,
+        gps_sigma_m: None,
     })
 }
 

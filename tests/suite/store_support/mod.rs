@@ -48,6 +48,8 @@ pub fn new_session(id: &str, drone: &str, start: i64) -> NewSession {
         store_frames: true,
         detector_2d: None,
         wait_for_perception: false,
+        gps_sigma_m: None,
+        mavlink_system_id: None,
         started_at: at(start),
     }
 }
@@ -62,6 +64,7 @@ pub fn frame(session: &str, seq: u64) -> FrameRecord {
         width: 640,
         height: 480,
         has_depth: seq.is_multiple_of(2),
+        gps: None,
         color: Some(Blob {
             mime: "image/jpeg".into(),
             data: vec![0xff, 0xd8, seq as u8, 0xff, 0xd9],

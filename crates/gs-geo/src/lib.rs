@@ -1,0 +1,15 @@
+//! Geo-referencing for the SAR map: WGS84 fixes to and from a local East-North-Up frame, a
+//! session's local map (SLAM or odometry) aligned to its GPS track, person sightings merged
+//! into finds across drones, and the formats SAR planning tools import (GeoJSON, KML, GPX).
+//! Pure maths and text; no I/O.
+
+pub mod align;
+pub mod enu;
+pub mod error;
+pub mod export;
+pub mod finds;
+
+pub use align::{AlignConfig, Alignment, GpsAligner};
+pub use enu::EnuFrame;
+pub use error::GeoError;
+pub use finds::{Find, FindChange, FindMerger, MergeConfig, Sighting};

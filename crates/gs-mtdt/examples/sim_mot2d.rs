@@ -1,0 +1,93 @@
+//! The 2D pipeline on a simulated flight, scored against the people's visible boxes
+//! (visibility >= 0.3) with CLEAR MOT and IDF1: `cargo run --release -p gs-mtdt --example
+//! sim_mot2d -- [motion_hog|learned] [validation_arc|validation_group|loop_flight|demo_flight]
+//! [learned_every]`. Prints one JSON line. One thread (OpenCV), rendering outside the clock.
+
+use gs_eval::readers::MotRow;
+use gs_eval::{evaluate_mot_challenge, Mot2dConfig};
+use gs_mtdt::report::{TrackLog, DEFAULT_MAX_BRIDGED_GAP};
+use gs_mtdt::{DetectorKind, Mtdt2d, Mtdt2dConfig};
+use gs_sim::{SimConfig, Simulator};
+use std::time::Instant;
+
+/// Ground-truth people less visible than this are not expected.
+const MIN_VISIBILITY: f64 = 0.3;
+
+fn thread_cpu_s() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .map_or(0.0, |ns| ns as f64 * 1e-9)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let kind = args.get(1).map(String::as_str).unwrap_or("learned");
+    let scene = args.get(2).map(String::as_str).unwrap_or("validation_arc");
+    let every: u32 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(3);
+    let _ = opencv::core::set_num_threads(1);
+    let sim_cfg = match scene {
+        "validation_group" => SimConfig::validation_group(),
+        "loop_flight" => SimConfig::loop_flight(),
+        "demo_flight" => SimConfig::demo_flight(),
+        _ => SimConfig::validation_arc(),
+    };
+    let sim = Simulator::new(sim_cfg).expect("simulator");
+    let cfg = match kind {
+        "motion_hog" => Mtdt2dConfig::default(),
+        _ => Mtdt2dConfig {
+            learned_every: every,
+            ..Mtdt2dConfig::learned()
+        },
+    };
+    let learned = cfg.detector == DetectorKind::Learned;
+    let mut m = Mtdt2d::new(cfg).expect("pipeline (bash scripts/models.sh?)");
+    let (mut log, mut gt) = (TrackLog::new(), Vec::new());
+    let (mut wall, mut cpu) = (0.0, 0.0);
+    for i in 0..sim.len() {
+        let f = sim.render(i).expect("render");
+        let seq = i as u64 + 1;
+        for p in &f.people {
+            if let (Some(b), true) = (p.bbox, p.visibility >= MIN_VISIBILITY) {
+                gt.push(MotRow {
+                    frame: seq as i64,
+                    id: p.id as i64,
+                    bbox: b,
+                    confidence: 1.0,
+                    extra: [-1.0; 3],
+                });
+            }
+        }
+        let (t, c) = (Instant::now(), thread_cpu_s());
+        let out = m.process(&f.frame.color, &[]).expect("process");
+        wall += t.elapsed().as_secs_f64();
+        cpu += thread_cpu_s() - c;
+        log.push(seq, &out.tracks);
+    }
+    let rows: Vec<MotRow> = log
+        .report(DEFAULT_MAX_BRIDGED_GAP)
+        .into_iter()
+        .map(|s| MotRow {
+            frame: s.seq as i64,
+            id: s.id.0 as i64,
+            bbox: s.bbox,
+            confidence: 1.0,
+            extra: [-1.0; 3],
+        })
+        .collect();
+    let mm = evaluate_mot_challenge(&gt, &rows, &Mot2dConfig::default()).expect("metrics");
+    let n = sim.len() as f64;
+    println!(
+        "{{\"detector\":\"{kind}\",\"scene\":\"{scene}\",\"learned_every\":{},\"frames\":{},\"ms_per_frame\":{:.1},\"cpu_ms_per_frame\":{:.1},\"mota\":{:.4},\"idf1\":{:.4},\"id_switches\":{},\"fp\":{},\"fn\":{},\"gt_boxes\":{}}}",
+        if learned { every } else { 0 },
+        sim.len(),
+        1e3 * wall / n,
+        1e3 * cpu / n,
+        mm.mota,
+        mm.idf1,
+        mm.id_switches,
+        mm.false_positives,
+        mm.misses,
+        gt.len()
+    );
+}

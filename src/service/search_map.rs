@@ -1,0 +1,308 @@
+//! The search map: every session's sightings (3D people placed on Earth) merged into finds by
+//! gs-geo's FindMerger, one map for the whole search. Finds are kept in the store and each
+//! change is published as a `find` event (new, updated, merged) right after it is stored.
+
+use crate::pipeline::events::{Event, EventBus, SightingEvent, KIND_FIND, KIND_SIGHTING};
+use crate::store::{FindRecord, SightingRef, Store};
+use chrono::{DateTime, TimeZone, Utc};
+use gs_core::GeoFix;
+use gs_geo::{EnuFrame, Find, FindChange, FindMerger, MergeConfig, Sighting};
+use serde::Serialize;
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::{Arc, Mutex, MutexGuard};
+use tokio::sync::broadcast;
+
+/// Sightings taken into one store transaction at most.
+const BATCH: usize = 256;
+
+/// Payload of a "find" event.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct FindEvent {
+    /// "new", "updated" or "merged" (`merged_from` was found to be this find and is gone).
+    pub change: String,
+    /// The find as it is now.
+    pub find: FindRecord,
+    /// For "merged": the id that no longer exists.
+    pub merged_from: Option<u64>,
+}
+
+struct Inner {
+    merger: FindMerger,
+    /// The search's ENU frame: anchored at the first find ever made.
+    frame: Option<EnuFrame>,
+    /// The newest sighting's frame and box of each find.
+    latest: BTreeMap<u64, SightingRef>,
+}
+
+/// The finds of the whole search.
+pub struct SearchMap {
+    inner: Mutex<Inner>,
+    store: Store,
+    events: EventBus,
+    /// Subscribed at construction, so no sighting published after it is missed.
+    rx: Mutex<Option<broadcast::Receiver<Event>>>,
+}
+
+fn seconds(t: DateTime<Utc>) -> f64 {
+    t.timestamp_micros() as f64 * 1e-6
+}
+
+fn time_of(s: f64) -> DateTime<Utc> {
+    Utc.timestamp_micros((s * 1e6) as i64)
+        .single()
+        .unwrap_or_else(Utc::now)
+}
+
+impl std::fmt::Debug for SearchMap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SearchMap")
+            .field("finds", &self.lock().merger.finds().count())
+            .finish()
+    }
+}
+
+impl SearchMap {
+    /// An empty map listening to `events` (call [`SearchMap::start`] to load and run it).
+    pub fn new(store: Store, events: EventBus) -> Self {
+        let rx = events.subscribe();
+        Self {
+            inner: Mutex::new(Inner {
+                merger: FindMerger::new(MergeConfig::default(), 1),
+                frame: None,
+                latest: BTreeMap::new(),
+            }),
+            store,
+            events,
+            rx: Mutex::new(Some(rx)),
+        }
+    }
+
+    fn lock(&self) -> MutexGuard<'_, Inner> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Loads the stored finds and merges sightings on a task until `stop` turns true.
+    pub async fn start(
+        self: &Arc<Self>,
+        mut stop: tokio::sync::watch::Receiver<bool>,
+    ) -> crate::Result<()> {
+        let stored = self.store.load_finds().await?;
+        {
+            let mut g = self.lock();
+            for r in stored {
+                let frame = g.frame.get_or_insert_with(|| {
+                    EnuFrame::new(GeoFix {
+                        lat: r.lat,
+                        lon: r.lon,
+                        alt: r.alt,
+                    })
+                });
+                let enu = frame.to_enu(&GeoFix {
+                    lat: r.lat,
+                    lon: r.lon,
+                    alt: r.alt,
+                });
+                let latest = sighting_of(
+                    &r.latest,
+                    seconds(r.last_seen_at),
+                    enu,
+                    r.sigma_m,
+                    r.confidence,
+                );
+                g.latest.insert(r.id, r.latest.clone());
+                g.merger.restore(Find {
+                    id: r.id,
+                    enu,
+                    sigma_m: r.sigma_m,
+                    best_sigma_m: r.sigma_m,
+                    first_s: seconds(r.first_seen_at),
+                    last_s: seconds(r.last_seen_at),
+                    sightings: r.sightings,
+                    drones: r.drones.iter().cloned().collect::<BTreeSet<_>>(),
+                    tracks: r.tracks.clone(),
+                    confidence: r.confidence,
+                    latest,
+                });
+            }
+        }
+        let rx = self.rx.lock().unwrap_or_else(|p| p.into_inner()).take();
+        let Some(mut rx) = rx else {
+            return Ok(());
+        };
+        let me = Arc::clone(self);
+        tokio::spawn(async move {
+            loop {
+                let first = tokio::select! {
+                    r = rx.recv() => r,
+                    r = stop.changed() => {
+                        if r.is_err() || *stop.borrow() {
+                            return;
+                        }
+                        continue;
+                    }
+                };
+                let mut batch = Vec::new();
+                let mut next = Some(first);
+                while let Some(r) = next {
+                    match r {
+                        Ok(e) if e.kind == KIND_SIGHTING => batch.push(e),
+                        Ok(_) => {}
+                        Err(broadcast::error::RecvError::Lagged(n)) => {
+                            tracing::warn!(missed = n, "search map fell behind the event bus");
+                        }
+                        Err(broadcast::error::RecvError::Closed) => return,
+                    }
+                    next = if batch.len() < BATCH {
+                        rx.try_recv().ok().map(Ok)
+                    } else {
+                        None
+                    };
+                }
+                if !batch.is_empty() {
+                    me.take(batch).await;
+                }
+            }
+        });
+        Ok(())
+    }
+
+    /// Merges sightings, stores the finds they changed, then publishes their `find` events.
+    async fn take(&self, batch: Vec<Event>) {
+        let now = seconds(Utc::now());
+        let (events, changed, gone) = {
+            let mut g = self.lock();
+            let mut out: Vec<(String, String, u64, Option<u64>)> = Vec::new();
+            for e in batch {
+                let Ok(s) = serde_json::from_value::<SightingEvent>(e.payload.clone()) else {
+                    tracing::warn!(session = %e.session_id, "a sighting event that does not parse");
+                    continue;
+                };
+                let Ok(fix) = GeoFix::new(s.at.lat, s.at.lon, s.at.alt) else {
+                    continue;
+                };
+                let frame = g.frame.get_or_insert_with(|| EnuFrame::new(fix));
+                let enu = frame.to_enu(&fix);
+                let r = SightingRef {
+                    session_id: e.session_id.clone(),
+                    drone_id: s.drone_id.clone(),
+                    track_id: s.track_id,
+                    seq: s.seq,
+                    bbox: s.bbox,
+                };
+                let sighting = sighting_of(&r, now, enu, s.at.sigma_m, s.confidence);
+                let mut refs = vec![r];
+                let mut last = None;
+                for c in g.merger.add(sighting) {
+                    let (change, id, from) = match c {
+                        FindChange::New(id) => ("new", id, None),
+                        FindChange::Updated(id) => ("updated", id, None),
+                        FindChange::Merged { into, from } => ("merged", into, Some(from)),
+                    };
+                    if let Some(gone) = from.and_then(|f| g.latest.remove(&f)) {
+                        refs.push(gone);
+                    }
+                    last = Some(id);
+                    out.push((e.session_id.clone(), change.into(), id, from));
+                }
+                // The frame and box of the find's newest sighting, for its crop.
+                if let Some(id) = last {
+                    refs.extend(g.latest.get(&id).cloned());
+                    let newest = g
+                        .merger
+                        .get(id)
+                        .map(|f| (f.latest.session_id.clone(), f.latest.seq));
+                    if let Some(p) = refs
+                        .into_iter()
+                        .find(|c| Some((c.session_id.clone(), c.seq)) == newest)
+                    {
+                        g.latest.insert(id, p);
+                    }
+                }
+            }
+            let ids: BTreeSet<u64> = out.iter().map(|o| o.2).collect();
+            let gone: Vec<u64> = out.iter().filter_map(|o| o.3).collect();
+            let changed: Vec<FindRecord> = ids.iter().filter_map(|id| record_of(&g, *id)).collect();
+            (out, changed, gone)
+        };
+        if let Err(e) = self.store.save_finds(&changed, &gone).await {
+            tracing::error!(error = %e, "storing finds failed; they stay on the live map");
+        }
+        let by_id: BTreeMap<u64, &FindRecord> = changed.iter().map(|f| (f.id, f)).collect();
+        for (session_id, change, id, from) in events {
+            if let Some(find) = by_id.get(&id) {
+                let ev = FindEvent {
+                    change,
+                    find: (*find).clone(),
+                    merged_from: from,
+                };
+                self.events.emit(
+                    &session_id,
+                    KIND_FIND,
+                    crate::pipeline::events::payload(&ev),
+                );
+            }
+        }
+    }
+
+    /// Every find now, newest sighting first.
+    pub fn list(&self) -> Vec<FindRecord> {
+        let g = self.lock();
+        let mut v: Vec<FindRecord> = g
+            .merger
+            .finds()
+            .filter_map(|f| record_of(&g, f.id))
+            .collect();
+        v.sort_by(|a, b| b.last_seen_at.cmp(&a.last_seen_at).then(a.id.cmp(&b.id)));
+        v
+    }
+
+    /// One find.
+    pub fn get(&self, id: u64) -> Option<FindRecord> {
+        record_of(&self.lock(), id)
+    }
+}
+
+fn sighting_of(
+    r: &SightingRef,
+    t_s: f64,
+    enu: nalgebra::Vector3<f64>,
+    sigma_m: f64,
+    confidence: f64,
+) -> Sighting {
+    Sighting {
+        session_id: r.session_id.clone(),
+        drone_id: r.drone_id.clone(),
+        track_id: r.track_id,
+        seq: r.seq,
+        t_s,
+        enu,
+        sigma_m,
+        confidence,
+    }
+}
+
+fn record_of(g: &Inner, id: u64) -> Option<FindRecord> {
+    let f = g.merger.get(id)?;
+    let at = g.frame.as_ref()?.to_geo(&f.enu)?;
+    let latest = g.latest.get(&id).cloned().unwrap_or_else(|| SightingRef {
+        session_id: f.latest.session_id.clone(),
+        drone_id: f.latest.drone_id.clone(),
+        track_id: f.latest.track_id,
+        seq: f.latest.seq,
+        bbox: None,
+    });
+    Some(FindRecord {
+        id,
+        lat: at.lat,
+        lon: at.lon,
+        alt: at.alt,
+        sigma_m: f.sigma_m,
+        first_seen_at: time_of(f.first_s),
+        last_seen_at: time_of(f.last_s),
+        sightings: f.sightings,
+        confidence: f.confidence,
+        drones: f.drones.iter().cloned().collect(),
+        tracks: f.tracks.clone(),
+        latest,
+    })
+}

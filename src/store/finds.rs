@@ -1,0 +1,143 @@
+//! Finds: the search map's people, one row each, rewritten whenever a sighting changes one.
+
+use super::{from_json, on_pool, to_i64, to_u64, Store};
+use chrono::{DateTime, Utc};
+use serde::{Deserialize, Serialize};
+
+/// The newest sighting of a find: which frame shows it, where in the image.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct SightingRef {
+    /// The session (drone flight).
+    pub session_id: String,
+    /// The drone.
+    pub drone_id: String,
+    /// The session's track of the person.
+    pub track_id: u64,
+    /// The frame.
+    pub seq: u64,
+    /// The person's box in that frame's colour image (left, top, width, height), if known.
+    pub bbox: Option<[f64; 4]>,
+}
+
+/// One find as stored and served.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct FindRecord {
+    /// Search-wide id.
+    pub id: u64,
+    /// Latitude, WGS84 degrees.
+    pub lat: f64,
+    /// Longitude, WGS84 degrees.
+    pub lon: f64,
+    /// Height above the WGS84 ellipsoid, metres.
+    pub alt: f64,
+    /// Horizontal standard deviation of the position, metres.
+    pub sigma_m: f64,
+    /// First sighting (server clock).
+    pub first_seen_at: DateTime<Utc>,
+    /// Last sighting (server clock).
+    pub last_seen_at: DateTime<Utc>,
+    /// Sightings merged into it.
+    pub sightings: u64,
+    /// Highest detector confidence of its sightings.
+    pub confidence: f64,
+    /// The drones that saw it.
+    pub drones: Vec<String>,
+    /// The (session, track) pairs that are this person, with when each was last seen
+    /// (seconds since the Unix epoch).
+    #[schema(value_type = Vec<Object>)]
+    pub tracks: Vec<(String, u64, f64)>,
+    /// The newest sighting.
+    pub latest: SightingRef,
+}
+
+#[derive(sqlx::FromRow)]
+struct FindRow {
+    id: i64,
+    lat: f64,
+    lon: f64,
+    alt: f64,
+    sigma_m: f64,
+    first_seen_at: DateTime<Utc>,
+    last_seen_at: DateTime<Utc>,
+    sightings: i64,
+    confidence: f64,
+    drones: String,
+    tracks: String,
+    latest: String,
+}
+
+impl FindRow {
+    fn into_record(self) -> crate::Result<FindRecord> {
+        Ok(FindRecord {
+            id: to_u64(self.id, "id")?,
+            lat: self.lat,
+            lon: self.lon,
+            alt: self.alt,
+            sigma_m: self.sigma_m,
+            first_seen_at: self.first_seen_at,
+            last_seen_at: self.last_seen_at,
+            sightings: to_u64(self.sightings, "sightings")?,
+            confidence: self.confidence,
+            drones: from_json(&self.drones, "find drones")?,
+            tracks: from_json(&self.tracks, "find tracks")?,
+            latest: from_json(&self.latest, "find latest")?,
+        })
+    }
+}
+
+impl Store {
+    /// Writes the finds (insert or replace each) and deletes the ids in `gone` (finds merged
+    /// into another), in one transaction.
+    pub async fn save_finds(&self, finds: &[FindRecord], gone: &[u64]) -> crate::Result<()> {
+        on_pool!(self, |pool| {
+            let mut tx = pool.begin().await?;
+            for f in finds {
+                sqlx::query(
+                    "INSERT INTO finds (id, lat, lon, alt, sigma_m, first_seen_at, last_seen_at, \
+                     sightings, confidence, drones, tracks, latest) \
+                     VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12) \
+                     ON CONFLICT (id) DO UPDATE SET lat = excluded.lat, lon = excluded.lon, \
+                     alt = excluded.alt, sigma_m = excluded.sigma_m, \
+                     first_seen_at = excluded.first_seen_at, last_seen_at = excluded.last_seen_at, \
+                     sightings = excluded.sightings, confidence = excluded.confidence, \
+                     drones = excluded.drones, tracks = excluded.tracks, latest = excluded.latest",
+                )
+                .bind(to_i64(f.id, "id")?)
+                .bind(f.lat)
+                .bind(f.lon)
+                .bind(f.alt)
+                .bind(f.sigma_m)
+                .bind(f.first_seen_at)
+                .bind(f.last_seen_at)
+                .bind(to_i64(f.sightings, "sightings")?)
+                .bind(f.confidence)
+                .bind(super::to_json(&f.drones)?)
+                .bind(super::to_json(&f.tracks)?)
+                .bind(super::to_json(&f.latest)?)
+                .execute(&mut *tx)
+                .await?;
+            }
+            for id in gone {
+                sqlx::query("DELETE FROM finds WHERE id = $1")
+                    .bind(to_i64(*id, "id")?)
+                    .execute(&mut *tx)
+                    .await?;
+            }
+            tx.commit().await?;
+        });
+        Ok(())
+    }
+
+    /// Every stored find, by id.
+    pub async fn load_finds(&self) -> crate::Result<Vec<FindRecord>> {
+        let rows: Vec<FindRow> = on_pool!(self, |pool| {
+            sqlx::query_as(
+                "SELECT id, lat, lon, alt, sigma_m, first_seen_at, last_seen_at, sightings, \
+                 confidence, drones, tracks, latest FROM finds ORDER BY id",
+            )
+            .fetch_all(pool)
+            .await?
+        });
+        rows.into_iter().map(FindRow::into_record).collect()
+    }
+}
