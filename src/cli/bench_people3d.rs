@@ -50,6 +50,9 @@ pub enum BenchCommand {
     /// SLAM frontend speed at 640x480 against Open3D's RGB-D odometry on the same frames
     /// (src/cli/bench_slam.rs).
     Slam(super::bench_slam::BenchSlamArgs),
+    /// The SAR map's finds against the simulator's people: one or two drones with GNSS
+    /// through the real service (src/cli/bench_finds.rs).
+    Finds(super::bench_finds::FindsBench),
 }
 
 /// Arguments of `bench people3d`.
@@ -83,6 +86,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         BenchCommand::Auth(b) => super::bench_auth::run(b),
         BenchCommand::Mtdt2d(b) => super::bench_mtdt2d::run(b),
         BenchCommand::Slam(b) => super::bench_slam::run(b),
+        BenchCommand::Finds(b) => super::bench_finds::run(b),
     }
 }
 

@@ -9,6 +9,14 @@ use crate::proto;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
+/// Where the demo flight is on Earth: a field by Interlaken, Switzerland (WGS84, metres above
+/// the ellipsoid).
+const DEMO_ORIGIN: gs_core::GeoFix = gs_core::GeoFix {
+    lat: 46.6863,
+    lon: 7.8632,
+    alt: 620.0,
+};
+
 /// Flags of `demo`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct DemoArgs {
@@ -43,6 +51,9 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     // printed links open in a browser as they are. `serve` requires them.
     cfg.auth.enabled = false;
     let mut sim_cfg = gs_sim::SimConfig::demo_flight().scaled(args.scale);
+    // The flight is placed on Earth (a consumer GNSS fix every 3rd frame, odometry as the pose
+    // hint) so its people reach the SAR map.
+    sim_cfg.geo = Some(gs_sim::GeoSpec::at(DEMO_ORIGIN));
     if let Some(n) = args.frames {
         sim_cfg.frames = n;
     }
@@ -98,6 +109,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         );
         println!("look at:");
         println!("  dashboard   {http}/");
+        println!("  SAR map     {http}/map");
+        println!("  finds       {http}/api/v1/finds.geojson");
         println!("  sessions    {http}/api/v1/sessions");
         println!("  session     {http}/api/v1/sessions/{session}");
         println!("  frames      {http}/api/v1/sessions/{session}/frames");

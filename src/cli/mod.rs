@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 pub mod bench;
 pub mod bench_auth;
 pub mod bench_detectors;
+pub mod bench_finds;
 pub mod bench_load;
 pub mod bench_mtdt2d;
 pub mod bench_people3d;

@@ -170,4 +170,10 @@ pub struct SightingEvent {
     pub bbox: Option<[f64; 4]>,
     /// The detector's confidence.
     pub confidence: f64,
+    /// How long before the newest frame the 3D stage had taken when it placed this sighting
+    /// its frame was taken, seconds (by the drone's timestamps): sightings placed late (their
+    /// frame waited for SLAM's pose, or was placed again once the drone's map was aligned to
+    /// its GPS track) are dated back by it on the search map.
+    #[serde(default)]
+    pub age_s: f64,
 }

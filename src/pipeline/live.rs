@@ -61,6 +61,19 @@ pub struct LiveSnapshot {
     pub pose_seq: u64,
 }
 
+/// What SLAM made of one frame, for a stage that joins its results with SLAM's by seq.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SlamResult {
+    /// Tracked: the camera pose (T_world_cam).
+    Tracked(proto::Pose),
+    /// Processed, not tracked.
+    Lost,
+    /// Not processed yet.
+    Pending,
+    /// Never will be: SLAM went past it (skipped it) or it is older than the history kept.
+    Never,
+}
+
 #[derive(Default)]
 struct Inner {
     now: LiveSnapshot,
@@ -110,6 +123,18 @@ impl LiveBoard {
         self.lock().now.clone()
     }
 
+    /// What SLAM made of frame `seq`: its pose, lost, not there yet, or never (skipped, or
+    /// older than the history kept).
+    pub fn slam_result(&self, seq: u64) -> SlamResult {
+        let g = self.lock();
+        match g.poses.iter().rev().find(|(s, _)| *s == seq) {
+            Some((_, Some(p))) => SlamResult::Tracked(*p),
+            Some((_, None)) => SlamResult::Lost,
+            None if g.poses.back().is_some_and(|(newest, _)| *newest > seq) => SlamResult::Never,
+            None => SlamResult::Pending,
+        }
+    }
+
     /// The SLAM pose of frame `seq`, when SLAM has processed that frame and tracked it.
     pub fn pose_of(&self, seq: u64) -> Option<proto::Pose> {
         self.lock()
@@ -154,6 +179,25 @@ mod tests {
         assert_eq!(b.pose_of(4).map(|p| p.tx), Some(2.0));
         assert_eq!(b.pose_of(5).map(|p| p.tx), Some(1.0));
         assert!(b.pose_of(6).is_none());
+    }
+
+    #[test]
+    fn slam_results_tell_pending_from_lost_and_skipped() {
+        let b = LiveBoard::default();
+        assert_eq!(b.slam_result(1), SlamResult::Pending);
+        let mut l = LiveResults {
+            pose: Some(pose(1.0)),
+            ..Default::default()
+        };
+        b.update(2, LiveParts::POSE, &l);
+        l.pose = None;
+        b.update(4, LiveParts::POSE, &l);
+        assert_eq!(b.slam_result(2), SlamResult::Tracked(pose(1.0)));
+        assert_eq!(b.slam_result(4), SlamResult::Lost);
+        // SLAM went past 1 and 3 (the newest-wins skip): they never come.
+        assert_eq!(b.slam_result(1), SlamResult::Never);
+        assert_eq!(b.slam_result(3), SlamResult::Never);
+        assert_eq!(b.slam_result(5), SlamResult::Pending);
     }
 
     #[test]

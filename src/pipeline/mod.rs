@@ -415,4 +415,6 @@ impl Pipeline {
 #[cfg(test)]
 mod close_tests;
 #[cfg(test)]
+mod sighting_tests;
+#[cfg(test)]
 mod tests;

@@ -179,6 +179,7 @@ fn run(env: &RunnerEnv, name: &'static str, source: Source, queue: &DropOldestQu
         ctx.external = sf.external.as_ref().clone();
         // The join with SLAM by seq: there when SLAM already tracked this frame, else not.
         ctx.live.pose = env.board.pose_of(seq);
+        ctx.slam = Some(Arc::clone(&env.board));
         let t = Instant::now();
         let res = catch_unwind(AssertUnwindSafe(|| stage.process(&sf.frame, &mut ctx)));
         match res {
@@ -226,6 +227,7 @@ fn run(env: &RunnerEnv, name: &'static str, source: Source, queue: &DropOldestQu
 /// which stores them with the session's last stored frame.
 fn finish(env: &RunnerEnv, name: &'static str, stage: &mut dyn Stage) {
     let mut ctx = StageContext::new(Arc::clone(&env.info));
+    ctx.slam = Some(Arc::clone(&env.board));
     let res = catch_unwind(AssertUnwindSafe(|| {
         stage.finish_session(&mut ctx, env.finish_wait)
     }));

@@ -2,7 +2,7 @@
 //! for each frame.
 
 use crate::pipeline::events::StageEvent;
-use crate::pipeline::live::LiveParts;
+use crate::pipeline::live::{LiveBoard, LiveParts};
 use crate::pipeline::PipelineKind;
 use crate::proto;
 use crate::store::StageOutputs;
@@ -49,10 +49,10 @@ pub struct LiveResults {
     pub keyframe: bool,
 }
 
-/// Per-frame scratch a stage reads and writes. Each stage runs on its own thread; the one
-/// thing it sees of another is `live.pose`, set before `process` to the SLAM pose of the same
-/// frame when SLAM has already tracked it (the 3D stage's map-frame heads).
-#[derive(Debug)]
+/// Per-frame scratch a stage reads and writes. Each stage runs on its own thread; what it sees
+/// of another is SLAM's: `live.pose`, set before `process` to the SLAM pose of the same frame
+/// when SLAM has already tracked it (the 3D stage's map-frame heads), and `slam`, SLAM's
+/// results by seq (for results that wait for a frame's pose).
 pub struct StageContext {
     /// The session.
     pub session: Arc<SessionInfo>,
@@ -64,6 +64,20 @@ pub struct StageContext {
     pub external: Vec<gs_core::Detection2D>,
     /// Live events (track changes); published on the event bus after the frame commits.
     pub events: Vec<StageEvent>,
+    /// The session's SLAM results by seq (`None` outside a running session, e.g. in tests).
+    pub slam: Option<Arc<LiveBoard>>,
+}
+
+impl std::fmt::Debug for StageContext {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StageContext")
+            .field("session", &self.session.id)
+            .field("outputs", &self.outputs)
+            .field("live", &self.live)
+            .field("events", &self.events.len())
+            .field("slam", &self.slam.is_some())
+            .finish()
+    }
 }
 
 impl StageContext {
@@ -75,6 +89,7 @@ impl StageContext {
             live: LiveResults::default(),
             external: Vec::new(),
             events: Vec::new(),
+            slam: None,
         }
     }
 }

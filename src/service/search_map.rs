@@ -12,6 +12,8 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::{Arc, Mutex, MutexGuard};
 use tokio::sync::broadcast;
 
+/// A sighting is dated back by at most this (seconds).
+const MAX_SIGHTING_AGE_S: f64 = 60.0;
 /// Sightings taken into one store transaction at most.
 const BATCH: usize = 256;
 
@@ -189,7 +191,14 @@ impl SearchMap {
                     seq: s.seq,
                     bbox: s.bbox,
                 };
-                let sighting = sighting_of(&r, now, enu, s.at.sigma_m, s.confidence);
+                // A sighting placed late is dated back to its frame (bounded: a drone's
+                // timestamps are not trusted beyond the search window).
+                let age = if s.age_s.is_finite() {
+                    s.age_s.clamp(0.0, MAX_SIGHTING_AGE_S)
+                } else {
+                    0.0
+                };
+                let sighting = sighting_of(&r, now - age, enu, s.at.sigma_m, s.confidence);
                 let mut refs = vec![r];
                 let mut last = None;
                 for c in g.merger.add(sighting) {

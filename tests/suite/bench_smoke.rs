@@ -129,3 +129,32 @@ fn bench_mtdt2d_smoke_with_ground_truth() {
         "{v}"
     );
 }
+
+#[test]
+fn bench_finds_smoke() {
+    // Two drones, 60 frames each of the yard at 320x240, odometry as the local map.
+    let v = bench(&[
+        "finds",
+        "--frames",
+        "60",
+        "--scale",
+        "0.5",
+        "--pipelines",
+        "mtdt3d",
+    ]);
+    assert_eq!(v["people_in_scene"], 6, "{v}");
+    assert_eq!(v["sessions"].as_array().map(Vec::len), Some(2), "{v}");
+    for key in [
+        "finds",
+        "people_found",
+        "people_in_several_finds",
+        "finds_of_two_people",
+        "finds_of_no_one",
+        "horizontal_error_rms_m",
+        "people_seen_by_both_drones",
+        "of_them_in_one_find",
+    ] {
+        assert!(!v[key].is_null(), "{key} missing: {v}");
+    }
+    assert!(v["finds"].as_u64().is_some_and(|n| n >= 1), "{v}");
+}

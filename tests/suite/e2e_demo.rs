@@ -33,7 +33,13 @@ async fn demo_shows_a_map_keyframes_and_people() {
         stdout.contains(&format!("stored {FRAMES} of {FRAMES} frames")),
         "{stdout}"
     );
-    for what in ["dashboard", "trajectory", "map.ply", "tracks.csv"] {
+    for what in [
+        "dashboard",
+        "trajectory",
+        "map.ply",
+        "tracks.csv",
+        "SAR map",
+    ] {
         assert!(
             stdout.contains(what),
             "the demo does not point at {what}: {stdout}"
@@ -74,4 +80,8 @@ async fn demo_shows_a_map_keyframes_and_people() {
         assert!(t.first_seq <= t.last_seq, "{t:?}");
         assert_eq!(t.length, t.last_seq - t.first_seq + 1, "{t:?}");
     }
+    // The flight is geo-referenced: its path and its people are on the SAR map.
+    assert!(store.gps_path(&s.id).await.expect("path").len() >= (FRAMES / 3) as usize);
+    let finds = store.load_finds().await.expect("finds");
+    assert!(!finds.is_empty(), "no finds on the SAR map");
 }

@@ -9,7 +9,7 @@ pub mod error;
 pub mod export;
 pub mod finds;
 
-pub use align::{AlignConfig, Alignment, GpsAligner};
+pub use align::{AlignConfig, AlignKind, Alignment, GpsAligner};
 pub use enu::EnuFrame;
 pub use error::GeoError;
 pub use finds::{Find, FindChange, FindMerger, MergeConfig, Sighting};

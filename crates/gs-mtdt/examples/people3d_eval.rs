@@ -82,6 +82,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "close_pair" => seqs.push((n.clone(), SimConfig::close_pair(0.30))),
             "group_of_three" => seqs.push((n.clone(), SimConfig::group_of_three())),
             "coat_stand" => seqs.push((n.clone(), SimConfig::coat_stand_scene())),
+            "field_search" => seqs.push((n.clone(), SimConfig::field_search())),
+            "field_search_b" => seqs.push((n.clone(), SimConfig::field_search_second_drone())),
             other => return Err(format!("unknown sequence {other}").into()),
         }
     }

@@ -11,6 +11,7 @@ pub mod geometry;
 pub mod noise;
 pub mod person;
 pub mod presets;
+mod presets_field;
 pub mod render;
 pub mod scene;
 pub mod simulator;

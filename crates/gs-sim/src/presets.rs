@@ -64,7 +64,12 @@ fn person(id: u64, height: f64, speed: f64, path: &[[f64; 2]], start: f64) -> Pe
     }
 }
 
-fn base(trajectory: Trajectory, frames: usize, people: Vec<PersonSpec>, seed: u64) -> SimConfig {
+pub(crate) fn base(
+    trajectory: Trajectory,
+    frames: usize,
+    people: Vec<PersonSpec>,
+    seed: u64,
+) -> SimConfig {
     SimConfig {
         intrinsics: Intrinsics::kinect(),
         depth_scale: TUM_DEPTH_SCALE,
@@ -251,7 +256,7 @@ fn validation_outfit(k: usize) -> Appearance {
 }
 
 /// A validation-family person: own outfit and build.
-fn vperson(
+pub(crate) fn vperson(
     id: u64,
     height: f64,
     build: f64,
@@ -267,11 +272,17 @@ fn vperson(
 }
 
 /// A person standing still at `at`, facing `towards`.
-fn still(id: u64, height: f64, build: f64, at: [f64; 2], towards: [f64; 2]) -> PersonSpec {
+pub(crate) fn still(
+    id: u64,
+    height: f64,
+    build: f64,
+    at: [f64; 2],
+    towards: [f64; 2],
+) -> PersonSpec {
     vperson(id, height, build, 0.0, &[at, towards], 0.0)
 }
 
-fn block(min: [f64; 3], max: [f64; 3], kind: BlockKind) -> BlockSpec {
+pub(crate) fn block(min: [f64; 3], max: [f64; 3], kind: BlockKind) -> BlockSpec {
     BlockSpec { min, max, kind }
 }
 
@@ -349,7 +360,7 @@ pub fn floor_lamp(x: f64, y: f64) -> Vec<BlockSpec> {
 
 /// A room unlike the tuned presets' office: other size, textures and lights, no default
 /// furniture (the caller adds its own).
-fn validation_room(size: [f64; 3], seed: u64, blocks: Vec<BlockSpec>) -> RoomSpec {
+pub(crate) fn validation_room(size: [f64; 3], seed: u64, blocks: Vec<BlockSpec>) -> RoomSpec {
     RoomSpec {
         size,
         texture_seed: seed,

@@ -4,7 +4,7 @@
 //! by their distance from it.
 
 use gs_core::GeoFix;
-use gs_geo::{AlignConfig, EnuFrame, GpsAligner};
+use gs_geo::{AlignConfig, AlignKind, EnuFrame, GpsAligner};
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::Serialize;
 
@@ -56,6 +56,14 @@ impl GeoLocator {
         if let Some(p) = pose {
             self.aligner.push(p.translation.vector, enu);
         }
+    }
+
+    /// The local map is aligned to the GPS track (rotation fitted): people seen with a local
+    /// pose are placed where they are, not at the drone.
+    pub fn fitted(&self) -> bool {
+        self.aligner
+            .current()
+            .is_some_and(|a| a.kind == AlignKind::Fitted)
     }
 
     /// Where the person whose head is at `head_cam` (camera frame, metres) on the frame last

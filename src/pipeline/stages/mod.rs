@@ -7,9 +7,10 @@
 pub mod geo_locate;
 pub mod mtdt2d;
 pub mod mtdt3d;
+pub mod sighting_join;
 pub mod slam;
 pub mod slam_codec;
-mod slam_convert;
+pub(crate) mod slam_convert;
 
 use crate::pipeline::stage::{SessionInfo, Stage, StageError};
 use crate::pipeline::PipelineKind;

@@ -3,7 +3,9 @@
 //! with the frame and sent live in the acks.
 
 use super::geo_locate::GeoLocator;
+use super::sighting_join::{Candidate, LocalPose, SightingJoin};
 use crate::pipeline::events::{SightingEvent, StageEvent, KIND_SIGHTING};
+use crate::pipeline::live::SlamResult;
 use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
 use crate::pipeline::track_events::{Observed, TrackChanges};
 use crate::pipeline::PipelineKind;
@@ -17,6 +19,8 @@ use serde_json::json;
 use std::collections::HashMap;
 
 const STAGE: &str = "mtdt3d";
+/// How often the close waits for SLAM's last poses are checked.
+const FINISH_POLL: std::time::Duration = std::time::Duration::from_millis(20);
 
 /// Per-track bookkeeping for the stored track summaries.
 #[derive(Debug, Clone, Copy)]
@@ -40,12 +44,15 @@ pub struct Mtdt3dStage {
     spans: HashMap<u64, Span>,
     /// Track changes for the event bus.
     changes: TrackChanges,
-    /// Where people are on Earth (sessions with GPS).
-    geo: GeoLocator,
+    /// Where people are on Earth (sessions with GPS), once their frame's pose is known.
+    geo: SightingJoin,
     /// The local map people are placed in: SLAM's when the session runs it, else the drone's
     /// pose hints (mixing the two would break the GPS alignment).
     uses_slam: bool,
-    drone_id: String,
+    /// The newest frame processed.
+    last_seq: u64,
+    /// The newest pose hint (sessions without SLAM): the frame people are tracked in.
+    odometry: Option<Isometry3<f64>>,
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -71,19 +78,23 @@ impl Mtdt3dStage {
             intrinsics: session.intrinsics.clone(),
             spans: HashMap::new(),
             changes: TrackChanges::new("3d"),
-            geo: GeoLocator::new(
-                session
-                    .gps_sigma_m
-                    .map_or_else(AlignConfig::default, AlignConfig::for_gps_sigma),
+            geo: SightingJoin::new(
+                GeoLocator::new(
+                    session
+                        .gps_sigma_m
+                        .map_or_else(AlignConfig::default, AlignConfig::for_gps_sigma),
+                ),
+                session.drone_id.clone(),
             ),
             uses_slam: session.pipelines.contains(&PipelineKind::Slam),
-            drone_id: session.drone_id.clone(),
+            last_seq: 0,
+            odometry: None,
         })
     }
 }
 
 /// T_world_cam from the ack's pose, if SLAM gave one.
-fn pose_of(p: &proto::Pose) -> Isometry3<f64> {
+pub(super) fn pose_of(p: &proto::Pose) -> Isometry3<f64> {
     let q = UnitQuaternion::from_quaternion(Quaternion::new(p.qw, p.qx, p.qy, p.qz));
     Isometry3::from_parts(Translation3::new(p.tx, p.ty, p.tz), q)
 }
@@ -109,17 +120,43 @@ impl Stage for Mtdt3dStage {
         let Some(depth) = frame.depth.as_ref() else {
             return Ok(());
         };
-        let (out, tracks) = self
-            .chain
-            .process(depth, Some(&frame.color), &self.intrinsics)
-            .map_err(err)?;
+        // Without SLAM, the drone's odometry (pose hints) is the tracking frame: a person
+        // standing still stays still while the drone flies and turns, so a track lost behind
+        // the turn is not given to whoever appears where it was in the image. A frame without
+        // a hint keeps the last one (the drone is taken to hold still). SLAM's pose of a frame
+        // comes after the 3D stage is done with it, so with SLAM tracking stays in the camera.
+        if !self.uses_slam {
+            self.odometry = frame.pose_hint.or(self.odometry);
+        }
+        let odometry = self.odometry;
+        let (out, mut tracks) = match &odometry {
+            Some(w) => self
+                .chain
+                .process_in_world(depth, Some(&frame.color), &self.intrinsics, w),
+            None => self
+                .chain
+                .process(depth, Some(&frame.color), &self.intrinsics),
+        }
+        .map_err(err)?;
+        // Heads and velocities in the camera frame as always; `head_map` in the local map.
+        let mut heads_map = HashMap::new();
+        if let Some(w) = &odometry {
+            let cam = w.inverse();
+            for t in &mut tracks {
+                heads_map.insert(t.id.0, t.head);
+                t.head = (cam * Point3::from(t.head)).coords;
+                t.velocity = cam.rotation * t.velocity;
+            }
+        }
         let world = ctx.live.pose.as_ref().map(pose_of);
-        let local = if self.uses_slam {
-            world
-        } else {
-            frame.pose_hint
+        let local = match (self.uses_slam, world) {
+            (false, _) => LocalPose::Known(frame.pose_hint),
+            // SLAM already tracked this frame.
+            (true, Some(w)) => LocalPose::Known(Some(w)),
+            (true, None) => LocalPose::Slam,
         };
-        self.geo.observe(frame.gps.as_ref(), local.as_ref());
+        let mut candidates = Vec::new();
+        self.last_seq = self.last_seq.max(frame.seq);
         for p in &out.people {
             let cues: serde_json::Map<String, serde_json::Value> = p
                 .cues
@@ -157,7 +194,10 @@ impl Stage for Mtdt3dStage {
             }
             // The frames from the first to the last detection (as the 2D stage counts).
             span.length = span.last_seen.saturating_sub(span.first_seq) + 1;
-            let head_map = world.map(|w| (w * Point3::from(t.head)).coords);
+            let head_map = heads_map
+                .get(&t.id.0)
+                .copied()
+                .or_else(|| world.map(|w| (w * Point3::from(t.head)).coords));
             let status = match t.visibility {
                 Visibility::Lost => "lost",
                 _ if span.confirmed => "confirmed",
@@ -200,21 +240,13 @@ impl Stage for Mtdt3dStage {
             // The live people are the confirmed ones (a tentative track is not yet a person).
             let person = t.visibility != Visibility::Lost && span.confirmed && state != TENTATIVE;
             if let (true, Some(d)) = (person, t.detection) {
-                if let Some(at) = self.geo.locate(&t.head, local.as_ref()) {
-                    let b = out.people[d].bbox;
-                    let ev = SightingEvent {
-                        drone_id: self.drone_id.clone(),
-                        track_id: t.id.0,
-                        seq: frame.seq,
-                        at,
-                        bbox: Some([b.x, b.y, b.w, b.h]),
-                        confidence: out.people[d].confidence,
-                    };
-                    ctx.events.push(StageEvent {
-                        kind: KIND_SIGHTING,
-                        payload: json!(ev),
-                    });
-                }
+                let b = out.people[d].bbox;
+                candidates.push(Candidate {
+                    track_id: t.id.0,
+                    head_cam: t.head,
+                    bbox: Some([b.x, b.y, b.w, b.h]),
+                    confidence: out.people[d].confidence,
+                });
             }
             if person {
                 ctx.live.people.push(proto::Person3D {
@@ -237,31 +269,78 @@ impl Stage for Mtdt3dStage {
             }
         }
         ctx.events.extend(self.changes.finish(frame.seq));
+        self.geo
+            .push(frame.seq, frame.timestamp_ns, frame.gps, local, candidates);
+        let placed = self.geo.drain(frame.seq, |s| slam_result(ctx, s), false);
+        ctx.events.extend(placed.iter().map(sighting));
         Ok(())
+    }
+
+    fn finish_session(
+        &mut self,
+        ctx: &mut StageContext,
+        wait: std::time::Duration,
+    ) -> Result<(), StageError> {
+        // SLAM finishes its last frames on its own thread: wait for their poses (bounded),
+        // then place what still waits as without a pose.
+        let deadline = std::time::Instant::now() + wait;
+        loop {
+            let placed = self
+                .geo
+                .drain(self.last_seq, |s| slam_result(ctx, s), false);
+            ctx.events.extend(placed.iter().map(sighting));
+            if self.geo.pending() == 0 || std::time::Instant::now() >= deadline {
+                break;
+            }
+            std::thread::sleep(FINISH_POLL);
+        }
+        let placed = self.geo.drain(self.last_seq, |s| slam_result(ctx, s), true);
+        ctx.events.extend(placed.iter().map(sighting));
+        Ok(())
+    }
+}
+
+/// What SLAM made of frame `seq` (nothing to wait for outside a running session).
+fn slam_result(ctx: &StageContext, seq: u64) -> SlamResult {
+    ctx.slam
+        .as_ref()
+        .map_or(SlamResult::Never, |b| b.slam_result(seq))
+}
+
+fn sighting(ev: &SightingEvent) -> StageEvent {
+    StageEvent {
+        kind: KIND_SIGHTING,
+        payload: json!(ev),
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pipeline::stages::slam_convert::proto_pose;
     use gs_sim::{SimConfig, Simulator};
     use std::sync::Arc;
 
-    #[test]
-    fn stores_3d_detections_and_tracks_and_sends_live_people() {
-        let sim = Simulator::new(SimConfig::people_crossing()).expect("sim");
-        let session = Arc::new(SessionInfo {
+    /// A 30 fps session over `sim`'s camera running `pipelines`.
+    fn session_of(sim: &Simulator, pipelines: Vec<PipelineKind>) -> Arc<SessionInfo> {
+        Arc::new(SessionInfo {
             id: "s".into(),
             drone_id: "d".into(),
             intrinsics: sim.config().intrinsics.clone(),
             depth_scale: sim.config().depth_scale,
             frame_rate: 30.0,
-            pipelines: vec![PipelineKind::Mtdt3d],
+            pipelines,
             store_frames: false,
             detector_2d: None,
             wait_for_perception: false,
             gps_sigma_m: None,
-        });
+        })
+    }
+
+    #[test]
+    fn stores_3d_detections_and_tracks_and_sends_live_people() {
+        let sim = Simulator::new(SimConfig::people_crossing()).expect("sim");
+        let session = session_of(&sim, vec![PipelineKind::Mtdt3d]);
         let mut stage = Mtdt3dStage::new(&session).expect("stage");
         assert!(stage.needs_depth());
         let mut last = StageContext::new(session.clone());
@@ -339,35 +418,10 @@ mod tests {
         assert!(compared > 0, "no validated track to compare");
     }
 
-    /// T_world_cam as the SLAM stage leaves it in `live.pose`.
-    fn proto_pose(p: &gs_core::Pose) -> proto::Pose {
-        let (t, q) = (p.translation.vector, p.rotation.quaternion());
-        proto::Pose {
-            tx: t.x,
-            ty: t.y,
-            tz: t.z,
-            qx: q.i,
-            qy: q.j,
-            qz: q.k,
-            qw: q.w,
-        }
-    }
-
     #[test]
     fn heads_are_given_in_the_map_frame_when_slam_set_the_pose() {
         let sim = Simulator::new(SimConfig::people_crossing()).expect("sim");
-        let session = Arc::new(SessionInfo {
-            id: "s".into(),
-            drone_id: "d".into(),
-            intrinsics: sim.config().intrinsics.clone(),
-            depth_scale: sim.config().depth_scale,
-            frame_rate: 30.0,
-            pipelines: vec![PipelineKind::Slam, PipelineKind::Mtdt3d],
-            store_frames: false,
-            detector_2d: None,
-            wait_for_perception: false,
-            gps_sigma_m: None,
-        });
+        let session = session_of(&sim, vec![PipelineKind::Slam, PipelineKind::Mtdt3d]);
         let mut stage = Mtdt3dStage::new(&session).expect("stage");
         let mut last = None;
         for i in 60..70 {
@@ -402,5 +456,59 @@ mod tests {
             });
             assert!(near, "live person {} at {map:?} is on no one", p.id);
         }
+    }
+
+    /// Issue 13's moving drone: with odometry (pose hints) the stage tracks in that frame, so
+    /// a person standing still while the camera arcs around keeps one id and one place.
+    #[test]
+    fn a_person_standing_still_keeps_one_id_and_place_while_the_drone_flies() {
+        let sim = Simulator::new(SimConfig::validation_arc()).expect("sim");
+        let session = session_of(&sim, vec![PipelineKind::Mtdt3d]);
+        // Person 3 of validation_arc stands still at (0.8, 1.4).
+        const STILL: u64 = 3;
+        let mut stage = Mtdt3dStage::new(&session).expect("stage");
+        let mut ids = std::collections::BTreeMap::<u64, usize>::new();
+        let mut places = Vec::new();
+        for i in (0..sim.len()).step_by(2) {
+            let mut f = sim.render(i).expect("render");
+            f.frame.pose_hint = Some(f.pose);
+            let Some(truth) = f
+                .people
+                .iter()
+                .find(|p| p.id == STILL && p.visibility > 0.5)
+            else {
+                stage
+                    .process(&f.frame, &mut StageContext::new(session.clone()))
+                    .expect("process");
+                continue;
+            };
+            let at = Vector3::from(truth.head_world);
+            let mut ctx = StageContext::new(session.clone());
+            stage.process(&f.frame, &mut ctx).expect("process");
+            for s in ctx.outputs.track_states.iter().filter(|s| !s.predicted) {
+                let map = Vector3::from(s.head_map.expect("head_map from odometry"));
+                let head = Vector3::from(s.head.expect("head"));
+                // head stays in the camera frame, head_map is its place in the odometry world.
+                let want = (f.pose * Point3::from(head)).coords;
+                assert!((map - want).norm() < 1e-6, "{map:?} vs {want:?}");
+                if (map - at).xy().norm() < 0.3 {
+                    *ids.entry(s.track_id).or_default() += 1;
+                    places.push(map);
+                }
+            }
+        }
+        let seen: usize = ids.values().sum();
+        assert!(seen >= 40, "the still person was tracked on {seen} frames");
+        let (main, n) = ids.iter().max_by_key(|(_, n)| **n).expect("tracked");
+        assert!(
+            *n * 10 >= seen * 9,
+            "one id ({main}) on {n} of {seen} frames: {ids:?}"
+        );
+        let mean = places.iter().sum::<Vector3<f64>>() / places.len() as f64;
+        let spread = places
+            .iter()
+            .map(|p| (p - mean).xy().norm())
+            .fold(0.0, f64::max);
+        assert!(spread < 0.2, "the still person's head_map moved {spread} m");
     }
 }

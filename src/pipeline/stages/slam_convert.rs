@@ -45,7 +45,8 @@ pub(super) fn edge_record(e: &Edge, ids: &[(Pose, u64)]) -> Option<EdgeRecord> {
     })
 }
 
-pub(super) fn proto_pose(p: &Pose) -> proto::Pose {
+/// A pose as the protocol sends it (T_world_cam).
+pub(crate) fn proto_pose(p: &Pose) -> proto::Pose {
     let [tx, ty, tz, qx, qy, qz, qw] = tum(p);
     proto::Pose {
         tx,

@@ -1,0 +1,413 @@
+//! `groundstation bench finds`: where the SAR map puts the people of a search. One or two
+//! simulated drones (GNSS with noise, RGB-D; SLAM or the drones' odometry as the local map)
+//! fly the same scene at once through the real service over gRPC; every find is then
+//! scored against the simulator's ground truth: horizontal position error, people found,
+//! people split over several finds, finds holding two people, finds that are no one, and how
+//! long after the confirming frame a find appeared.
+
+use super::replay::drone::{self, Pacing};
+use super::serve;
+use crate::config::Config;
+use crate::pipeline::events::KIND_FIND;
+use crate::proto;
+use crate::store::{FindRecord, Store};
+use anyhow::Context;
+use gs_core::GeoFix;
+use gs_geo::EnuFrame;
+use gs_sim::{GeoSpec, SimConfig, Simulator};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use nalgebra::Vector3;
+use serde_json::json;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// Where the simulated search is on Earth.
+const ORIGIN: GeoFix = GeoFix {
+    lat: 46.6863,
+    lon: 7.8632,
+    alt: 620.0,
+};
+/// A track's state is this person's when its head is this close (metres, camera frame).
+const TRACK_MATCH_M: f64 = 0.5;
+/// The search map is idle once no find changed for this long.
+const SETTLE: Duration = Duration::from_secs(2);
+/// Longest wait for the search map after the flights.
+const SETTLE_MAX: Duration = Duration::from_secs(30);
+
+/// Flags of `bench finds`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct FindsBench {
+    /// Scene: field_search (open-air yard, two drones' laps; the default), or a single-drone
+    /// preset (validation_arc, validation_group, demo_flight).
+    #[arg(long, default_value = "field_search")]
+    pub scene: String,
+    /// Drones flying the scene at once (1 or 2; the second flies its own path).
+    #[arg(long, default_value_t = 2)]
+    pub drones: usize,
+    /// GNSS horizontal standard deviation, metres (a fix every 3rd frame).
+    #[arg(long, default_value_t = 1.5)]
+    pub gps_sigma_m: f64,
+    /// Pipelines: `slam,mtdt3d` (SLAM is the local map) or `mtdt3d` (the drone's odometry
+    /// is, sent as the pose hint).
+    #[arg(long, default_value = "slam,mtdt3d")]
+    pub pipelines: String,
+    /// Frames per drone: the first N of the flight (default: all).
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// Image scale (1 = 640x480).
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f64,
+    /// Database (default: a fresh SQLite file in a temporary folder).
+    #[arg(long)]
+    pub database_url: Option<String>,
+}
+
+/// When each find first appeared, and the (session, seq) of the frame that made it.
+type Births = HashMap<u64, (chrono::DateTime<chrono::Utc>, String, u64)>;
+
+/// Ground truth of one frame: (person id, head in the world = ENU, head in the camera).
+type Truth = Vec<(u64, Vector3<f64>, Vector3<f64>)>;
+
+/// One drone's flight, rendered.
+struct Flight {
+    drone_id: String,
+    frames: Vec<proto::Frame>,
+    truth: Vec<Truth>,
+}
+
+fn scene(name: &str, drone: usize) -> anyhow::Result<SimConfig> {
+    Ok(match (name, drone) {
+        ("field_search", 0) => SimConfig::field_search(),
+        ("field_search", _) => SimConfig::field_search_second_drone(),
+        ("validation_arc", _) => SimConfig::validation_arc(),
+        ("validation_group", _) => SimConfig::validation_group(),
+        ("demo_flight", _) => SimConfig::demo_flight(),
+        _ => anyhow::bail!(
+            "unknown scene {name} (field_search, validation_arc, validation_group, demo_flight)"
+        ),
+    })
+}
+
+fn render(a: &FindsBench, drone: usize, slam: bool, mp: &MultiProgress) -> anyhow::Result<Flight> {
+    let mut cfg = scene(&a.scene, drone)?.scaled(a.scale).with_geo(GeoSpec {
+        sigma_m: a.gps_sigma_m,
+        // With SLAM the drone sends no odometry: the local map is SLAM's own.
+        pose_hint: !slam,
+        ..GeoSpec::at(ORIGIN)
+    });
+    if drone > 0 {
+        cfg.seed += 1000 * drone as u64;
+    }
+    let sim = Simulator::new(cfg).context("building the simulated flight")?;
+    // The first frames of the flight (a shorter sequence would fly the same path faster).
+    let n = a.frames.unwrap_or(sim.len()).min(sim.len());
+    let pb = mp.add(ProgressBar::new(n as u64));
+    pb.set_style(
+        ProgressStyle::with_template("rendering drone {msg} {bar:30} {pos}/{len}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    pb.set_message(drone.to_string());
+    let (mut frames, mut truth) = (Vec::new(), Vec::new());
+    for i in 0..n {
+        let f = sim
+            .render(i)
+            .map_err(|e| anyhow::anyhow!("rendering frame {i}: {e}"))?;
+        truth.push(
+            f.people
+                .iter()
+                .map(|p| (p.id, Vector3::from(p.head_world), Vector3::from(p.head_cam)))
+                .collect(),
+        );
+        frames.push(crate::ingest::synth::encode_rgbd(&f.frame));
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    Ok(Flight {
+        drone_id: format!("drone-{}", (b'a' + drone as u8) as char),
+        frames,
+        truth,
+    })
+}
+
+/// Which person each of a session's 3D tracks is (the person its states' heads are nearest
+/// to, by majority); tracks matching no one are absent.
+async fn track_people(
+    store: &Store,
+    session: &str,
+    truth: &[Truth],
+) -> anyhow::Result<HashMap<u64, u64>> {
+    let states = store.list_session_track_states(session, "3d").await?;
+    let mut votes: HashMap<u64, HashMap<u64, usize>> = HashMap::new();
+    for s in states.iter().filter(|s| !s.state.predicted) {
+        let (Some(h), Some(t)) = (s.state.head, truth.get(s.seq as usize - 1)) else {
+            continue;
+        };
+        let h = Vector3::from(h);
+        let near = t
+            .iter()
+            .map(|(id, _, cam)| (*id, (cam - h).norm()))
+            .filter(|(_, d)| *d < TRACK_MATCH_M)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((id, _)) = near {
+            *votes
+                .entry(s.state.track_id)
+                .or_default()
+                .entry(id)
+                .or_default() += 1;
+        }
+    }
+    Ok(votes
+        .into_iter()
+        .filter_map(|(track, v)| {
+            v.into_iter()
+                .max_by_key(|(_, n)| *n)
+                .map(|(id, _)| (track, id))
+        })
+        .collect())
+}
+
+/// Waits until the search map has taken every sighting (no find changed for `SETTLE`).
+async fn settled_finds(store: &Store) -> anyhow::Result<Vec<FindRecord>> {
+    let t0 = tokio::time::Instant::now();
+    let mut last = store.load_finds().await?;
+    let mut since = tokio::time::Instant::now();
+    while t0.elapsed() < SETTLE_MAX {
+        tokio::time::sleep(Duration::from_millis(250)).await;
+        let now = store.load_finds().await?;
+        if now != last {
+            last = now;
+            since = tokio::time::Instant::now();
+        } else if since.elapsed() >= SETTLE {
+            break;
+        }
+    }
+    Ok(last)
+}
+
+/// Runs `bench finds`.
+pub fn run(a: FindsBench) -> anyhow::Result<()> {
+    serve::init_tracing();
+    anyhow::ensure!((1..=2).contains(&a.drones), "--drones is 1 or 2");
+    let kinds = crate::pipeline::PipelineKind::parse_list(&a.pipelines)
+        .map_err(|e| anyhow::anyhow!("--pipelines: {e}"))?;
+    let slam = kinds.contains(&crate::pipeline::PipelineKind::Slam);
+    let pipelines: Vec<i32> = kinds.iter().map(|k| k.to_proto() as i32).collect();
+    let tmp =
+        std::env::temp_dir().join(format!("gs-bench-finds-{}", uuid::Uuid::new_v4().simple()));
+    std::fs::create_dir_all(&tmp)?;
+    let mut cfg = Config::load(None)?;
+    cfg.grpc_addr = "127.0.0.1:0".into();
+    cfg.http_addr = "127.0.0.1:0".into();
+    cfg.auth.enabled = false;
+    cfg.database_url = a
+        .database_url
+        .clone()
+        .unwrap_or_else(|| format!("sqlite://{}/finds.db", tmp.display()));
+    let mp = MultiProgress::new();
+    let flights: Vec<Flight> = (0..a.drones)
+        .map(|d| render(&a, d, slam, &mp))
+        .collect::<anyhow::Result<_>>()?;
+    let base = scene(&a.scene, 0)?.scaled(a.scale);
+    let rt = tokio::runtime::Runtime::new()?;
+    let report = rt.block_on(async {
+        let server = serve::start(cfg).await?;
+        let url = drone::Target::new(&format!("http://{}", server.grpc_addr), None);
+        // Find events as they come: when each find first appeared.
+        let mut rx = server.sessions.events().subscribe();
+        let born: Arc<Mutex<Births>> = Arc::default();
+        let sink = Arc::clone(&born);
+        let listener = tokio::spawn(async move {
+            while let Ok(e) = rx.recv().await {
+                if e.kind != KIND_FIND || e.payload["change"] != "new" {
+                    continue;
+                }
+                let (Some(id), Some(seq), Some(sess)) = (
+                    e.payload["find"]["id"].as_u64(),
+                    e.payload["find"]["latest"]["seq"].as_u64(),
+                    e.payload["find"]["latest"]["session_id"].as_str(),
+                ) else {
+                    continue;
+                };
+                let mut g = sink.lock().unwrap_or_else(|p| p.into_inner());
+                g.entry(id)
+                    .or_insert((chrono::Utc::now(), sess.to_string(), seq));
+            }
+        });
+        let mut runs = Vec::new();
+        for f in &flights {
+            let open = proto::OpenSessionRequest {
+                drone_id: f.drone_id.clone(),
+                intrinsics: Some(crate::ingest::synth::proto_intrinsics(&base.intrinsics)),
+                depth_scale: base.depth_scale,
+                frame_rate: base.fps as f32,
+                pipelines: pipelines.clone(),
+                // Flown as fast as the service takes it: every stage sees every frame.
+                wait_for_perception: Some(true),
+                gps_sigma_m: Some(a.gps_sigma_m),
+                ..Default::default()
+            };
+            let pb = mp.add(ProgressBar::new(f.frames.len() as u64));
+            pb.set_style(
+                ProgressStyle::with_template("{msg} {bar:30} {pos}/{len} frames {per_sec}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            pb.set_message(f.drone_id.clone());
+            let (url, frames) = (url.clone(), f.frames.clone());
+            runs.push(tokio::spawn(async move {
+                let n = frames.len() as u64;
+                let make = |i: u64| -> anyhow::Result<proto::Frame> {
+                    frames
+                        .get(i as usize)
+                        .cloned()
+                        .ok_or_else(|| anyhow::anyhow!("no frame {i}"))
+                };
+                let r = drone::fly(&url, open, n, make, Pacing::Fast, &pb).await;
+                pb.finish_and_clear();
+                let (session, _) = r?;
+                drone::close(&url, &session).await?;
+                anyhow::Ok(session)
+            }));
+        }
+        let mut sessions = Vec::new();
+        for r in runs {
+            sessions.push(r.await??);
+        }
+        let store = server.sessions.store().clone();
+        let finds = settled_finds(&store).await?;
+        listener.abort();
+        let mut people_of: HashMap<(String, u64), u64> = HashMap::new();
+        let mut received: HashMap<(String, u64), chrono::DateTime<chrono::Utc>> = HashMap::new();
+        for (s, f) in sessions.iter().zip(&flights) {
+            for (track, person) in track_people(&store, s, &f.truth).await? {
+                people_of.insert((s.clone(), track), person);
+            }
+            let q = crate::store::FrameQuery {
+                from_seq: None,
+                to_seq: None,
+                limit: u32::MAX,
+            };
+            for m in store.list_frames(s, &q).await? {
+                received.insert((s.clone(), m.seq), m.received_at);
+            }
+        }
+        let born = born.lock().unwrap_or_else(|p| p.into_inner()).clone();
+        server.shutdown().await;
+        let truth_of: HashMap<&str, &Flight> = sessions
+            .iter()
+            .map(String::as_str)
+            .zip(flights.iter())
+            .collect();
+        anyhow::Ok(score(
+            &finds, &people_of, &truth_of, &born, &received, &sessions,
+        ))
+    })?;
+    println!("{}", serde_json::to_string(&report)?);
+    Ok(())
+}
+
+/// The figures of one run.
+fn score(
+    finds: &[FindRecord],
+    people_of: &HashMap<(String, u64), u64>,
+    flights: &HashMap<&str, &Flight>,
+    born: &Births,
+    received: &HashMap<(String, u64), chrono::DateTime<chrono::Utc>>,
+    sessions: &[String],
+) -> serde_json::Value {
+    let enu = EnuFrame::new(ORIGIN);
+    let mut errors = Vec::new();
+    let mut per_find = Vec::new();
+    let (mut no_one, mut two_people) = (0, 0);
+    let mut finds_of: BTreeMap<u64, usize> = BTreeMap::new();
+    // Per person: the drones whose tracks of them are in one find.
+    let mut joint: BTreeMap<u64, Vec<BTreeSet<String>>> = BTreeMap::new();
+    for f in finds {
+        let people: BTreeSet<u64> = f
+            .tracks
+            .iter()
+            .filter_map(|(s, t, _)| people_of.get(&(s.clone(), *t)).copied())
+            .collect();
+        match people.len() {
+            0 => no_one += 1,
+            1 => {}
+            _ => two_people += 1,
+        }
+        for p in &people {
+            *finds_of.entry(*p).or_default() += 1;
+            let sessions: BTreeSet<String> = f
+                .tracks
+                .iter()
+                .filter(|(s, t, _)| people_of.get(&(s.clone(), *t)) == Some(p))
+                .map(|(s, _, _)| s.clone())
+                .collect();
+            joint.entry(*p).or_default().push(sessions);
+        }
+        // The error against the person of the find's newest sighting, at that frame.
+        let person = people_of.get(&(f.latest.session_id.clone(), f.latest.track_id));
+        let truth = flights
+            .get(f.latest.session_id.as_str())
+            .and_then(|fl| fl.truth.get(f.latest.seq as usize - 1));
+        let (Some(p), Some(t), Ok(fix)) = (person, truth, GeoFix::new(f.lat, f.lon, f.alt)) else {
+            continue;
+        };
+        if let Some((_, w, _)) = t.iter().find(|(id, _, _)| id == p) {
+            let at = enu.to_enu(&fix);
+            let e = (at.x - w.x).hypot(at.y - w.y);
+            errors.push(e);
+            per_find.push(json!({
+                "id": f.id, "person": p, "people": people, "error_m": e, "sigma_m": f.sigma_m,
+                "sightings": f.sightings, "drones": f.drones,
+            }));
+        }
+    }
+    let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len().max(1) as f64).sqrt();
+    // People that two drones tracked: in one find with both drones' tracks?
+    let mut both = 0;
+    let mut both_one_find = 0;
+    for (p, groups) in &joint {
+        let all: BTreeSet<&String> = groups.iter().flatten().collect();
+        if all.len() < 2 {
+            continue;
+        }
+        both += 1;
+        if finds_of.get(p) == Some(&1) && groups.iter().any(|g| g.len() >= 2) {
+            both_one_find += 1;
+        }
+    }
+    let mut latency: Vec<f64> = born
+        .values()
+        .filter_map(|(at, s, seq)| {
+            received
+                .get(&(s.clone(), *seq))
+                .map(|r| (*at - *r).num_microseconds().unwrap_or(0) as f64 * 1e-6)
+        })
+        .collect();
+    latency.sort_by(f64::total_cmp);
+    let q = |v: &[f64], x: f64| -> f64 {
+        if v.is_empty() {
+            return f64::NAN;
+        }
+        v[((v.len() - 1) as f64 * x).round() as usize]
+    };
+    let people: BTreeSet<u64> = flights
+        .values()
+        .flat_map(|f| f.truth.iter().flatten().map(|(id, _, _)| *id))
+        .collect();
+    json!({
+        "sessions": sessions,
+        "finds": finds.len(),
+        "people_in_scene": people.len(),
+        "people_found": finds_of.len(),
+        "people_in_several_finds": finds_of.values().filter(|n| **n > 1).count(),
+        "finds_of_two_people": two_people,
+        "finds_of_no_one": no_one,
+        "horizontal_error_rms_m": rms,
+        "horizontal_error_max_m": errors.iter().copied().fold(0.0, f64::max),
+        "scored_finds": errors.len(),
+        "people_seen_by_both_drones": both,
+        "of_them_in_one_find": both_one_find,
+        "find_latency_s": {"p50": q(&latency, 0.5), "max": q(&latency, 1.0), "n": latency.len()},
+        "per_find": per_find,
+    })
+}
