@@ -127,18 +127,28 @@ impl SightingJoin {
             let overdue = flush
                 || self.pending.len() > MAX_PENDING
                 || now.saturating_sub(front.seq) > MAX_WAIT_FRAMES;
+            // A frame SLAM skipped (it was behind) while SLAM tracks and the map is aligned:
+            // its people are better left out than placed at the drone.
+            let mut skipped = false;
             let pose = match front.local {
                 LocalPose::Known(p) => p,
                 LocalPose::Slam => match slam(front.seq) {
                     SlamResult::Tracked(p) => Some(super::mtdt3d::pose_of(&p)),
-                    SlamResult::Lost | SlamResult::Never => None,
+                    SlamResult::Never => {
+                        skipped = self.locator.fitted();
+                        None
+                    }
+                    SlamResult::Lost => None,
                     SlamResult::Pending if overdue => None,
                     SlamResult::Pending => break,
                 },
             };
-            let Some(f) = self.pending.pop_front() else {
+            let Some(mut f) = self.pending.pop_front() else {
                 break;
             };
+            if skipped {
+                f.people.clear();
+            }
             let was_fitted = self.locator.fitted();
             self.locator.observe(f.gps.as_ref(), pose.as_ref());
             let fitted = self.locator.fitted();
@@ -369,6 +379,37 @@ mod tests {
             );
             let _ = j.drain(seq, |_| SlamResult::Pending, false);
             assert!(j.pending() as u64 <= MAX_WAIT_FRAMES + 1);
+        }
+        // Once the map is aligned, a frame SLAM skipped adds its fix but places no one at the
+        // drone (its neighbours SLAM tracked place them precisely).
+        let mut m = join();
+        let enu = EnuFrame::new(origin);
+        for seq in 1..=150 {
+            let c = cam(seq);
+            let fix = enu.to_geo(&c.translation.vector).expect("fix");
+            let head = (c.inverse() * Point3::from(Vector3::new(3.0, 4.0, 1.7))).coords;
+            m.push(
+                seq,
+                ts(seq),
+                Some(fix),
+                LocalPose::Slam,
+                vec![cand(3, head)],
+            );
+            let got = m.drain(
+                seq,
+                |s| {
+                    if s % 2 == 0 {
+                        SlamResult::Tracked(proto_pose(&cam(s)))
+                    } else {
+                        SlamResult::Never
+                    }
+                },
+                false,
+            );
+            if seq > 100 {
+                assert!(got.iter().all(|e| e.at.sigma_m < 1.0), "{got:?}");
+                assert_eq!(got.len(), usize::from(seq % 2 == 0), "frame {seq}");
+            }
         }
         // Pose hints are known at once.
         let mut k = join();
