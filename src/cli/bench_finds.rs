@@ -140,7 +140,10 @@ async fn track_people(
     let states = store.list_session_track_states(session, "3d").await?;
     let mut votes: HashMap<u64, HashMap<u64, usize>> = HashMap::new();
     for s in states.iter().filter(|s| !s.state.predicted) {
-        let (Some(h), Some(t)) = (s.state.head, truth.get(s.seq as usize - 1)) else {
+        let (Some(h), Some(t)) = (
+            s.state.head,
+            s.seq.checked_sub(1).and_then(|i| truth.get(i as usize)),
+        ) else {
             continue;
         };
         let h = Vector3::from(h);
@@ -347,7 +350,7 @@ fn score(
         let person = people_of.get(&(f.latest.session_id.clone(), f.latest.track_id));
         let truth = flights
             .get(f.latest.session_id.as_str())
-            .and_then(|fl| fl.truth.get(f.latest.seq as usize - 1));
+            .and_then(|fl| fl.truth.get(f.latest.seq.checked_sub(1)? as usize));
         let (Some(p), Some(t), Ok(fix)) = (person, truth, GeoFix::new(f.lat, f.lon, f.alt)) else {
             continue;
         };

@@ -131,18 +131,10 @@ pub fn encode_rgbd(f: &gs_core::RgbdFrame) -> proto::Frame {
             height: d.height,
             data: encode_depth_png(d.width, d.height, d.data.clone()),
         }),
-        pose_hint: f.pose_hint.map(|p| {
-            let [tx, ty, tz, qx, qy, qz, qw] = gs_core::pose::pose_to_tum(&p);
-            proto::Pose {
-                tx,
-                ty,
-                tz,
-                qx,
-                qy,
-                qz,
-                qw,
-            }
-        }),
+        pose_hint: f
+            .pose_hint
+            .as_ref()
+            .map(crate::pipeline::stages::slam_convert::proto_pose),
         gps: f.gps.map(|g| proto::Gps {
             lat: g.lat,
             lon: g.lon,

@@ -74,7 +74,7 @@ pub enum SlamResult {
     Never,
 }
 
-#[derive(Default)]
+#[derive(Debug, Default)]
 struct Inner {
     now: LiveSnapshot,
     /// (seq, pose) of the newest SLAM results, oldest first; `None` = tracked but lost.
@@ -82,7 +82,7 @@ struct Inner {
 }
 
 /// Shared by the stage runners (writers) and the store writer (reader, for the acks).
-#[derive(Default)]
+#[derive(Debug, Default)]
 pub struct LiveBoard {
     inner: Mutex<Inner>,
 }

@@ -53,6 +53,7 @@ pub struct LiveResults {
 /// of another is SLAM's: `live.pose`, set before `process` to the SLAM pose of the same frame
 /// when SLAM has already tracked it (the 3D stage's map-frame heads), and `slam`, SLAM's
 /// results by seq (for results that wait for a frame's pose).
+#[derive(Debug)]
 pub struct StageContext {
     /// The session.
     pub session: Arc<SessionInfo>,
@@ -66,18 +67,6 @@ pub struct StageContext {
     pub events: Vec<StageEvent>,
     /// The session's SLAM results by seq (`None` outside a running session, e.g. in tests).
     pub slam: Option<Arc<LiveBoard>>,
-}
-
-impl std::fmt::Debug for StageContext {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("StageContext")
-            .field("session", &self.session.id)
-            .field("outputs", &self.outputs)
-            .field("live", &self.live)
-            .field("events", &self.events.len())
-            .field("slam", &self.slam.is_some())
-            .finish()
-    }
 }
 
 impl StageContext {
