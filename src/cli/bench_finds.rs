@@ -1,6 +1,8 @@
 //! `groundstation bench finds`: where the SAR map puts the people of a search. One or two
-//! simulated drones (GNSS with noise, RGB-D; SLAM or the drones' odometry as the local map)
-//! fly the same scene at once through the real service over gRPC; every find is then
+//! simulated drones (GNSS with noise, RGB-D; SLAM or the drones' odometry as the local map;
+//! or, on the aerial scenes, colour-only drones 20-30 m up sending their gimbal's attitude,
+//! their height above ground and their onboard detector's boxes) fly the same scene at once
+//! through the real service over gRPC; every find is then
 //! scored against the simulator's ground truth: horizontal position error, people found,
 //! people split over several finds, finds holding two people, finds that are no one, and how
 //! long after the confirming frame a find appeared.
@@ -30,6 +32,8 @@ const ORIGIN: GeoFix = GeoFix {
 };
 /// A track's state is this person's when its head is this close (metres, camera frame).
 const TRACK_MATCH_M: f64 = 0.5;
+/// A 2D track's state is this person's when its box overlaps theirs this much (IoU).
+const TRACK_MATCH_IOU: f64 = 0.3;
 /// The search map is idle once no find changed for this long.
 const SETTLE: Duration = Duration::from_secs(2);
 /// Longest wait for the search map after the flights.
@@ -38,8 +42,9 @@ const SETTLE_MAX: Duration = Duration::from_secs(30);
 /// Flags of `bench finds`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct FindsBench {
-    /// Scene: field_search (open-air yard, two drones' laps; the default), or a single-drone
-    /// preset (validation_arc, validation_group, demo_flight).
+    /// Scene: field_search (open-air yard, two drones' laps; the default), aerial / aerial_b
+    /// (colour-only drones 20-30 m up; aerial_b is the family nothing was tuned on), or a
+    /// single-drone preset (validation_arc, validation_group, demo_flight).
     #[arg(long, default_value = "field_search")]
     pub scene: String,
     /// Drones flying the scene at once (1 or 2; the second flies its own path).
@@ -49,7 +54,7 @@ pub struct FindsBench {
     #[arg(long, default_value_t = 1.5)]
     pub gps_sigma_m: f64,
     /// Pipelines: `slam,mtdt3d` (SLAM is the local map) or `mtdt3d` (the drone's odometry
-    /// is, sent as the pose hint).
+    /// is, sent as the pose hint); the aerial scenes always run `mtdt2d` on the drones' boxes.
     #[arg(long, default_value = "slam,mtdt3d")]
     pub pipelines: String,
     /// Frames per drone: the first N of the flight (default: all).
@@ -66,8 +71,22 @@ pub struct FindsBench {
 /// When each find first appeared, and the (session, seq) of the frame that made it.
 type Births = HashMap<u64, (chrono::DateTime<chrono::Utc>, String, u64)>;
 
-/// Ground truth of one frame: (person id, head in the world = ENU, head in the camera).
-type Truth = Vec<(u64, Vector3<f64>, Vector3<f64>)>;
+/// Ground truth of one person in one frame.
+#[derive(Debug, Clone)]
+struct Seen {
+    id: u64,
+    /// Head, world (= ENU).
+    head: Vector3<f64>,
+    /// Head, camera frame.
+    head_cam: Vector3<f64>,
+    /// The body's centre on the ground, world.
+    ground: Vector3<f64>,
+    /// Box in the image, if visible.
+    bbox: Option<gs_core::BBox>,
+}
+
+/// Ground truth of one frame.
+type Truth = Vec<Seen>;
 
 /// One drone's flight, rendered.
 struct Flight {
@@ -83,19 +102,37 @@ fn scene(name: &str, drone: usize) -> anyhow::Result<SimConfig> {
         ("validation_arc", _) => SimConfig::validation_arc(),
         ("validation_group", _) => SimConfig::validation_group(),
         ("demo_flight", _) => SimConfig::demo_flight(),
+        ("aerial", 0) => SimConfig::aerial(),
+        ("aerial", _) => SimConfig::aerial_second_drone(),
+        ("aerial_b", 0) => SimConfig::aerial_b(),
+        ("aerial_b", _) => SimConfig::aerial_b_second_drone(),
         _ => anyhow::bail!(
-            "unknown scene {name} (field_search, validation_arc, validation_group, demo_flight)"
+            "unknown scene {name} (field_search, aerial, aerial_b, validation_arc, \
+             validation_group, demo_flight)"
         ),
     })
 }
 
+/// The aerial scenes' drones have no depth camera.
+fn colour_only(scene: &str) -> bool {
+    scene.starts_with("aerial")
+}
+
 fn render(a: &FindsBench, drone: usize, slam: bool, mp: &MultiProgress) -> anyhow::Result<Flight> {
-    let mut cfg = scene(&a.scene, drone)?.scaled(a.scale).with_geo(GeoSpec {
-        sigma_m: a.gps_sigma_m,
-        // With SLAM the drone sends no odometry: the local map is SLAM's own.
-        pose_hint: !slam,
-        ..GeoSpec::at(ORIGIN)
-    });
+    let geo = if colour_only(&a.scene) {
+        GeoSpec {
+            sigma_m: a.gps_sigma_m,
+            ..gs_sim::aerial_geo(ORIGIN)
+        }
+    } else {
+        GeoSpec {
+            sigma_m: a.gps_sigma_m,
+            // With SLAM the drone sends no odometry: the local map is SLAM's own.
+            pose_hint: !slam,
+            ..GeoSpec::at(ORIGIN)
+        }
+    };
+    let mut cfg = scene(&a.scene, drone)?.scaled(a.scale).with_geo(geo);
     if drone > 0 {
         cfg.seed += 1000 * drone as u64;
     }
@@ -109,17 +146,44 @@ fn render(a: &FindsBench, drone: usize, slam: bool, mp: &MultiProgress) -> anyho
     );
     pb.set_message(drone.to_string());
     let (mut frames, mut truth) = (Vec::new(), Vec::new());
+    let onboard = gs_sim::OnboardDetector {
+        seed: 0x0b0a + drone as u64,
+        ..Default::default()
+    };
     for i in 0..n {
-        let f = sim
+        let mut f = sim
             .render(i)
             .map_err(|e| anyhow::anyhow!("rendering frame {i}: {e}"))?;
         truth.push(
             f.people
                 .iter()
-                .map(|p| (p.id, Vector3::from(p.head_world), Vector3::from(p.head_cam)))
+                .map(|p| Seen {
+                    id: p.id,
+                    head: Vector3::from(p.head_world),
+                    head_cam: Vector3::from(p.head_cam),
+                    ground: Vector3::from(p.ground_world),
+                    bbox: p.bbox,
+                })
                 .collect(),
         );
-        frames.push(crate::ingest::synth::encode_rgbd(&f.frame));
+        let boxes = if colour_only(&a.scene) {
+            f.frame.depth = None;
+            onboard.detect(&f, i)
+        } else {
+            Vec::new()
+        };
+        let mut frame = crate::ingest::synth::encode_rgbd(&f.frame);
+        frame.detections = boxes
+            .iter()
+            .map(|(b, score)| proto::BoxDetection {
+                left: b.x as f32,
+                top: b.y as f32,
+                width: b.w as f32,
+                height: b.h as f32,
+                confidence: *score as f32,
+            })
+            .collect();
+        frames.push(frame);
         pb.inc(1);
     }
     pb.finish_and_clear();
@@ -130,28 +194,35 @@ fn render(a: &FindsBench, drone: usize, slam: bool, mp: &MultiProgress) -> anyho
     })
 }
 
-/// Which person each of a session's 3D tracks is (the person its states' heads are nearest
-/// to, by majority); tracks matching no one are absent.
+/// Which person each of a session's tracks is (3D: the person its states' heads are nearest
+/// to; 2D: whose box its boxes overlap most; by majority); tracks matching no one are absent.
 async fn track_people(
     store: &Store,
     session: &str,
     truth: &[Truth],
+    kind: &str,
 ) -> anyhow::Result<HashMap<u64, u64>> {
-    let states = store.list_session_track_states(session, "3d").await?;
+    let states = store.list_session_track_states(session, kind).await?;
     let mut votes: HashMap<u64, HashMap<u64, usize>> = HashMap::new();
     for s in states.iter().filter(|s| !s.state.predicted) {
-        let (Some(h), Some(t)) = (
-            s.state.head,
-            s.seq.checked_sub(1).and_then(|i| truth.get(i as usize)),
-        ) else {
+        let Some(t) = s.seq.checked_sub(1).and_then(|i| truth.get(i as usize)) else {
             continue;
         };
-        let h = Vector3::from(h);
-        let near = t
-            .iter()
-            .map(|(id, _, cam)| (*id, (cam - h).norm()))
-            .filter(|(_, d)| *d < TRACK_MATCH_M)
-            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let near = match (s.state.head, s.state.bbox) {
+            (Some(h), _) => {
+                let h = Vector3::from(h);
+                t.iter()
+                    .map(|p| (p.id, (p.head_cam - h).norm()))
+                    .filter(|(_, d)| *d < TRACK_MATCH_M)
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+            }
+            (None, Some(b)) => t
+                .iter()
+                .filter_map(|p| Some((p.id, -p.bbox?.iou(&b))))
+                .filter(|(_, d)| -*d >= TRACK_MATCH_IOU)
+                .min_by(|a, b| a.1.total_cmp(&b.1)),
+            (None, None) => None,
+        };
         if let Some((id, _)) = near {
             *votes
                 .entry(s.state.track_id)
@@ -195,7 +266,11 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
     let kinds = crate::pipeline::PipelineKind::parse_list(&a.pipelines)
         .map_err(|e| anyhow::anyhow!("--pipelines: {e}"))?;
     let slam = kinds.contains(&crate::pipeline::PipelineKind::Slam);
-    let pipelines: Vec<i32> = kinds.iter().map(|k| k.to_proto() as i32).collect();
+    let (pipelines, track_kind): (Vec<i32>, &str) = if colour_only(&a.scene) {
+        (vec![proto::Pipeline::Mtdt2d as i32], "2d")
+    } else {
+        (kinds.iter().map(|k| k.to_proto() as i32).collect(), "3d")
+    };
     let tmp =
         std::env::temp_dir().join(format!("gs-bench-finds-{}", uuid::Uuid::new_v4().simple()));
     std::fs::create_dir_all(&tmp)?;
@@ -282,7 +357,7 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
         let mut people_of: HashMap<(String, u64), u64> = HashMap::new();
         let mut received: HashMap<(String, u64), chrono::DateTime<chrono::Utc>> = HashMap::new();
         for (s, f) in sessions.iter().zip(&flights) {
-            for (track, person) in track_people(&store, s, &f.truth).await? {
+            for (track, person) in track_people(&store, s, &f.truth, track_kind).await? {
                 people_of.insert((s.clone(), track), person);
             }
             let q = crate::store::FrameQuery {
@@ -301,8 +376,9 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
             .map(String::as_str)
             .zip(flights.iter())
             .collect();
+        let at_ground = colour_only(&a.scene);
         anyhow::Ok(score(
-            &finds, &people_of, &truth_of, &born, &received, &sessions,
+            &finds, &people_of, &truth_of, &born, &received, &sessions, at_ground,
         ))
     })?;
     println!("{}", serde_json::to_string(&report)?);
@@ -317,6 +393,7 @@ fn score(
     born: &Births,
     received: &HashMap<(String, u64), chrono::DateTime<chrono::Utc>>,
     sessions: &[String],
+    at_ground: bool,
 ) -> serde_json::Value {
     let enu = EnuFrame::new(ORIGIN);
     let mut errors = Vec::new();
@@ -354,7 +431,12 @@ fn score(
         let (Some(p), Some(t), Ok(fix)) = (person, truth, GeoFix::new(f.lat, f.lon, f.alt)) else {
             continue;
         };
-        if let Some((_, w, _)) = t.iter().find(|(id, _, _)| id == p) {
+        // A colour-only drone places a person's body on the ground; a 3D one their head.
+        if let Some(w) =
+            t.iter()
+                .find(|s| s.id == *p)
+                .map(|s| if at_ground { s.ground } else { s.head })
+        {
             let at = enu.to_enu(&fix);
             let e = (at.x - w.x).hypot(at.y - w.y);
             errors.push(e);
@@ -395,7 +477,7 @@ fn score(
     };
     let people: BTreeSet<u64> = flights
         .values()
-        .flat_map(|f| f.truth.iter().flatten().map(|(id, _, _)| *id))
+        .flat_map(|f| f.truth.iter().flatten().map(|s| s.id))
         .collect();
     json!({
         "sessions": sessions,

@@ -228,6 +228,8 @@ fn run_stage(
             depth: None,
             pose_hint: None,
             gps: None,
+            attitude: None,
+            height_agl: None,
         };
         let mut ctx = StageContext::new(Arc::clone(info));
         clock.time(|| st.process(&frame, &mut ctx))?;

@@ -66,6 +66,8 @@ pub fn read_frame(f: &RgbdFrameRef, i: usize, depth_scale: f64) -> anyhow::Resul
         depth: Some(read_depth(&f.depth, depth_scale as f32)?),
         pose_hint: None,
         gps: None,
+        attitude: None,
+        height_agl: None,
     })
 }
 

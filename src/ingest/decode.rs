@@ -262,6 +262,18 @@ pub fn decode_frame(
         },
         None => (None, None),
     };
+    let mut notes: Vec<String> = note.into_iter().collect();
+    let attitude = f.camera_attitude.as_ref().and_then(|a| {
+        gs_core::CameraAttitude::new(a.yaw_deg, a.pitch_deg, a.roll_deg)
+            .map_err(|e| notes.push(format!("stored without its camera_attitude: {e}")))
+            .ok()
+    });
+    let height_agl = f.height_above_ground_m.and_then(|m| {
+        gs_core::HeightAgl::new(m)
+            .map_err(|e| notes.push(format!("stored without its height_above_ground_m: {e}")))
+            .ok()
+    });
+    let note = (!notes.is_empty()).then(|| notes.join("; "));
     let (color_blob, depth_blob) = if spec.store_frames {
         (
             Some(color_blob(cimg, &color)?),
@@ -281,6 +293,8 @@ pub fn decode_frame(
             depth,
             pose_hint,
             gps,
+            attitude,
+            height_agl,
         },
         color_blob,
         depth_blob,

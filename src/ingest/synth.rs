@@ -140,6 +140,12 @@ pub fn encode_rgbd(f: &gs_core::RgbdFrame) -> proto::Frame {
             lon: g.lon,
             alt: g.alt,
         }),
+        camera_attitude: f.attitude.map(|a| proto::CameraAttitude {
+            yaw_deg: a.yaw_deg,
+            pitch_deg: a.pitch_deg,
+            roll_deg: a.roll_deg,
+        }),
+        height_above_ground_m: f.height_agl.map(|h| h.0),
         ..Default::default()
     }
 }

@@ -151,14 +151,15 @@ pub fn payload<T: Serialize>(p: &T) -> serde_json::Value {
     serde_json::to_value(p).unwrap_or(serde_json::Value::Null)
 }
 
-/// Payload of a "sighting" event: a confirmed 3D person of a frame placed on Earth (the
-/// session's GPS track, with its local map aligned to it). The search map merges sightings of
+/// Payload of a "sighting" event: a confirmed person of a frame placed on Earth (a 3D head
+/// through the session's local map aligned to its GPS track, or, for a colour-only drone, the
+/// person's feet on the ground). The search map merges sightings of
 /// all sessions into finds.
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct SightingEvent {
     /// The drone.
     pub drone_id: String,
-    /// The session's 3D track.
+    /// The session's track (3D, or 2D for a colour-only drone).
     pub track_id: u64,
     /// The frame.
     pub seq: u64,
@@ -176,4 +177,14 @@ pub struct SightingEvent {
     /// its GPS track) are dated back by it on the search map.
     #[serde(default)]
     pub age_s: f64,
+}
+
+impl SightingEvent {
+    /// The sighting as its stage's event.
+    pub fn to_stage_event(&self) -> StageEvent {
+        StageEvent {
+            kind: KIND_SIGHTING,
+            payload: payload(self),
+        }
+    }
 }

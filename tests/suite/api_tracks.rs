@@ -69,6 +69,8 @@ async fn record_session(store: &Store) {
             depth: None,
             pose_hint: None,
             gps: None,
+            attitude: None,
+            height_agl: None,
         };
         let mut ctx = StageContext::new(info.clone());
         ctx.external = external_detections(&boxes(seq));

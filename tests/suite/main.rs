@@ -29,6 +29,7 @@ mod e2e_limits;
 mod e2e_mavlink;
 mod e2e_people3d;
 mod e2e_python;
+mod e2e_sar_aerial;
 mod e2e_sar_map;
 mod e2e_slam;
 mod e2e_slam_restart;

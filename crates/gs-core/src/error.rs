@@ -15,6 +15,9 @@ pub enum CoreError {
     /// A GNSS fix outside the Earth (latitude, longitude or altitude out of range, NaN).
     #[error("invalid gps fix: {0}")]
     InvalidGeo(String),
+    /// A camera attitude or height above ground that is NaN or out of range.
+    #[error("invalid attitude: {0}")]
+    InvalidAttitude(String),
     /// A conversion to or from OpenCV failed.
     #[error("opencv: {0}")]
     OpenCv(String),

@@ -125,6 +125,8 @@ impl FrameSpec {
             depth: Some(self.depth_image()),
             pose_hint: None,
             gps: None,
+            attitude: None,
+            height_agl: None,
         }
     }
 }

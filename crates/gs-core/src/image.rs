@@ -95,4 +95,8 @@ pub struct RgbdFrame {
     pub pose_hint: Option<Pose>,
     /// GNSS fix taken with this frame, if the drone sent one (not every frame has one).
     pub gps: Option<crate::GeoFix>,
+    /// The colour camera's attitude in local ENU, if the drone sent it (gimbal or autopilot).
+    pub attitude: Option<crate::CameraAttitude>,
+    /// The camera's height above the ground, if the drone sent it.
+    pub height_agl: Option<crate::HeightAgl>,
 }

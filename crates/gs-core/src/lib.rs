@@ -1,6 +1,7 @@
 //! Core types shared by every groundstation crate: frames, the camera model, poses,
 //! detections and ids. Pure data and maths; no I/O.
 
+pub mod attitude;
 pub mod camera;
 #[cfg(feature = "opencv")]
 pub mod cv;
@@ -13,6 +14,7 @@ pub mod ids;
 pub mod image;
 pub mod pose;
 
+pub use attitude::{CameraAttitude, HeightAgl};
 pub use camera::{Distortion, Intrinsics};
 pub use detection::{BBox, Detection2D};
 pub use error::CoreError;

@@ -8,8 +8,12 @@ pub mod enu;
 pub mod error;
 pub mod export;
 pub mod finds;
+pub mod ground;
+pub mod track;
 
 pub use align::{AlignConfig, AlignKind, Alignment, GpsAligner};
 pub use enu::EnuFrame;
 pub use error::GeoError;
 pub use finds::{Find, FindChange, FindMerger, MergeConfig, Sighting};
+pub use ground::{ground_pixel, intersect_ground, GroundConfig, GroundHit};
+pub use track::{GpsTrack, TrackConfig};

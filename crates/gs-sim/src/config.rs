@@ -104,7 +104,7 @@ impl Default for Appearance {
     }
 }
 
-/// A walking person: size, appearance and a floor path.
+/// A person: size, appearance, posture and a floor path.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PersonSpec {
     /// Ground-truth identity (reported in `PersonTruth::id`).
@@ -125,6 +125,34 @@ pub struct PersonSpec {
     /// 0.85 slim to 1.3 broad).
     #[serde(default = "unit_build")]
     pub build: f64,
+    /// Standing (walks the path), sitting or lying (stays at the first waypoint, facing the
+    /// second; a lying person's middle is there, the head towards the second).
+    #[serde(default)]
+    pub posture: Posture,
+}
+
+/// How a person holds their body; only a standing person walks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Posture {
+    /// Upright on the feet, walking the path or standing still.
+    #[default]
+    Standing,
+    /// Sitting on the ground, legs stretched forward, trunk upright.
+    Sitting,
+    /// Lying on the back along the heading, head forward, face up.
+    Lying,
+}
+
+impl Posture {
+    /// Lower-case name: "standing", "sitting" or "lying".
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Posture::Standing => "standing",
+            Posture::Sitting => "sitting",
+            Posture::Lying => "lying",
+        }
+    }
 }
 
 /// [`PersonSpec::build`] of the reference proportions.
@@ -237,6 +265,14 @@ pub struct GeoSpec {
     pub every: usize,
     /// Send the true camera pose as the pose hint (the drone's visual-inertial odometry).
     pub pose_hint: bool,
+    /// Send the camera's attitude (a gimbal's yaw / pitch / roll) with this error, degrees
+    /// (`None`: not sent). Half of it is a slow drift, half per-frame jitter.
+    #[serde(default)]
+    pub attitude_sigma_deg: Option<f64>,
+    /// Send the camera's height above the ground (barometer) with this error, metres
+    /// (`None`: not sent).
+    #[serde(default)]
+    pub agl_sigma_m: Option<f64>,
 }
 
 impl GeoSpec {
@@ -247,6 +283,8 @@ impl GeoSpec {
             sigma_m: 1.5,
             every: 3,
             pose_hint: true,
+            attitude_sigma_deg: None,
+            agl_sigma_m: None,
         }
     }
 }

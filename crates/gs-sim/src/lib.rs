@@ -9,8 +9,11 @@ pub mod config;
 pub mod error;
 pub mod geometry;
 pub mod noise;
+pub mod onboard;
 pub mod person;
+mod posture;
 pub mod presets;
+mod presets_aerial;
 mod presets_field;
 pub mod render;
 pub mod scene;
@@ -20,10 +23,12 @@ pub mod trajectory;
 pub mod tum;
 
 pub use config::{
-    Appearance, BlockSpec, ClothPattern, DepthNoise, GeoSpec, Light, PersonSpec, RoomSpec,
+    Appearance, BlockSpec, ClothPattern, DepthNoise, GeoSpec, Light, PersonSpec, Posture, RoomSpec,
     SimConfig,
 };
 pub use error::SimError;
+pub use onboard::OnboardDetector;
+pub use presets_aerial::aerial_geo;
 pub use scene::BlockKind;
 pub use simulator::{PersonTruth, SimFrame, Simulator};
 pub use trajectory::Trajectory;

@@ -1,10 +1,13 @@
-//! Articulated walking people: a head, neck, torso, pelvis, arms and legs of spheres,
-//! ellipsoids and capsules, posed by a walking cycle along a floor path.
+//! Articulated people: a head, neck, torso, pelvis, arms and legs of spheres, ellipsoids and
+//! capsules, posed by a walking cycle along a floor path, or sitting or lying (posture.rs).
 //!
 //! Body frame: origin on the floor between the feet, x forward (walking direction), y left, z up.
+//! The standing frame is the body frame of the standing pose; faces, hair and shirt patterns
+//! are defined there, so they stay on the body whatever its posture.
 
-use crate::config::{Appearance, ClothPattern, PersonSpec};
+use crate::config::{Appearance, ClothPattern, PersonSpec, Posture};
 use crate::geometry::{capsule, capsule_normal, ellipsoid, ellipsoid_normal, sphere, V3};
+use crate::posture::{self, Placement, SIT_GROUP_SPLITS};
 use crate::texture::{fast_floor, frac, scale, Rgb};
 use std::f64::consts::TAU;
 
@@ -24,6 +27,31 @@ const CHECK: f64 = 0.09;
 const JACKET_OPENING: f64 = 0.06;
 /// A cap covers the head above this normalised height (0 = the head's equator).
 const HAT_RIM: f64 = 0.3;
+/// Height of the hip joints and of the shoulders, fractions of the body height.
+pub(crate) const HIP: f64 = 0.5;
+const SHOULDER: f64 = 0.815;
+/// Pelvis centre above the hip joints and its half height, fractions of the body height.
+pub(crate) const PELVIS_RISE: f64 = 0.03;
+pub(crate) const PELVIS_HALF: f64 = 0.075;
+/// Thigh, shin, upper arm and forearm lengths, fractions of the body height.
+pub(crate) const THIGH: f64 = 0.245;
+pub(crate) const SHIN: f64 = 0.215;
+pub(crate) const UPPER_ARM: f64 = 0.17;
+pub(crate) const FOREARM: f64 = 0.15;
+/// Hip joints off the middle (times the build's scale) and thigh radius (build's scale).
+const HIP_Y: f64 = 0.085;
+pub(crate) const THIGH_R: f64 = 0.075;
+/// Shin radius (height's scale).
+pub(crate) const SHIN_R: f64 = 0.055;
+/// Shoulder joints off the middle (build's scale) and below the shoulder line (height's).
+const SHOULDER_Y: f64 = 0.2;
+const SHOULDER_JOINT_DROP: f64 = 0.05;
+/// Toe relative to the ankle (forward, up) and the shoe's radius, height's scale.
+pub(crate) const FOOT: [f64; 2] = [0.14, -0.015];
+const FOOT_R: f64 = 0.042;
+/// Hand centre below the wrist and the hand's radius, height's scale.
+pub(crate) const HAND_DROP: f64 = 0.04;
+pub(crate) const HAND_R: f64 = 0.045;
 
 /// Material of a body part.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,8 +93,11 @@ pub struct Part {
 pub struct Body {
     /// Ground-truth id.
     pub id: u64,
-    /// Floor point under the body, world.
+    /// Floor point of the body frame's origin, world (between the feet of a standing person,
+    /// under the pelvis of a sitting one, under the middle of a lying one).
     pub origin: V3,
+    /// Standing, sitting or lying.
+    pub posture: Posture,
     /// Heading cosine and sine (body x in world).
     cos: f64,
     sin: f64,
@@ -79,10 +110,60 @@ pub struct Body {
     bound_r: f64,
     /// Head, trunk-and-arms, legs: bounding sphere and range of `parts` (sorted by group).
     groups: Vec<(V3, f64, std::ops::Range<usize>)>,
-    build: f64,
+    /// Box around the body (body coordinates), for screen-space culling.
+    box_min: V3,
+    box_max: V3,
+    /// Centre of the body on the ground, body coordinates.
+    ground_c: V3,
+    /// Standing frame to body frame.
+    place: Placement,
+    /// Head centre (body coordinates) and semi-axes (standing frame).
     head_c: V3,
     head_r: V3,
     look: Appearance,
+}
+
+/// Sizes of one body, metres: its height, the height's scale (lengths, the head) and the
+/// build's scale (widths of the trunk, hips and limbs).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Dims {
+    /// Body height.
+    pub(crate) h: f64,
+    /// Height relative to the reference proportions.
+    pub(crate) w: f64,
+    /// `w` times the build.
+    pub(crate) wb: f64,
+}
+
+impl Dims {
+    /// Hip joint of the leg on `side` (+1 left, -1 right), standing frame.
+    pub(crate) fn hip(&self, side: f64) -> V3 {
+        V3::new(0.0, side * HIP_Y * self.wb, HIP * self.h)
+    }
+
+    /// Shoulder joint on `side`, standing frame.
+    pub(crate) fn shoulder(&self, side: f64) -> V3 {
+        V3::new(
+            0.0,
+            side * SHOULDER_Y * self.wb,
+            SHOULDER * self.h - SHOULDER_JOINT_DROP * self.w,
+        )
+    }
+}
+
+/// Joints of one leg.
+pub(crate) struct Leg {
+    pub(crate) hip: V3,
+    pub(crate) knee: V3,
+    pub(crate) ankle: V3,
+    pub(crate) toe: V3,
+}
+
+/// Joints of one arm.
+pub(crate) struct Arm {
+    pub(crate) shoulder: V3,
+    pub(crate) elbow: V3,
+    pub(crate) wrist: V3,
 }
 
 fn polyline_length(pts: &[[f64; 2]], closed: bool) -> f64 {
@@ -155,12 +236,18 @@ fn part_bound(p: &Part) -> (V3, f64) {
 /// Height fractions splitting parts into head, trunk-and-arms and legs groups.
 const GROUP_SPLITS: [f64; 2] = [0.78, 0.45];
 
-/// Sorts `parts` into groups by height and returns each group's bounding sphere and range.
-fn group_parts(parts: &mut [Part], height: f64) -> Vec<(V3, f64, std::ops::Range<usize>)> {
-    let key = |p: &Part| {
-        let z = part_bound(p).0.z / height;
-        GROUP_SPLITS.iter().filter(|&&s| z < s).count()
-    };
+/// Group of a part whose centre is at height fraction `z`, given descending `splits`.
+fn split_key(splits: &[f64], z: f64) -> usize {
+    splits.iter().filter(|&&s| z < s).count()
+}
+
+/// Sorts `parts` into groups (`group` of each part's centre) and returns each group's
+/// bounding sphere and range.
+fn group_parts(
+    parts: &mut [Part],
+    group: impl Fn(&V3) -> usize,
+) -> Vec<(V3, f64, std::ops::Range<usize>)> {
+    let key = |p: &Part| group(&part_bound(p).0);
     parts.sort_by_key(key);
     let mut out = Vec::new();
     let mut start = 0;
@@ -191,10 +278,82 @@ fn rgb(c: [u8; 3]) -> Rgb {
     [c[0] as f64, c[1] as f64, c[2] as f64]
 }
 
+/// Leg and arm on `side` (+1 left) of a standing person at gait `phase` (0: standing still).
+fn walking_limbs(d: &Dims, side: f64, phase: f64) -> (Leg, Arm) {
+    let (h, w) = (d.h, d.w);
+    // Left leg (side +1) swings with the phase, the right one against it.
+    let swing = side * phase.sin();
+    let a = LEG_SWING * swing;
+    // The knee bends while the leg swings forward.
+    let bend = 0.45 * (0.5 + 0.5 * (side * phase + 1.2).cos()).powi(2);
+    let hip = d.hip(side);
+    let knee = hip + V3::new(a.sin(), 0.0, -a.cos()) * (THIGH * h);
+    let ankle = knee + V3::new((a - bend).sin(), 0.0, -(a - bend).cos()) * (SHIN * h);
+    let toe = ankle + V3::new(FOOT[0] * w, 0.0, FOOT[1] * w);
+    let arm = -ARM_SWING * swing;
+    let shoulder = d.shoulder(side);
+    let out = 0.1;
+    let elbow = shoulder + V3::new(arm.sin(), side * out, -arm.cos()).normalize() * (UPPER_ARM * h);
+    let fa = arm + 0.25 + 0.15 * (-swing).max(0.0);
+    let wrist = elbow + V3::new(fa.sin(), side * out * 0.5, -fa.cos()).normalize() * (FOREARM * h);
+    (
+        Leg {
+            hip,
+            knee,
+            ankle,
+            toe,
+        },
+        Arm {
+            shoulder,
+            elbow,
+            wrist,
+        },
+    )
+}
+
+/// Thigh, shin and shoe of `leg`.
+fn push_leg(parts: &mut Vec<Part>, leg: &Leg, d: &Dims) {
+    let mut add = |shape, mat| parts.push(Part { shape, mat });
+    add(
+        Shape::Capsule(leg.hip, leg.knee, THIGH_R * d.wb),
+        BodyMat::Trousers,
+    );
+    add(
+        Shape::Capsule(leg.knee, leg.ankle, SHIN_R * d.w),
+        BodyMat::Trousers,
+    );
+    add(
+        Shape::Capsule(leg.ankle, leg.toe, FOOT_R * d.w),
+        BodyMat::Shoes,
+    );
+}
+
+/// Upper arm, forearm (of material `fore`) and hand of `arm`.
+fn push_arm(parts: &mut Vec<Part>, arm: &Arm, d: &Dims, fore: BodyMat) {
+    let mut add = |shape, mat| parts.push(Part { shape, mat });
+    add(
+        Shape::Capsule(arm.shoulder, arm.elbow, 0.047 * d.wb),
+        BodyMat::Shirt,
+    );
+    add(Shape::Capsule(arm.elbow, arm.wrist, 0.04 * d.w), fore);
+    add(
+        Shape::Sphere(
+            arm.wrist + V3::new(0.0, 0.0, -HAND_DROP * d.w),
+            HAND_R * d.w,
+        ),
+        BodyMat::Skin,
+    );
+}
+
 impl Body {
-    /// Poses `spec` at time `t` seconds.
+    /// Poses `spec` at time `t` seconds; only a standing person walks.
     pub fn at(spec: &PersonSpec, t: f64) -> Self {
-        let (pos, dir, walked) = walk(spec, t);
+        let standing = spec.posture == Posture::Standing;
+        let (pos, dir, walked) = if standing {
+            walk(spec, t)
+        } else {
+            posture::resting(spec)
+        };
         let h = spec.height;
         let w = h / REF_HEIGHT;
         // Widths of the trunk, hips and limbs follow the build; the head keeps the height's
@@ -205,17 +364,19 @@ impl Body {
             crate::config::REFERENCE_BUILD
         };
         let wb = w * build;
-        let phase = if spec.speed > 0.0 && spec.waypoints.len() > 1 {
+        let d = Dims { h, w, wb };
+        let phase = if standing && spec.speed > 0.0 && spec.waypoints.len() > 1 {
             TAU * walked / (STRIDE_PER_HEIGHT * h)
         } else {
             0.0
         };
+        // Built in the standing frame, then placed for the posture.
         let mut parts = Vec::with_capacity(16);
         let mut add = |shape, mat| parts.push(Part { shape, mat });
         let head_r = V3::new(0.1, 0.082, 0.115) * w;
         let head_c = V3::new(0.0, 0.0, h - head_r.z);
         add(Shape::Ellipsoid(head_c, head_r), BodyMat::Head);
-        let shoulder_z = 0.815 * h;
+        let shoulder_z = SHOULDER * h;
         add(
             Shape::Capsule(
                 V3::new(0.0, 0.0, shoulder_z - 0.03),
@@ -239,61 +400,72 @@ impl Body {
             ),
             BodyMat::Shirt,
         );
-        let hip_z = 0.5 * h;
+        let hip_z = HIP * h;
         add(
             Shape::Ellipsoid(
-                V3::new(0.0, 0.0, hip_z + 0.03 * h),
-                V3::new(0.11 * wb, 0.165 * wb, 0.075 * h),
+                V3::new(0.0, 0.0, hip_z + PELVIS_RISE * h),
+                V3::new(0.11 * wb, 0.165 * wb, PELVIS_HALF * h),
             ),
             BodyMat::Trousers,
         );
-        let (thigh, shin) = (0.245 * h, 0.215 * h);
+        let fore = if spec.appearance.short_sleeves {
+            BodyMat::Skin
+        } else {
+            BodyMat::Shirt
+        };
         for side in [-1.0, 1.0] {
-            // Left leg (side +1) swings with the phase, the right one against it.
-            let swing = side * phase.sin();
-            let a = LEG_SWING * swing;
-            // The knee bends while the leg swings forward.
-            let bend = 0.45 * (0.5 + 0.5 * (side * phase + 1.2).cos()).powi(2);
-            let hip = V3::new(0.0, side * 0.085 * wb, hip_z);
-            let knee = hip + V3::new(a.sin(), 0.0, -a.cos()) * thigh;
-            let ankle = knee + V3::new((a - bend).sin(), 0.0, -(a - bend).cos()) * shin;
-            add(Shape::Capsule(hip, knee, 0.075 * wb), BodyMat::Trousers);
-            add(Shape::Capsule(knee, ankle, 0.055 * w), BodyMat::Trousers);
-            let toe = ankle + V3::new(0.14 * w, 0.0, -0.015 * w);
-            add(Shape::Capsule(ankle, toe, 0.042 * w), BodyMat::Shoes);
-            let arm = -ARM_SWING * swing;
-            let shoulder = V3::new(0.0, side * 0.2 * wb, shoulder_z - 0.05 * w);
-            let out = 0.1;
-            let elbow =
-                shoulder + V3::new(arm.sin(), side * out, -arm.cos()).normalize() * (0.17 * h);
-            let fa = arm + 0.25 + 0.15 * (-swing).max(0.0);
-            let wrist =
-                elbow + V3::new(fa.sin(), side * out * 0.5, -fa.cos()).normalize() * (0.15 * h);
-            add(Shape::Capsule(shoulder, elbow, 0.047 * wb), BodyMat::Shirt);
-            let fore = if spec.appearance.short_sleeves {
-                BodyMat::Skin
+            let (leg, arm) = if spec.posture == Posture::Sitting {
+                posture::sitting_limbs(&d, side)
             } else {
-                BodyMat::Shirt
+                walking_limbs(&d, side, phase)
             };
-            add(Shape::Capsule(elbow, wrist, 0.04 * w), fore);
-            add(
-                Shape::Sphere(wrist + V3::new(0.0, 0.0, -0.04 * w), 0.045 * w),
-                BodyMat::Skin,
-            );
+            push_leg(&mut parts, &leg, &d);
+            push_arm(&mut parts, &arm, &d, fore);
         }
-        let groups = group_parts(&mut parts, h);
+        let place = Placement::new(spec.posture, &parts, &d);
+        for p in &mut parts {
+            p.shape = place.shape(&p.shape);
+        }
+        let groups = match spec.posture {
+            // On the ground: by height above it (the standing splits would put the legs with
+            // the trunk).
+            Posture::Sitting => group_parts(&mut parts, |c| split_key(&SIT_GROUP_SPLITS, c.z / h)),
+            // Standing and lying: by height in the standing frame (a lying person's head, trunk
+            // and legs stay apart).
+            _ => group_parts(&mut parts, |c| {
+                split_key(&GROUP_SPLITS, place.standing_point(c).z / h)
+            }),
+        };
+        let (box_min, box_max, bound_c, bound_r, ground_c) = if standing {
+            let r = 0.5 * h / REF_HEIGHT * build.max(1.0);
+            (
+                V3::new(-r, -r, 0.0),
+                V3::new(r, r, h + 0.02),
+                V3::new(0.0, 0.0, h / 2.0),
+                h / 2.0 + 0.12 * wb.max(w),
+                V3::zeros(),
+            )
+        } else {
+            let (lo, hi) = posture::extent(&parts);
+            let c = (lo + hi) / 2.0;
+            (lo, hi, c, (hi - lo).norm() / 2.0, V3::new(c.x, c.y, 0.0))
+        };
         Self {
             id: spec.id,
             origin: V3::new(pos[0], pos[1], 0.0),
+            posture: spec.posture,
             cos: dir[0],
             sin: dir[1],
             height: h,
             parts,
-            bound_c: V3::new(0.0, 0.0, h / 2.0),
-            bound_r: h / 2.0 + 0.12 * wb.max(w),
+            bound_c,
+            bound_r,
             groups,
-            build,
-            head_c,
+            box_min,
+            box_max,
+            ground_c,
+            place,
+            head_c: place.body_point(&head_c),
             head_r,
             look: spec.appearance.clone(),
         }
@@ -326,16 +498,21 @@ impl Body {
         self.to_world(&self.head_c)
     }
 
+    /// The body's centre on the ground, world: the floor point under a standing person,
+    /// the middle of the footprint of a sitting or lying one.
+    pub fn ground_world(&self) -> V3 {
+        self.to_world(&self.ground_c)
+    }
+
     /// Corners of a box around the body (world), for screen-space culling.
     pub fn bounds_world(&self) -> [V3; 8] {
-        let r = 0.5 * self.height / REF_HEIGHT * self.build.max(1.0);
-        let top = self.height + 0.02;
+        let (lo, hi) = (&self.box_min, &self.box_max);
         let mut out = [V3::zeros(); 8];
         for (k, c) in out.iter_mut().enumerate() {
             let local = V3::new(
-                if k & 1 == 0 { -r } else { r },
-                if k & 2 == 0 { -r } else { r },
-                if k & 4 == 0 { 0.0 } else { top },
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
             );
             *c = self.to_world(&local);
         }
@@ -378,6 +555,8 @@ impl Body {
 
     /// Unshaded colour of part `i` at body-frame point `p`.
     pub fn albedo(&self, i: usize, p: &V3) -> Rgb {
+        // Faces and patterns are drawn on the standing body (a lying person's face looks up).
+        let p = &self.place.standing_point(p);
         match self.parts[i].mat {
             BodyMat::Head => self.head_albedo(p),
             BodyMat::Skin => rgb(self.look.skin),
@@ -391,7 +570,7 @@ impl Body {
         }
     }
 
-    /// The shirt's pattern at body point `p`.
+    /// The shirt's pattern at standing-frame point `p`.
     fn shirt_albedo(&self, p: &V3) -> Rgb {
         let (base, accent) = (rgb(self.look.shirt), rgb(self.look.accent));
         match self.look.pattern {
@@ -407,9 +586,10 @@ impl Body {
         }
     }
 
-    /// Face on the front, hair on top and at the back, eyes, brows and mouth.
+    /// Face on the front, hair on top and at the back, eyes, brows and mouth (`p` in the
+    /// standing frame).
     fn head_albedo(&self, p: &V3) -> Rgb {
-        let q = (p - self.head_c).component_div(&self.head_r);
+        let q = (p - self.place.standing_point(&self.head_c)).component_div(&self.head_r);
         let q = q / q.norm().max(1e-12);
         if let Some(hat) = self.look.hat {
             if q.z > HAT_RIM {
@@ -460,6 +640,7 @@ mod tests {
             looped: false,
             appearance: Appearance::default(),
             build: 1.0,
+            posture: Posture::Standing,
         };
         let (p, d, _) = walk(&spec, 1.0);
         assert!((p[0] - 1.0).abs() < 1e-12 && d[0] > 0.0);

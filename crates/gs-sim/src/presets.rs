@@ -7,7 +7,8 @@
 //! against the far wall x = +4, a cabinet against the wall y = +3; people paths avoid them.
 
 use crate::config::{
-    Appearance, BlockSpec, ClothPattern, DepthNoise, Light, PersonSpec, RoomSpec, SimConfig,
+    Appearance, BlockSpec, ClothPattern, DepthNoise, Light, PersonSpec, Posture, RoomSpec,
+    SimConfig,
 };
 use crate::scene::BlockKind;
 use crate::trajectory::Trajectory;
@@ -61,6 +62,7 @@ fn person(id: u64, height: f64, speed: f64, path: &[[f64; 2]], start: f64) -> Pe
         looped: false,
         appearance: outfit(id as usize),
         build: crate::config::REFERENCE_BUILD,
+        posture: Posture::Standing,
     }
 }
 
@@ -280,6 +282,21 @@ pub(crate) fn still(
     towards: [f64; 2],
 ) -> PersonSpec {
     vperson(id, height, build, 0.0, &[at, towards], 0.0)
+}
+
+/// A person in `posture` at `at`, facing `towards` (a lying person's head points there).
+pub(crate) fn posed(
+    id: u64,
+    height: f64,
+    build: f64,
+    at: [f64; 2],
+    towards: [f64; 2],
+    posture: Posture,
+) -> PersonSpec {
+    PersonSpec {
+        posture,
+        ..still(id, height, build, at, towards)
+    }
 }
 
 pub(crate) fn block(min: [f64; 3], max: [f64; 3], kind: BlockKind) -> BlockSpec {
@@ -517,6 +534,25 @@ impl SimConfig {
         };
         let mut cfg = base(traj, 60, people, 22);
         cfg.room = validation_room([8.0, 6.0, 2.8], 32, Vec::new());
+        cfg
+    }
+
+    /// Test scene: casualties seen from above: a standing, a sitting and a lying person (their
+    /// heading world +x) in an empty 7 m tall hall, a static camera 6 m up looking straight
+    /// down (30 frames; only the sensor noise changes). Low enough for the depth range (8 m)
+    /// to reach the floor.
+    pub fn postures_from_above() -> Self {
+        let people = vec![
+            posed(1, 1.76, 1.0, [-1.0, 1.0], [0.0, 1.0], Posture::Standing),
+            posed(2, 1.70, 1.1, [-1.4, -1.2], [0.0, -1.2], Posture::Sitting),
+            posed(3, 1.80, 1.0, [1.3, 0.4], [2.3, 0.4], Posture::Lying),
+        ];
+        let traj = Trajectory::Static {
+            position: [0.0, 0.0, 6.0],
+            look_at: [0.0, 0.0, 0.0],
+        };
+        let mut cfg = base(traj, 30, people, 24);
+        cfg.room = validation_room([12.0, 10.0, 7.0], 34, Vec::new());
         cfg
     }
 

@@ -1,18 +1,28 @@
 //! The simulator: validates a config once, then renders any frame by index, deterministically.
 
-use crate::config::SimConfig;
+use crate::config::{Posture, SimConfig};
 use crate::error::SimError;
 use crate::person::Body;
 use crate::render::{render_view, PersonStats};
 use crate::scene::Scene;
 use gs_core::{BBox, ColorImage, DepthImage, Pose, RgbdFrame};
 use nalgebra::{Point3, Vector3};
+use std::f64::consts::{FRAC_1_SQRT_2, SQRT_2, TAU};
+
+/// One period of a gimbal's slow attitude drift, seconds.
+const ATTITUDE_DRIFT_PERIOD_S: f64 = 20.0;
 
 /// Ground truth of one person in one frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PersonTruth {
     /// The person's id (`PersonSpec::id`).
     pub id: u64,
+    /// Standing, sitting or lying (`PersonSpec::posture`).
+    pub posture: Posture,
+    /// Where a search team should go: the body's centre on the ground (z = 0), world frame,
+    /// metres; the floor point under a standing or walking person, the middle of the
+    /// footprint of a sitting or lying one.
+    pub ground_world: [f64; 3],
     /// Centre of the head, world frame, metres.
     pub head_world: [f64; 3],
     /// Centre of the head, camera frame (x right, y down, z forward), metres.
@@ -155,6 +165,34 @@ impl Simulator {
         gs_geo::EnuFrame::new(g.origin).to_geo(&(pose.translation.vector + noise))
     }
 
+    /// The gimbal's attitude of frame `index`: the true one plus a slow drift and jitter.
+    fn attitude(&self, index: usize, pose: &Pose) -> Option<gs_core::CameraAttitude> {
+        let sigma = self.cfg.geo.as_ref()?.attitude_sigma_deg?;
+        let truth = gs_core::CameraAttitude::from_rotation_enu(&pose.rotation);
+        // Its own stream (seed + 2); the drift's phase per axis is fixed by the seed.
+        let mut rng = crate::noise::NoiseRng::for_frame(self.cfg.seed.wrapping_add(2), index);
+        let mut phase = crate::noise::NoiseRng::for_frame(self.cfg.seed.wrapping_add(3), 0);
+        let t = self.time_s(index);
+        let mut err = || {
+            let drift = (TAU * t / ATTITUDE_DRIFT_PERIOD_S + TAU * phase.uniform()).sin();
+            sigma * FRAC_1_SQRT_2 * (drift * SQRT_2 + rng.gauss())
+        };
+        let (dy, dp, dr) = (err(), err(), err());
+        gs_core::CameraAttitude::new(
+            (truth.yaw_deg + dy).rem_euclid(360.0),
+            (truth.pitch_deg + dp).clamp(-90.0, 90.0),
+            (truth.roll_deg + dr + 180.0).rem_euclid(360.0) - 180.0,
+        )
+        .ok()
+    }
+
+    /// The barometer's height above the ground of frame `index` (ground z = 0).
+    fn height_agl(&self, index: usize, pose: &Pose) -> Option<gs_core::HeightAgl> {
+        let sigma = self.cfg.geo.as_ref()?.agl_sigma_m?;
+        let mut rng = crate::noise::NoiseRng::for_frame(self.cfg.seed.wrapping_add(4), index);
+        gs_core::HeightAgl::new(pose.translation.vector.z + sigma * rng.gauss()).ok()
+    }
+
     /// Renders frame `index`: the same index always gives the same bytes.
     pub fn render(&self, index: usize) -> Result<SimFrame, SimError> {
         if index >= self.cfg.frames {
@@ -182,6 +220,8 @@ impl Simulator {
             depth: Some(depth),
             pose_hint: self.cfg.geo.as_ref().filter(|g| g.pose_hint).map(|_| pose),
             gps: self.gps(index, &pose),
+            attitude: self.attitude(index, &pose),
+            height_agl: self.height_agl(index, &pose),
         };
         Ok(SimFrame {
             frame,
@@ -201,6 +241,7 @@ pub fn ground_plane_cam(pose: &Pose) -> [f64; 4] {
 
 fn truth(b: &Body, s: &PersonStats, pose: &Pose, w: u32, h: u32) -> PersonTruth {
     let hw = b.head_world();
+    let gw = b.ground_world();
     let hc = pose.inverse_transform_point(&Point3::from(hw));
     let visibility = if s.total_px > 0 {
         s.visible_px as f64 / s.total_px as f64
@@ -216,9 +257,56 @@ fn truth(b: &Body, s: &PersonStats, pose: &Pose, w: u32, h: u32) -> PersonTruth 
     });
     PersonTruth {
         id: b.id,
+        posture: b.posture,
+        ground_world: [gw.x, gw.y, gw.z],
         head_world: [hw.x, hw.y, hw.z],
         head_cam: [hc.x, hc.y, hc.z],
         bbox,
         visibility,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Point3;
+
+    #[test]
+    fn standing_sitting_and_lying_people_are_seen_from_above() {
+        let sim = Simulator::new(SimConfig::postures_from_above().scaled(0.5)).expect("sim");
+        let f = sim.render(0).expect("frame");
+        let k = &sim.config().intrinsics;
+        for p in &f.people {
+            let b = p.bbox.as_ref().expect("in view");
+            assert!(p.visibility > 0.5, "{p:?}");
+            // The head projects into the box and matches its world position.
+            let px = k.project(&Point3::from(p.head_cam)).expect("in front");
+            assert!(
+                px.x >= b.x && px.x <= b.x + b.w && px.y >= b.y && px.y <= b.y + b.h,
+                "{p:?} head at {px:?}"
+            );
+            let hw = f.pose.transform_point(&Point3::from(p.head_cam));
+            assert!((hw.coords - Vector3::from(p.head_world)).norm() < 1e-9);
+            assert_eq!(p.ground_world[2], 0.0);
+        }
+        let find = |posture| {
+            f.people
+                .iter()
+                .find(|p| p.posture == posture)
+                .expect("configured")
+        };
+        let (standing, lying) = (find(Posture::Standing), find(Posture::Lying));
+        let (sb, lb) = (standing.bbox.expect("seen"), lying.bbox.expect("seen"));
+        // Looking straight down, image u is world x: the lying person's heading. A standing
+        // person's box is their shoulders and, off the nadir, their side in perspective.
+        assert!(
+            lb.w > 1.6 * sb.w.max(sb.h) && lb.w > 2.0 * lb.h,
+            "lying {lb:?}, standing {sb:?}"
+        );
+        assert!(find(Posture::Sitting).head_world[2] < standing.head_world[2] * 0.6);
+        assert!(lying.head_world[2] < 0.35);
+        let again = sim.render(0).expect("frame");
+        assert_eq!(f.frame.color.data, again.frame.color.data);
+        assert_eq!(f.people, again.people);
     }
 }

@@ -157,6 +157,7 @@ fn standing(id: u64, x: f64, y: f64) -> PersonSpec {
         looped: false,
         appearance: Default::default(),
         build: 1.0,
+        posture: Default::default(),
     }
 }
 

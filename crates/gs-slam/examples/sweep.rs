@@ -79,6 +79,8 @@ fn main() {
                 depth: Some(DepthImage::new(w, h, d.into_raw(), seq.depth_scale as f32).unwrap()),
                 pose_hint: None,
                 gps: None,
+                attitude: None,
+                height_agl: None,
             };
             let c0 = cpu();
             let out = slam.track(&frame).unwrap();

@@ -52,6 +52,8 @@ fn cabinet_keyframes_ate_below_target() {
             ),
             pose_hint: None,
             gps: None,
+            attitude: None,
+            height_agl: None,
         };
         let out = slam.process(&frame).expect("process");
 

@@ -83,6 +83,8 @@ fn flat(width: u32, height: u32, depth: u16) -> RgbdFrame {
         depth: Some(DepthImage::new(width, height, vec![depth; n], 5000.0).expect("depth")),
         pose_hint: None,
         gps: None,
+        attitude: None,
+        height_agl: None,
     }
 }
 

@@ -5,6 +5,7 @@
 //! registered yet is simply not run (its frames are still stored).
 
 pub mod geo_locate;
+pub mod ground_locate;
 pub mod mtdt2d;
 pub mod mtdt3d;
 pub mod sighting_join;

@@ -3,8 +3,11 @@
 
 mod backfill;
 
+use super::ground_locate::GroundLocator;
+use crate::pipeline::events::SightingEvent;
 use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
 use crate::pipeline::track_events::track_events_2d;
+use crate::pipeline::PipelineKind;
 use crate::proto;
 use crate::store::{DetectionRecord, TrackStateRecord, TrackUpsert};
 use backfill::{Backfill, BackfillKind, BackfillLog};
@@ -39,6 +42,11 @@ pub struct Mtdt2dStage {
     mtdt: Mtdt2d,
     spans: HashMap<u64, Span>,
     backfill: BackfillLog,
+    /// Places people on the ground for frames the 3D stage does not place (no depth, or
+    /// no 3D pipeline in the session).
+    ground: GroundLocator,
+    runs_3d: bool,
+    drone_id: String,
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -74,13 +82,16 @@ impl Mtdt2dStage {
 
     /// A stage with an explicit configuration (a learned detector without its model falls
     /// back to motion + HOG with a warning).
-    pub fn with_config(_session: &SessionInfo, cfg: Mtdt2dConfig) -> Result<Self, StageError> {
+    pub fn with_config(session: &SessionInfo, cfg: Mtdt2dConfig) -> Result<Self, StageError> {
         let (mtdt, cfg) = crate::pipeline::detector2d::build(cfg).map_err(err)?;
         Ok(Self {
             mtdt,
             cfg,
             spans: HashMap::new(),
             backfill: BackfillLog::new(DEFAULT_MAX_BRIDGED_GAP),
+            ground: GroundLocator::new(session.intrinsics.clone(), session.gps_sigma_m),
+            runs_3d: session.pipelines.contains(&PipelineKind::Mtdt3d),
+            drone_id: session.drone_id.clone(),
         })
     }
 
@@ -161,6 +172,8 @@ impl Stage for Mtdt2dStage {
             });
         }
         let seq = frame.seq;
+        // People on frames the 3D stage places (depth, and a 3D pipeline) are left to it.
+        let on_ground = (frame.depth.is_none() || !self.runs_3d) && self.ground.observe(frame);
         let earlier = self.backfill.push(seq, &out.tracks);
         ctx.outputs
             .track_states
@@ -199,6 +212,21 @@ impl Stage for Mtdt2dStage {
                 backfill_seq: None,
             });
             ctx.live.tracks.push(live_track(t));
+            if on_ground && seen {
+                let b = [t.bbox.x, t.bbox.y, t.bbox.w, t.bbox.h];
+                if let Some(at) = self.ground.locate(&b) {
+                    let ev = SightingEvent {
+                        drone_id: self.drone_id.clone(),
+                        track_id: t.id.0,
+                        seq,
+                        at,
+                        bbox: Some(b),
+                        confidence: t.score,
+                        age_s: 0.0,
+                    };
+                    ctx.events.push(ev.to_stage_event());
+                }
+            }
         }
         for e in out
             .events
@@ -255,6 +283,8 @@ mod tests {
             depth: None,
             pose_hint: None,
             gps: None,
+            attitude: None,
+            height_agl: None,
         }
     }
 

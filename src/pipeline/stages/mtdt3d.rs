@@ -4,7 +4,7 @@
 
 use super::geo_locate::GeoLocator;
 use super::sighting_join::{Candidate, LocalPose, SightingJoin};
-use crate::pipeline::events::{SightingEvent, StageEvent, KIND_SIGHTING};
+use crate::pipeline::events::SightingEvent;
 use crate::pipeline::live::SlamResult;
 use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
 use crate::pipeline::track_events::{Observed, TrackChanges};
@@ -272,7 +272,8 @@ impl Stage for Mtdt3dStage {
         self.geo
             .push(frame.seq, frame.timestamp_ns, frame.gps, local, candidates);
         let placed = self.geo.drain(frame.seq, |s| slam_result(ctx, s), false);
-        ctx.events.extend(placed.iter().map(sighting));
+        ctx.events
+            .extend(placed.iter().map(SightingEvent::to_stage_event));
         Ok(())
     }
 
@@ -288,14 +289,16 @@ impl Stage for Mtdt3dStage {
             let placed = self
                 .geo
                 .drain(self.last_seq, |s| slam_result(ctx, s), false);
-            ctx.events.extend(placed.iter().map(sighting));
+            ctx.events
+                .extend(placed.iter().map(SightingEvent::to_stage_event));
             if self.geo.pending() == 0 || std::time::Instant::now() >= deadline {
                 break;
             }
             std::thread::sleep(FINISH_POLL);
         }
         let placed = self.geo.drain(self.last_seq, |s| slam_result(ctx, s), true);
-        ctx.events.extend(placed.iter().map(sighting));
+        ctx.events
+            .extend(placed.iter().map(SightingEvent::to_stage_event));
         Ok(())
     }
 }
@@ -305,13 +308,6 @@ fn slam_result(ctx: &StageContext, seq: u64) -> SlamResult {
     ctx.slam
         .as_ref()
         .map_or(SlamResult::Never, |b| b.slam_result(seq))
-}
-
-fn sighting(ev: &SightingEvent) -> StageEvent {
-    StageEvent {
-        kind: KIND_SIGHTING,
-        payload: json!(ev),
-    }
 }
 
 #[cfg(test)]
