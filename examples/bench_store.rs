@@ -92,6 +92,7 @@ async fn main() -> anyhow::Result<()> {
             wait_for_perception: false,
             gps_sigma_m: None,
             mavlink_system_id: None,
+            camera_pitch_deg: None,
             started_at: Utc::now(),
         })
         .await?;

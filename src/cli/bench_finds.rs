@@ -173,16 +173,7 @@ fn render(a: &FindsBench, drone: usize, slam: bool, mp: &MultiProgress) -> anyho
             Vec::new()
         };
         let mut frame = crate::ingest::synth::encode_rgbd(&f.frame);
-        frame.detections = boxes
-            .iter()
-            .map(|(b, score)| proto::BoxDetection {
-                left: b.x as f32,
-                top: b.y as f32,
-                width: b.w as f32,
-                height: b.h as f32,
-                confidence: *score as f32,
-            })
-            .collect();
+        frame.detections = crate::ingest::synth::proto_boxes(&boxes);
         frames.push(frame);
         pb.inc(1);
     }

@@ -1,6 +1,7 @@
-//! `groundstation demo`: start the service on SQLite, fly the simulated drone (gs-sim) into
-//! it over real gRPC, print what was stored and where to look; keep serving until Ctrl-C
-//! unless `--exit`.
+//! `groundstation demo`: start the service on SQLite, fly the simulated RGB-D drone (gs-sim)
+//! into it over real gRPC, then a colour-only drone over an aerial search field beside it
+//! (demo_aerial.rs), print what was stored and where to look; keep serving until Ctrl-C unless
+//! `--exit`.
 
 use super::replay::drone::{self, Pacing};
 use super::serve;
@@ -38,6 +39,9 @@ pub struct DemoArgs {
     /// Image scale of the simulated camera (1 = VGA; 0.5 renders 4x faster).
     #[arg(long, default_value_t = 1.0)]
     pub scale: f64,
+    /// Frames the second, colour-only drone flies over the aerial field (0: none).
+    #[arg(long, default_value_t = super::demo_aerial::DEFAULT_FRAMES)]
+    pub aerial_frames: usize,
 }
 
 /// Runs the demo.
@@ -99,6 +103,17 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         };
         let c = drone::close(&url, &session).await?;
         println!("simulated flight done: session {session}");
+        let aerial = if args.aerial_frames > 0 {
+            match super::demo_aerial::fly(&url, DEMO_ORIGIN, args.aerial_frames, args.scale).await {
+                Ok(s) => Some(s),
+                Err(e) => {
+                    server.shutdown().await;
+                    return Err(e);
+                }
+            }
+        } else {
+            None
+        };
         println!(
             "stored {} of {} frames (duplicate {}, dropped {}, rejected {})",
             c.frames_stored,
@@ -107,6 +122,12 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             c.frames_dropped,
             c.frames_rejected
         );
+        if let Some(a) = &aerial {
+            println!(
+                "aerial colour-only drone done: session {a} (its people are on the SAR map, \
+                 placed on the ground from 25 m up)"
+            );
+        }
         println!("look at:");
         println!("  dashboard   {http}/");
         println!("  SAR map     {http}/map");

@@ -12,6 +12,7 @@ pub mod bench_people3d;
 pub mod bench_people3d_hog;
 pub mod bench_slam;
 pub mod demo;
+pub mod demo_aerial;
 pub mod detect_people;
 pub mod eval;
 pub mod eval_mot;

@@ -1,7 +1,7 @@
 //! MAVLink telemetry over UDP (`serve --mavlink-udp ADDR`): GLOBAL_POSITION_INT and ATTITUDE
 //! from PX4 or ArduPilot (MAVLink 1 or 2, common dialect), recorded per system id on arrival.
-//! A session opened with `mavlink_system_id` takes its frames' positions from here when the
-//! frames carry no gps of their own.
+//! A session opened with `mavlink_system_id` takes its frames' positions, heights above home
+//! and (with `camera_pitch_deg`) camera attitudes from here when the frames carry none.
 
 use super::telemetry::{Attitude, Telemetry};
 use chrono::Utc;
@@ -50,6 +50,8 @@ pub fn record_datagram(tel: &Telemetry, data: &[u8]) -> Parsed {
                     // Autopilots send 0, 0 before their first fix.
                     Ok(fix) if p.lat != 0 || p.lon != 0 => {
                         tel.record_position(sys, at, fix);
+                        // Above home: the height above ground where the ground is flat.
+                        tel.record_height(sys, at, f64::from(p.relative_alt) / MM);
                         out.positions += 1;
                     }
                     _ => out.ignored += 1,

@@ -86,6 +86,14 @@ pub fn open_request(r: proto::OpenSessionRequest) -> Result<OpenRequest, Error> 
             }
             id => id,
         },
+        camera_pitch_deg: match r.camera_pitch_deg {
+            Some(p) if !(p.is_finite() && p.abs() <= 90.0) => {
+                return Err(Error::InvalidArgument(format!(
+                    "camera_pitch_deg {p} is not in [-90, 90] degrees"
+                )))
+            }
+            p => p,
+        },
         detector_2d: detector_2d.map(str::to_string),
     })
 }

@@ -149,3 +149,17 @@ pub fn encode_rgbd(f: &gs_core::RgbdFrame) -> proto::Frame {
         ..Default::default()
     }
 }
+
+/// The drone's own detector's boxes (left, top, width, height; score) as `Frame.detections`.
+pub fn proto_boxes(boxes: &[(gs_core::BBox, f64)]) -> Vec<proto::BoxDetection> {
+    boxes
+        .iter()
+        .map(|(b, score)| proto::BoxDetection {
+            left: b.x as f32,
+            top: b.y as f32,
+            width: b.w as f32,
+            height: b.h as f32,
+            confidence: *score as f32,
+        })
+        .collect()
+}

@@ -44,7 +44,13 @@ pub struct Attitude {
 pub struct SystemTelemetry {
     positions: VecDeque<(DateTime<Utc>, GeoFix)>,
     attitudes: VecDeque<(DateTime<Utc>, Attitude)>,
+    /// Height above home (GLOBAL_POSITION_INT.relative_alt), metres.
+    heights: VecDeque<(DateTime<Utc>, Metres)>,
 }
+
+/// A height, metres (interpolated like the other samples).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Metres(pub f64);
 
 /// What the listener has heard of one system, for the operators.
 #[derive(Debug, Clone, serde::Serialize, utoipa::ToSchema)]
@@ -79,6 +85,12 @@ impl Lerp for GeoFix {
             lon: wrap_deg(a.lon + wrap_deg(b.lon - a.lon) * t),
             alt: a.alt + (b.alt - a.alt) * t,
         }
+    }
+}
+
+impl Lerp for Metres {
+    fn lerp(a: Self, b: Self, t: f64) -> Self {
+        Self(a.0 + (b.0 - a.0) * t)
     }
 }
 
@@ -197,6 +209,24 @@ impl Telemetry {
                 att,
             )
         });
+    }
+
+    /// Records the height above home of `system` that arrived at `at`.
+    pub fn record_height(&self, system: u8, at: DateTime<Utc>, m: f64) {
+        self.with(|s| {
+            Self::push(
+                &self.cfg,
+                &mut s.entry(system).or_default().heights,
+                at,
+                Metres(m),
+            )
+        });
+    }
+
+    /// The height above home of `system` at `t`, metres, if telemetry covers it.
+    pub fn height_at(&self, system: u8, t: DateTime<Utc>) -> Option<f64> {
+        self.with(|m| sample_at(&m.get(&system)?.heights, t, self.cfg.max_gap_s))
+            .map(|h| h.0)
     }
 
     /// The position of `system` at `t`, if telemetry covers it.

@@ -34,6 +34,7 @@ async fn session(store: &Store, k: gs_core::Intrinsics, pipelines: Vec<String>) 
             wait_for_perception: false,
             gps_sigma_m: None,
             mavlink_system_id: None,
+            camera_pitch_deg: None,
             started_at: chrono::Utc::now(),
         })
         .await

@@ -7,8 +7,10 @@
 use serde::Serialize;
 use tokio::sync::broadcast;
 
-/// Events buffered per subscriber before a slow one starts missing events.
-pub const EVENT_BUFFER: usize = 1024;
+/// Events buffered per subscriber before a slow one starts missing events (two colour-only
+/// drones at 30 fps with eight people each publish ~500 sightings a second, and the search map
+/// stores its finds between batches).
+pub const EVENT_BUFFER: usize = 8192;
 /// Event kind of a track change.
 pub const KIND_TRACK: &str = "track";
 /// Event kind of a stored frame.

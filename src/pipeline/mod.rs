@@ -168,9 +168,20 @@ pub struct Pipeline {
     positions: Mutex<Option<PositionSource>>,
 }
 
-/// The drone's position at a moment (ground-station clock), when something knows it.
-pub type PositionSource =
-    Arc<dyn Fn(chrono::DateTime<chrono::Utc>) -> Option<gs_core::GeoFix> + Send + Sync>;
+/// The drone's position, height above ground and camera attitude at a moment (ground-station
+/// clock), what something (its autopilot's telemetry) knows of them.
+pub type PositionSource = Arc<dyn Fn(chrono::DateTime<chrono::Utc>) -> Nav + Send + Sync>;
+
+/// What telemetry knows of a drone at a moment.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Nav {
+    /// Position.
+    pub gps: Option<gs_core::GeoFix>,
+    /// Height above ground, metres.
+    pub height_agl_m: Option<f64>,
+    /// The camera's attitude.
+    pub attitude: Option<gs_core::CameraAttitude>,
+}
 
 impl Pipeline {
     /// Starts the ingest thread, the writer task and a thread for each registered stage of the
@@ -334,9 +345,7 @@ impl Pipeline {
             st.in_flight.insert(seq, vec![tx]);
         }
         let received_at = chrono::Utc::now();
-        if frame.gps.is_none() {
-            frame.gps = self.position_at(received_at);
-        }
+        self.fill_from_telemetry(&mut frame, received_at);
         let job = Job { frame, received_at };
         let pushed = self.queue.push(job);
         crate::metrics::queue_depth(&self.shared.info.id, self.queue.len());
@@ -363,22 +372,39 @@ impl Pipeline {
         rx
     }
 
-    /// Frames without gps of their own take their position from `src` from now on.
+    /// Frames without gps, height or attitude of their own take them from `src` from now on.
     pub fn set_position_source(&self, src: PositionSource) {
         *self.positions.lock().unwrap_or_else(|p| p.into_inner()) = Some(src);
     }
 
-    fn position_at(&self, t: chrono::DateTime<chrono::Utc>) -> Option<proto::Gps> {
-        let src = self
+    /// What the frame lacks of its position, height and attitude, from the telemetry at `t`.
+    fn fill_from_telemetry(&self, frame: &mut proto::Frame, t: chrono::DateTime<chrono::Utc>) {
+        let Some(src) = self
             .positions
             .lock()
             .unwrap_or_else(|p| p.into_inner())
-            .clone()?;
-        src(t).map(|f| proto::Gps {
-            lat: f.lat,
-            lon: f.lon,
-            alt: f.alt,
-        })
+            .clone()
+        else {
+            return;
+        };
+        let nav = src(t);
+        if frame.gps.is_none() {
+            frame.gps = nav.gps.map(|f| proto::Gps {
+                lat: f.lat,
+                lon: f.lon,
+                alt: f.alt,
+            });
+        }
+        if frame.height_above_ground_m.is_none() {
+            frame.height_above_ground_m = nav.height_agl_m;
+        }
+        if frame.camera_attitude.is_none() {
+            frame.camera_attitude = nav.attitude.map(|a| proto::CameraAttitude {
+                yaw_deg: a.yaw_deg,
+                pitch_deg: a.pitch_deg,
+                roll_deg: a.roll_deg,
+            });
+        }
     }
 
     fn queue_capacity(&self) -> usize {

@@ -79,6 +79,7 @@ async fn people_wait_for_slams_pose_of_their_frame_and_land_where_they_are() {
             wait_for_perception: true,
             gps_sigma_m: Some(0.03),
             mavlink_system_id: None,
+            camera_pitch_deg: None,
             started_at: chrono::Utc::now(),
         })
         .await

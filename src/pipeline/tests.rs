@@ -38,6 +38,7 @@ async fn session(store: &Store) -> SessionInfo {
             wait_for_perception: false,
             gps_sigma_m: None,
             mavlink_system_id: None,
+            camera_pitch_deg: None,
             started_at: chrono::Utc::now(),
         })
         .await

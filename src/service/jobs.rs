@@ -185,6 +185,7 @@ mod tests {
                 wait_for_perception: false,
                 gps_sigma_m: None,
                 mavlink_system_id: None,
+                camera_pitch_deg: None,
                 started_at: chrono::Utc::now(),
             })
             .await

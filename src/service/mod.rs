@@ -264,7 +264,16 @@ impl Sessions {
         if let (Some(p), None) = (&winner, &extra) {
             if let Some(sys) = rec.mavlink_system_id.and_then(|s| u8::try_from(s).ok()) {
                 let tel = Arc::clone(&self.telemetry);
-                p.set_position_source(Arc::new(move |t| tel.position_at(sys, t)));
+                let pitch = rec.camera_pitch_deg;
+                p.set_position_source(Arc::new(move |t| crate::pipeline::Nav {
+                    gps: tel.position_at(sys, t),
+                    height_agl_m: tel.height_at(sys, t),
+                    // A stabilised gimbal at a fixed pitch looks along the vehicle's heading.
+                    attitude: pitch.and_then(|p| {
+                        let yaw = tel.attitude_at(sys, t)?.yaw.to_degrees();
+                        gs_core::CameraAttitude::new(yaw.rem_euclid(360.0), p, 0.0).ok()
+                    }),
+                }));
             }
             self.note_slam_restart(p).await;
         }

@@ -32,6 +32,8 @@ pub struct OpenRequest {
     pub gps_sigma_m: Option<f64>,
     /// The drone's MAVLink system id (1-255); `None` = no telemetry.
     pub mavlink_system_id: Option<u32>,
+    /// The camera's fixed pitch under a gimbal, degrees; `None` = not given.
+    pub camera_pitch_deg: Option<f64>,
     /// The built-in 2D detector's stored name; `None` = the default.
     pub detector_2d: Option<String>,
 }
@@ -131,6 +133,7 @@ impl Sessions {
                 wait_for_perception: req.wait_for_perception,
                 gps_sigma_m: req.gps_sigma_m,
                 mavlink_system_id: req.mavlink_system_id,
+                camera_pitch_deg: req.camera_pitch_deg,
                 detector_2d: req.detector_2d.clone(),
                 started_at: chrono::Utc::now(),
             })

@@ -8,7 +8,7 @@ use chrono::{DateTime, TimeZone, Utc};
 use gs_core::GeoFix;
 use gs_geo::{EnuFrame, Find, FindChange, FindMerger, MergeConfig, Sighting};
 use serde::Serialize;
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::{Arc, Mutex, MutexGuard};
 use tokio::sync::broadcast;
 
@@ -16,6 +16,8 @@ use tokio::sync::broadcast;
 const MAX_SIGHTING_AGE_S: f64 = 60.0;
 /// Sightings taken into one store transaction at most.
 const BATCH: usize = 256;
+/// How often held tracks are looked at when no sighting comes.
+const HOLD_TICK: std::time::Duration = std::time::Duration::from_millis(100);
 
 /// Payload of a "find" event.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
@@ -34,6 +36,37 @@ struct Inner {
     frame: Option<EnuFrame>,
     /// The newest sighting's frame and box of each find.
     latest: BTreeMap<u64, SightingRef>,
+    /// The newest sighting's frame and box of each track (a held track's find is made later).
+    by_track: HashMap<(String, u64), SightingRef>,
+}
+
+/// A find change as published: session, change, find id, absorbed id.
+type Published = (String, String, u64, Option<u64>);
+
+impl Inner {
+    /// Records the merger's `changes` for publishing (under `session`, else the session of the
+    /// find's newest sighting) and keeps each changed find's newest frame and box.
+    fn note(&mut self, changes: Vec<FindChange>, session: Option<&str>, out: &mut Vec<Published>) {
+        for c in changes {
+            let (change, id, from) = match c {
+                FindChange::New(id) => ("new", id, None),
+                FindChange::Updated(id) => ("updated", id, None),
+                FindChange::Merged { into, from } => ("merged", into, Some(from)),
+            };
+            if let Some(f) = from {
+                self.latest.remove(&f);
+            }
+            let Some(newest) = self.merger.get(id).map(|f| f.latest.clone()) else {
+                continue;
+            };
+            let key = (newest.session_id.clone(), newest.track_id);
+            if let Some(r) = self.by_track.get(&key).filter(|r| r.seq == newest.seq) {
+                self.latest.insert(id, r.clone());
+            }
+            let sess = session.map_or(newest.session_id, str::to_string);
+            out.push((sess, change.into(), id, from));
+        }
+    }
 }
 
 /// The finds of the whole search.
@@ -72,6 +105,7 @@ impl SearchMap {
                 merger: FindMerger::new(MergeConfig::default(), 1),
                 frame: None,
                 latest: BTreeMap::new(),
+                by_track: HashMap::new(),
             }),
             store,
             events,
@@ -117,6 +151,8 @@ impl SearchMap {
                     enu,
                     sigma_m: r.sigma_m,
                     best_sigma_m: r.sigma_m,
+                    // Stored finds keep their stated uncertainty as what they average from.
+                    filter_var: r.sigma_m.powi(2),
                     first_s: seconds(r.first_seen_at),
                     last_s: seconds(r.last_seen_at),
                     sightings: r.sightings,
@@ -133,9 +169,15 @@ impl SearchMap {
         };
         let me = Arc::clone(self);
         tokio::spawn(async move {
+            let mut tick = tokio::time::interval(HOLD_TICK);
+            tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
             loop {
                 let first = tokio::select! {
                     r = rx.recv() => r,
+                    _ = tick.tick() => {
+                        me.take(Vec::new()).await;
+                        continue;
+                    }
                     r = stop.changed() => {
                         if r.is_err() || *stop.borrow() {
                             return;
@@ -173,7 +215,7 @@ impl SearchMap {
         let now = seconds(Utc::now());
         let (events, changed, gone) = {
             let mut g = self.lock();
-            let mut out: Vec<(String, String, u64, Option<u64>)> = Vec::new();
+            let mut out: Vec<Published> = Vec::new();
             for e in batch {
                 let Ok(s) = serde_json::from_value::<SightingEvent>(e.payload.clone()) else {
                     tracing::warn!(session = %e.session_id, "a sighting event that does not parse");
@@ -199,40 +241,21 @@ impl SearchMap {
                     0.0
                 };
                 let sighting = sighting_of(&r, now - age, enu, s.at.sigma_m, s.confidence);
-                let mut refs = vec![r];
-                let mut last = None;
-                for c in g.merger.add(sighting) {
-                    let (change, id, from) = match c {
-                        FindChange::New(id) => ("new", id, None),
-                        FindChange::Updated(id) => ("updated", id, None),
-                        FindChange::Merged { into, from } => ("merged", into, Some(from)),
-                    };
-                    if let Some(gone) = from.and_then(|f| g.latest.remove(&f)) {
-                        refs.push(gone);
-                    }
-                    last = Some(id);
-                    out.push((e.session_id.clone(), change.into(), id, from));
-                }
-                // The frame and box of the find's newest sighting, for its crop.
-                if let Some(id) = last {
-                    refs.extend(g.latest.get(&id).cloned());
-                    let newest = g
-                        .merger
-                        .get(id)
-                        .map(|f| (f.latest.session_id.clone(), f.latest.seq));
-                    if let Some(p) = refs
-                        .into_iter()
-                        .find(|c| Some((c.session_id.clone(), c.seq)) == newest)
-                    {
-                        g.latest.insert(id, p);
-                    }
-                }
+                g.by_track.insert((r.session_id.clone(), r.track_id), r);
+                let changes = g.merger.add(sighting);
+                g.note(changes, Some(&e.session_id), &mut out);
             }
+            // Tracks held long enough that no new sighting joined: joined now.
+            let due = g.merger.flush_due(now);
+            g.note(due, None, &mut out);
             let ids: BTreeSet<u64> = out.iter().map(|o| o.2).collect();
             let gone: Vec<u64> = out.iter().filter_map(|o| o.3).collect();
             let changed: Vec<FindRecord> = ids.iter().filter_map(|id| record_of(&g, *id)).collect();
             (out, changed, gone)
         };
+        if changed.is_empty() && gone.is_empty() {
+            return;
+        }
         if let Err(e) = self.store.save_finds(&changed, &gone).await {
             tracing::error!(error = %e, "storing finds failed; they stay on the live map");
         }

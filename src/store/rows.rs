@@ -7,7 +7,7 @@ use chrono::{DateTime, Utc};
 macro_rules! session_columns {
     () => {
         "id, drone_id, status, started_at, ended_at, intrinsics, depth_scale, frame_rate, \
-         pipelines, store_frames, detector_2d, wait_for_perception, gps_sigma_m, mavlink_system_id, frames_received, frames_stored, \
+         pipelines, store_frames, detector_2d, wait_for_perception, gps_sigma_m, mavlink_system_id, camera_pitch_deg, frames_received, frames_stored, \
          frames_duplicate, frames_dropped, frames_rejected"
     };
 }
@@ -30,6 +30,7 @@ pub(crate) struct SessionRow {
     wait_for_perception: bool,
     gps_sigma_m: Option<f64>,
     mavlink_system_id: Option<i64>,
+    camera_pitch_deg: Option<f64>,
     frames_received: i64,
     frames_stored: i64,
     frames_duplicate: i64,
@@ -55,6 +56,7 @@ impl SessionRow {
                 .mavlink_system_id
                 .map(|v| to_u32(v, "mavlink_system_id"))
                 .transpose()?,
+            camera_pitch_deg: self.camera_pitch_deg,
             frames_received: to_u64(self.frames_received, "frames_received")?,
             frames_stored: to_u64(self.frames_stored, "frames_stored")?,
             frames_duplicate: to_u64(self.frames_duplicate, "frames_duplicate")?,

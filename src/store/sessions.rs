@@ -25,7 +25,7 @@ impl Store {
             let inserted = sqlx::query(
                 "INSERT INTO sessions (id, drone_id, status, started_at, intrinsics, depth_scale, \
                  frame_rate, pipelines, store_frames, detector_2d, wait_for_perception, gps_sigma_m, \
-                 mavlink_system_id) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13) ON CONFLICT (id) DO NOTHING",
+                 mavlink_system_id, camera_pitch_deg) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14) ON CONFLICT (id) DO NOTHING",
             )
             .bind(&s.id)
             .bind(&s.drone_id)
@@ -40,6 +40,7 @@ impl Store {
             .bind(s.wait_for_perception)
             .bind(s.gps_sigma_m)
             .bind(s.mavlink_system_id.map(i64::from))
+            .bind(s.camera_pitch_deg)
             .execute(&mut *tx)
             .await?
             .rows_affected();

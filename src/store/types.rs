@@ -31,6 +31,8 @@ pub struct NewSession {
     pub gps_sigma_m: Option<f64>,
     /// The drone's MAVLink system id, whose telemetry positions its frames; None = none.
     pub mavlink_system_id: Option<u32>,
+    /// The camera's fixed pitch under a stabilising gimbal, degrees; None = not given.
+    pub camera_pitch_deg: Option<f64>,
     /// When it was opened.
     pub started_at: DateTime<Utc>,
 }
@@ -137,6 +139,9 @@ pub struct SessionRecord {
     pub gps_sigma_m: Option<f64>,
     /// The drone's MAVLink system id (its autopilot's telemetry positions frames without gps).
     pub mavlink_system_id: Option<u32>,
+    /// The camera's fixed pitch under a stabilising gimbal, degrees (-90 straight down): with
+    /// MAVLink telemetry, frames without camera_attitude look along the vehicle's heading at it.
+    pub camera_pitch_deg: Option<f64>,
     /// Frames that arrived on the stream.
     pub frames_received: u64,
     /// Frames committed to the database.

@@ -79,6 +79,7 @@ async fn record_session(store: &Store) {
             wait_for_perception: false,
             gps_sigma_m: None,
             mavlink_system_id: None,
+            camera_pitch_deg: None,
             started_at: at(0),
         })
         .await

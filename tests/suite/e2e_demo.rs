@@ -1,7 +1,8 @@
 //! The README's first command, `groundstation demo`, shows every capability from a fresh
 //! start: the real binary flies the simulated drone into an empty SQLite database, and the
 //! stored session has a SLAM map tracked over most frames, keyframes, 2D and 3D people, and
-//! per-stage counts; its output ends with the URLs to look at.
+//! per-stage counts; a second, colour-only drone flies the aerial field beside it and its people
+//! are on the SAR map too; the output ends with the URLs to look at.
 
 use groundstation::store::Store;
 use std::process::Command;
@@ -10,6 +11,8 @@ use std::process::Command;
 const FRAMES: u64 = 150;
 /// Fraction of frames SLAM must track (not `lost`).
 const MIN_TRACKED: f64 = 0.8;
+/// Frames the aerial drone flies (4 s of its orbit).
+const AERIAL_FRAMES: u64 = 120;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn demo_shows_a_map_keyframes_and_people() {
@@ -18,6 +21,7 @@ async fn demo_shows_a_map_keyframes_and_people() {
     let out = Command::new(env!("CARGO_BIN_EXE_groundstation"))
         .args(["demo", "--exit", "--frames"])
         .arg(FRAMES.to_string())
+        .args(["--aerial-frames", &AERIAL_FRAMES.to_string()])
         .args(["--database-url", &url])
         .args(["--grpc-addr", "127.0.0.1:0", "--http-addr", "127.0.0.1:0"])
         .env("RUST_LOG", "warn")
@@ -48,8 +52,16 @@ async fn demo_shows_a_map_keyframes_and_people() {
 
     let store = Store::connect(&url).await.expect("store");
     let sessions = store.list_sessions(10, 0).await.expect("sessions");
-    assert_eq!(sessions.len(), 1);
-    let s = &sessions[0];
+    assert_eq!(sessions.len(), 2);
+    let s = sessions
+        .iter()
+        .find(|s| s.drone_id == "sim-drone")
+        .expect("the RGB-D drone's session");
+    let aerial = sessions
+        .iter()
+        .find(|s| s.drone_id == "sim-aerial")
+        .expect("the aerial drone's session");
+    assert_eq!(aerial.frames_stored, AERIAL_FRAMES);
     assert_eq!(s.frames_stored, FRAMES);
     for stage in ["slam", "mtdt2d", "mtdt3d"] {
         assert_eq!(
@@ -83,5 +95,27 @@ async fn demo_shows_a_map_keyframes_and_people() {
     // The flight is geo-referenced: its path and its people are on the SAR map.
     assert!(store.gps_path(&s.id).await.expect("path").len() >= (FRAMES / 3) as usize);
     let finds = store.load_finds().await.expect("finds");
-    assert!(!finds.is_empty(), "no finds on the SAR map");
+    assert!(
+        finds
+            .iter()
+            .any(|f| f.drones == vec!["sim-drone".to_string()]),
+        "no finds of the RGB-D drone on the SAR map: {finds:?}"
+    );
+    // The aerial drone's people: several, on its field east of the first flight.
+    let first = finds
+        .iter()
+        .filter(|f| f.drones == vec!["sim-drone".to_string()])
+        .map(|f| f.lon)
+        .fold(f64::NAN, f64::max);
+    let aerial_finds: Vec<_> = finds
+        .iter()
+        .filter(|f| f.drones == vec!["sim-aerial".to_string()])
+        .collect();
+    assert!(aerial_finds.len() >= 3, "{finds:?}");
+    assert!(
+        aerial_finds
+            .iter()
+            .all(|f| f.lon > first && f.sigma_m < 5.0),
+        "{aerial_finds:?}"
+    );
 }

@@ -43,6 +43,7 @@ async fn jobs_of_a_dead_process_are_failed_at_start_up() {
                 wait_for_perception: false,
                 gps_sigma_m: None,
                 mavlink_system_id: None,
+                camera_pitch_deg: None,
                 started_at: Utc::now(),
             })
             .await

@@ -2,6 +2,9 @@
 //! sends GLOBAL_POSITION_INT and ATTITUDE over UDP to `serve --mavlink-udp`; a session opened
 //! with its system id gets the position interpolated to each frame's arrival, another system's
 //! session gets that system's, a session without an id gets none, and a frame's own gps wins.
+//! A colour-only session opened with the system id and its gimbal's pitch takes its height
+//! above ground (relative_alt) and camera heading (ATTITUDE.yaw) from the telemetry too: the
+//! person in its frames is placed on the ground ahead of the drone, along its heading.
 
 use crate::e2e_support::*;
 use groundstation::proto::{self, AckStatus};
@@ -18,13 +21,27 @@ const DLAT: f64 = 2e-5;
 const LAT_B: f64 = -33.9;
 const LON_B: f64 = 151.2;
 /// How long the autopilots send, seconds, and how often, Hz.
-const SEND_S: &str = "5";
+const SEND_S: &str = "8";
 const RATE_HZ: &str = "20";
 /// Frames sent to the first session, one every FRAME_GAP.
 const FRAMES: u64 = 12;
 const FRAME_GAP: Duration = Duration::from_millis(200);
 /// The frame that carries its own fix.
 const OWN_FIX_SEQ: u64 = 6;
+/// The autopilot's height above home (mavlink_send.py's relative_alt) and heading, and the
+/// gimbal's pitch of the colour-only session.
+const REL_ALT_M: f64 = 30.0;
+const YAW_DEG: f64 = 10.0;
+const GIMBAL_PITCH_DEG: f64 = -60.0;
+/// Frames of the colour-only session, one every FRAME_GAP_D.
+const FRAMES_D: u64 = 20;
+const FRAME_GAP_D: Duration = Duration::from_millis(100);
+
+/// Places the colour-only session's find is expected: the optical axis from REL_ALT_M up
+/// at GIMBAL_PITCH_DEG meets the ground this far ahead, metres.
+fn ahead_m() -> f64 {
+    REL_ALT_M / (-GIMBAL_PITCH_DEG).to_radians().tan()
+}
 
 fn free_udp_port() -> u16 {
     std::net::UdpSocket::bind("127.0.0.1:0")
@@ -129,6 +146,36 @@ async fn pymavlink_telemetry_positions_frames() {
             .expect("stream");
         assert_eq!(statuses(&acks), vec![AckStatus::AckStored; 3]);
     }
+    // The colour-only drone: its onboard detector's box on the image centre (a person on the
+    // optical axis); no gps, height or attitude of its own.
+    let mut r = open_req(W, H);
+    r.drone_id = "gimbal-drone".into();
+    r.pipelines = vec![proto::Pipeline::Mtdt2d as i32];
+    r.mavlink_system_id = Some(42);
+    r.camera_pitch_deg = Some(GIMBAL_PITCH_DEG);
+    r.wait_for_perception = Some(true);
+    let sd = c
+        .open_session(r)
+        .await
+        .expect("open d")
+        .into_inner()
+        .session_id;
+    for seq in 1..=FRAMES_D {
+        let mut f = frames(&sd, seq, seq, W, H);
+        f[0].depth = None;
+        // Its ground point (half the narrow side above the bottom) is the principal point.
+        let (cx, cy) = ((W as f32 - 1.0) / 2.0, (H as f32 - 1.0) / 2.0);
+        f[0].detections = vec![proto::BoxDetection {
+            left: cx - 3.0,
+            top: cy - 9.0,
+            width: 6.0,
+            height: 12.0,
+            confidence: 0.9,
+        }];
+        let acks = stream(&mut c, f).await.expect("stream d");
+        assert_eq!(statuses(&acks), vec![AckStatus::AckStored], "{acks:?}");
+        tokio::time::sleep(FRAME_GAP_D).await;
+    }
 
     let out = a.await.expect("join").expect("python a");
     assert!(
@@ -193,6 +240,50 @@ async fn pymavlink_telemetry_positions_frames() {
     );
     assert!(fc.iter().all(|(_, g, _)| g.is_none()), "{fc:?}");
     assert_eq!(srv.session(&sa).await["mavlink_system_id"], 42);
+    assert_eq!(srv.session(&sd).await["camera_pitch_deg"], GIMBAL_PITCH_DEG);
+
+    // The colour-only drone's person: on the ground ahead of it along its heading.
+    let fd = frame_gps(
+        &srv.get_json(&format!("/api/v1/sessions/{sd}/frames?limit=100"))
+            .await,
+    );
+    let fixes: Vec<(f64, f64)> = fd.iter().filter_map(|f| f.1.map(|g| (g.0, g.1))).collect();
+    assert_eq!(fixes.len(), FRAMES_D as usize, "{fd:?}");
+    let n = fixes.len() as f64;
+    let (lat_d, lon_d) = (
+        fixes.iter().map(|f| f.0).sum::<f64>() / n,
+        fixes.iter().map(|f| f.1).sum::<f64>() / n,
+    );
+    let mut find = None;
+    for _ in 0..50 {
+        let list = srv.get_json("/api/v1/finds").await;
+        find = list["finds"].as_array().and_then(|v| {
+            v.iter()
+                .find(|f| f["drones"] == serde_json::json!(["gimbal-drone"]))
+                .cloned()
+        });
+        if find.is_some() {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let find = find.expect("the colour-only drone's person is on the map");
+    let enu = gs_geo::EnuFrame::new(gs_core::GeoFix::new(lat_d, lon_d, 512.5).expect("fix"));
+    let at = enu.to_enu(
+        &gs_core::GeoFix::new(
+            find["lat"].as_f64().expect("lat"),
+            find["lon"].as_f64().expect("lon"),
+            find["alt"].as_f64().expect("alt"),
+        )
+        .expect("fix"),
+    );
+    let want =
+        nalgebra::Vector2::new(YAW_DEG.to_radians().sin(), YAW_DEG.to_radians().cos()) * ahead_m();
+    // The drone flew 4.4 m north while the frames came: the filtered find lags its newest.
+    assert!(
+        (at.xy() - want).norm() < 3.0,
+        "find at {at} from the drone's mean position, expected {want}: {find}"
+    );
 
     // Telemetry stops: a later frame is stored without a position.
     tokio::time::sleep(Duration::from_millis(1200)).await;

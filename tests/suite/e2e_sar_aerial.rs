@@ -7,7 +7,7 @@
 //! it, the ack saying why.
 
 use crate::e2e_support::*;
-use groundstation::ingest::synth::{encode_rgbd, proto_intrinsics};
+use groundstation::ingest::synth::{encode_rgbd, proto_boxes, proto_intrinsics};
 use groundstation::proto::{self, AckStatus};
 use gs_core::GeoFix;
 use gs_geo::EnuFrame;
@@ -51,16 +51,7 @@ async fn a_colour_only_drone_places_people_on_the_ground_from_20_m() {
         let mut frame = encode_rgbd(&f.frame);
         assert!(frame.depth.is_none() && frame.camera_attitude.is_some());
         assert!(frame.height_above_ground_m.is_some());
-        frame.detections = boxes
-            .iter()
-            .map(|(b, s)| proto::BoxDetection {
-                left: b.x as f32,
-                top: b.y as f32,
-                width: b.w as f32,
-                height: b.h as f32,
-                confidence: *s as f32,
-            })
-            .collect();
+        frame.detections = proto_boxes(&boxes);
         frames.push(frame);
     }
     // A gimbal that reports garbage once: the frame is kept, its attitude is not.

@@ -176,7 +176,21 @@ async fn people_seen_by_a_gnss_drone_become_finds_on_the_map_in_every_format() {
 
     // Finds: near the (hovering) drone, as uncertain as the person is far from it: the
     // rotation of its odometry to ENU is unknown while it does not move.
-    let list = srv.get_json("/api/v1/finds").await;
+    // A new track's sightings are held half a second before they join a find: wait until the
+    // map stops changing.
+    let mut list = srv.get_json("/api/v1/finds").await;
+    let mut same_since = std::time::Instant::now();
+    let t0 = std::time::Instant::now();
+    while same_since.elapsed() < std::time::Duration::from_secs(1)
+        && t0.elapsed() < std::time::Duration::from_secs(15)
+    {
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+        let now = srv.get_json("/api/v1/finds").await;
+        if now != list {
+            list = now;
+            same_since = std::time::Instant::now();
+        }
+    }
     let finds = list["finds"].as_array().expect("finds");
     assert!(!finds.is_empty(), "{list}");
     let enu = EnuFrame::new(origin());

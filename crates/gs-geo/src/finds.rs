@@ -8,6 +8,10 @@
 use nalgebra::Vector3;
 use std::collections::{BTreeSet, HashMap};
 
+/// Over this long (seconds) a person's walk is taken as straight: the filter's position
+/// variance grows by (walk speed)^2 x dt x this per sighting gap dt.
+const WALK_MEMORY_S: f64 = 1.0;
+
 /// Parameters of the merging.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MergeConfig {
@@ -26,6 +30,13 @@ pub struct MergeConfig {
     pub concurrent_s: f64,
     /// How fast (m/s) a person may walk between sightings: the filter's process noise.
     pub walk_speed_mps: f64,
+    /// A new track's sightings are held this long (seconds) and joined to a find by their
+    /// mean: one sighting is metres off (a GNSS fix), and joined alone it may put a person
+    /// standing 3 m from another into that one's find.
+    pub hold_s: f64,
+    /// Two finds whose filtered positions come this close (metres, and within the gate) are
+    /// one person: closer than the gate, since a filtered position still wanders.
+    pub max_absorb_m: f64,
 }
 
 impl Default for MergeConfig {
@@ -37,6 +48,8 @@ impl Default for MergeConfig {
             window_s: 300.0,
             concurrent_s: 1.0,
             walk_speed_mps: 1.5,
+            hold_s: 0.5,
+            max_absorb_m: 1.5,
         }
     }
 }
@@ -75,6 +88,10 @@ pub struct Find {
     pub sigma_m: f64,
     /// The best single sighting's standard deviation, metres.
     pub best_sigma_m: f64,
+    /// Variance of the filtered position from its sightings' own noise, square metres (not
+    /// floored: the filter averages what varies from sighting to sighting, while `sigma_m`
+    /// also keeps what they share).
+    pub filter_var: f64,
     /// First and last sighting, seconds.
     pub first_s: f64,
     /// Last sighting, seconds.
@@ -113,6 +130,8 @@ pub struct FindMerger {
     cfg: MergeConfig,
     finds: HashMap<u64, Find>,
     of_track: HashMap<(String, u64), u64>,
+    /// New tracks' sightings not yet joined to a find, oldest first.
+    held: HashMap<(String, u64), Vec<Sighting>>,
     next_id: u64,
 }
 
@@ -127,6 +146,7 @@ impl FindMerger {
             cfg,
             finds: HashMap::new(),
             of_track: HashMap::new(),
+            held: HashMap::new(),
             next_id: first_id.max(1),
         }
     }
@@ -150,20 +170,81 @@ impl FindMerger {
         self.finds.get(&id)
     }
 
-    /// Adds a sighting; returns what changed (one or two changes).
+    /// Adds a sighting; returns what changed (none while a new track is held, else one or
+    /// more changes).
     pub fn add(&mut self, s: Sighting) -> Vec<FindChange> {
         if !s.enu.iter().all(|v| v.is_finite()) || !s.sigma_m.is_finite() {
             return Vec::new();
         }
+        let now = s.t_s;
         let key = (s.session_id.clone(), s.track_id);
-        let id = match self.of_track.get(&key).copied() {
-            Some(id) => id,
-            None => match self.nearest(&s, None) {
-                Some(id) => id,
-                None => return vec![self.create(key, s)],
-            },
+        let mut changes = Vec::new();
+        if self.of_track.contains_key(&key) {
+            changes.extend(self.add_known(s));
+        } else {
+            self.held.entry(key).or_default().push(s);
+        }
+        // Tracks held long enough (this one, or one no longer seen) are joined now.
+        changes.extend(self.flush_due(now));
+        changes
+    }
+
+    /// Joins every held track whose first sighting is `hold_s` older than `now_s` (call it
+    /// now and then: a track seen for less than the hold gets no later sighting to do it).
+    pub fn flush_due(&mut self, now_s: f64) -> Vec<FindChange> {
+        let due: Vec<(String, u64)> = self
+            .held
+            .iter()
+            .filter(|(_, v)| v.first().is_some_and(|f| now_s - f.t_s >= self.cfg.hold_s))
+            .map(|(k, _)| k.clone())
+            .collect();
+        let mut changes = Vec::new();
+        for k in due {
+            changes.extend(self.join_held(k));
+        }
+        changes
+    }
+
+    /// Joins a held track to the find nearest its sightings' mean (or a new one), then
+    /// adds each of them.
+    fn join_held(&mut self, key: (String, u64)) -> Vec<FindChange> {
+        let Some(held) = self.held.remove(&key) else {
+            return Vec::new();
         };
-        self.of_track.insert(key, id);
+        let Some(last) = held.last().cloned() else {
+            return Vec::new();
+        };
+        let n = held.len() as f64;
+        let mean = Sighting {
+            enu: held.iter().map(|h| h.enu).sum::<Vector3<f64>>() / n,
+            sigma_m: held.iter().map(|h| h.sigma_m).sum::<f64>() / n,
+            ..last
+        };
+        let mut changes = Vec::new();
+        let mut rest = held.into_iter();
+        match self.nearest(&mean, None) {
+            Some(id) => {
+                self.of_track.insert(key, id);
+            }
+            None => {
+                let Some(first) = rest.next() else {
+                    return changes;
+                };
+                changes.push(self.create(key, first));
+            }
+        }
+        for s in rest {
+            changes.extend(self.add_known(s));
+        }
+        changes
+    }
+
+    /// Adds a sighting of a track that has its find.
+    fn add_known(&mut self, s: Sighting) -> Vec<FindChange> {
+        let key = (s.session_id.clone(), s.track_id);
+        let Some(id) = self.of_track.get(&key).copied() else {
+            return Vec::new();
+        };
         self.update(id, s);
         let mut changes = vec![FindChange::Updated(id)];
         // Two finds that a filtered position brought together are one person.
@@ -173,7 +254,12 @@ impl FindMerger {
                 sigma_m: self.finds[&id].sigma_m,
                 ..f
             };
-            if let Some(other) = self.nearest(&probe, Some(id)) {
+            let close = |m: &Self, o: u64| {
+                m.finds
+                    .get(&o)
+                    .is_some_and(|g| horizontal(&g.enu, &probe.enu) <= m.cfg.max_absorb_m)
+            };
+            if let Some(other) = self.nearest(&probe, Some(id)).filter(|o| close(self, *o)) {
                 let (into, from) = (id.min(other), id.max(other));
                 self.absorb(into, from);
                 changes = vec![FindChange::Merged { into, from }];
@@ -193,6 +279,7 @@ impl FindMerger {
                 enu: s.enu,
                 sigma_m: s.sigma_m,
                 best_sigma_m: s.sigma_m,
+                filter_var: s.sigma_m.powi(2),
                 first_s: s.t_s,
                 last_s: s.t_s,
                 sightings: 1,
@@ -237,12 +324,15 @@ impl FindMerger {
             return;
         };
         let dt = (s.t_s - f.last_s).max(0.0);
-        let prior = f.sigma_m.powi(2) + (walk * dt).powi(2);
+        // A person may set off at walking speed any moment: over a second they go that far,
+        // whether the drones saw them once or thirty times in it.
+        let prior = f.filter_var + walk.powi(2) * dt * WALK_MEMORY_S.max(dt);
         let meas = s.sigma_m.powi(2).max(f64::EPSILON);
         let gain = prior / (prior + meas);
         f.enu += (s.enu - f.enu) * gain;
         f.best_sigma_m = f.best_sigma_m.min(s.sigma_m);
-        f.sigma_m = (prior * meas / (prior + meas)).sqrt().max(f.best_sigma_m);
+        f.filter_var = prior * meas / (prior + meas);
+        f.sigma_m = f.filter_var.sqrt().max(f.best_sigma_m);
         f.first_s = f.first_s.min(s.t_s);
         f.last_s = f.last_s.max(s.t_s);
         f.sightings += 1;
@@ -272,12 +362,13 @@ impl FindMerger {
             return;
         };
         let (wa, wb) = (
-            1.0 / f.sigma_m.powi(2).max(f64::EPSILON),
-            1.0 / gone.sigma_m.powi(2).max(f64::EPSILON),
+            1.0 / f.filter_var.max(f64::EPSILON),
+            1.0 / gone.filter_var.max(f64::EPSILON),
         );
         f.enu = (f.enu * wa + gone.enu * wb) / (wa + wb);
         f.best_sigma_m = f.best_sigma_m.min(gone.best_sigma_m);
-        f.sigma_m = (1.0 / (wa + wb)).sqrt().max(f.best_sigma_m);
+        f.filter_var = 1.0 / (wa + wb);
+        f.sigma_m = f.filter_var.sqrt().max(f.best_sigma_m);
         f.first_s = f.first_s.min(gone.first_s);
         f.last_s = f.last_s.max(gone.last_s);
         f.sightings += gone.sightings;
@@ -294,6 +385,14 @@ impl FindMerger {
 mod tests {
     use super::*;
 
+    /// Sightings join finds at once (no hold), as the first tests expect.
+    fn at_once() -> MergeConfig {
+        MergeConfig {
+            hold_s: 0.0,
+            ..MergeConfig::default()
+        }
+    }
+
     fn sighting(session: &str, track: u64, t: f64, x: f64, y: f64, sigma: f64) -> Sighting {
         Sighting {
             session_id: session.into(),
@@ -309,7 +408,7 @@ mod tests {
 
     #[test]
     fn two_drones_seeing_one_person_make_one_find_with_both_drones() {
-        let mut m = FindMerger::new(MergeConfig::default(), 1);
+        let mut m = FindMerger::new(at_once(), 1);
         assert_eq!(
             m.add(sighting("a", 1, 0.0, 10.0, 5.0, 0.5)),
             vec![FindChange::New(1)]
@@ -329,7 +428,7 @@ mod tests {
 
     #[test]
     fn two_people_three_metres_apart_stay_two_even_when_uncertain() {
-        let mut m = FindMerger::new(MergeConfig::default(), 1);
+        let mut m = FindMerger::new(at_once(), 1);
         m.add(sighting("a", 1, 0.0, 0.0, 0.0, 1.0));
         assert_eq!(
             m.add(sighting("b", 2, 0.5, 3.0, 0.0, 1.0)),
@@ -347,7 +446,7 @@ mod tests {
 
     #[test]
     fn a_walker_is_followed_and_finds_that_meet_are_merged() {
-        let mut m = FindMerger::new(MergeConfig::default(), 1);
+        let mut m = FindMerger::new(at_once(), 1);
         for i in 0..20 {
             m.add(sighting("a", 1, i as f64, i as f64, 0.0, 0.5));
         }
@@ -367,5 +466,59 @@ mod tests {
             m.add(sighting("b", 4, 22.0, 19.6, 0.0, 0.3)),
             vec![FindChange::Updated(1)]
         );
+    }
+
+    /// A deterministic stand-in for GNSS noise: a fixed pseudo-random sequence in [-1, 1].
+    fn wobble(i: usize) -> f64 {
+        ((i as f64 * 12.9898).sin() * 43_758.545_3).fract() * 2.0 - 1.0
+    }
+
+    /// Two people 3 m apart seen by two drones at 30 fps, every sighting off by up to 2 m
+    /// (GNSS), each drone's tracks starting at its own time: how many finds hold both.
+    fn merged_pairs(cfg: &MergeConfig) -> usize {
+        let mut merged = 0;
+        for trial in 0..40 {
+            let mut m = FindMerger::new(cfg.clone(), 1);
+            let mut k = trial * 1000;
+            for i in 0..90 {
+                let t = i as f64 / 30.0;
+                for (sess, start) in [("a", 0), ("b", 10 + trial % 30)] {
+                    if i < start {
+                        continue;
+                    }
+                    for (track, x) in [(1, 0.0), (2, 3.0)] {
+                        k += 2;
+                        let (dx, dy) = (2.0 * wobble(k), 2.0 * wobble(k + 1));
+                        m.add(sighting(sess, track, t, x + dx, dy, 1.6));
+                    }
+                }
+            }
+            merged += usize::from(m.finds().any(|f| {
+                let tracks: BTreeSet<u64> = f.tracks.iter().map(|t| t.1).collect();
+                tracks.len() > 1
+            }));
+        }
+        merged
+    }
+
+    #[test]
+    fn noisy_sightings_of_two_people_three_metres_apart_never_make_one_find() {
+        assert_eq!(merged_pairs(&MergeConfig::default()), 0);
+        // Joining a track by its first sighting and merging finds at the gate does merge them.
+        let eager = MergeConfig {
+            hold_s: 0.0,
+            max_absorb_m: 2.0,
+            ..MergeConfig::default()
+        };
+        assert!(merged_pairs(&eager) > 0);
+        // A held track is still one find per person, with both drones.
+        let mut m = FindMerger::new(MergeConfig::default(), 1);
+        for i in 0..60 {
+            let t = i as f64 / 30.0;
+            m.add(sighting("a", 1, t, 10.0 + wobble(i), 5.0, 1.5));
+            m.add(sighting("b", 9, t, 10.5 + wobble(i + 100), 5.2, 1.5));
+        }
+        assert_eq!(m.finds().count(), 1);
+        assert_eq!(m.finds().next().map(|f| f.drones.len()), Some(2));
     }
 }

@@ -114,7 +114,8 @@ impl SimConfig {
         let people = vec![
             posed(11, 1.70, 1.3, [-2.0, -3.0], [0.0, -3.0], Posture::Lying),
             posed(12, 1.84, 0.85, [4.0, 6.0], [4.0, 8.0], Posture::Standing),
-            posed(13, 1.58, 1.0, [-7.0, 4.0], [-6.0, 5.0], Posture::Sitting),
+            // Beside the shed (its wall at x = -3.5), not in it.
+            posed(13, 1.58, 1.0, [-2.5, 4.5], [-1.5, 5.5], Posture::Sitting),
             posed(14, 1.75, 1.1, [7.0, -5.0], [8.0, -7.0], Posture::Sitting),
             posed(15, 1.66, 1.0, [1.0, 6.0], [2.0, 7.0], Posture::Lying),
             posed(16, 1.90, 1.0, [-6.0, -7.0], [-6.0, -6.0], Posture::Standing),

@@ -80,6 +80,10 @@ pub struct ReplayArgs {
     /// frames from that autopilot.
     #[arg(long)]
     pub mavlink_system_id: Option<u32>,
+    /// The camera's fixed pitch under the gimbal, degrees (-90 straight down): with MAVLink
+    /// telemetry the server takes the camera's attitude from the vehicle's heading at it.
+    #[arg(long, allow_hyphen_values = true)]
+    pub camera_pitch_deg: Option<f64>,
     /// Behave as a live camera even with `--fast` (see `--every-frame`).
     #[arg(long)]
     pub live: bool,
@@ -176,6 +180,7 @@ fn open_request(
         wait_for_perception: Some(args.every_frame || (args.fast && !args.live)),
         gps_sigma_m: args.gps_sigma_m,
         mavlink_system_id: args.mavlink_system_id,
+        camera_pitch_deg: args.camera_pitch_deg,
     })
 }
 

@@ -50,6 +50,7 @@ pub fn new_session(id: &str, drone: &str, start: i64) -> NewSession {
         wait_for_perception: false,
         gps_sigma_m: None,
         mavlink_system_id: None,
+        camera_pitch_deg: None,
         started_at: at(start),
     }
 }

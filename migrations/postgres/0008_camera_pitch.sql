@@ -1,0 +1,3 @@
+-- The camera's fixed pitch (OpenSession camera_pitch_deg), degrees; NULL = none given (keep in
+-- step with migrations/sqlite/0008_camera_pitch.sql).
+ALTER TABLE sessions ADD COLUMN camera_pitch_deg DOUBLE PRECISION;
