@@ -166,15 +166,11 @@ fn render(a: &FindsBench, drone: usize, slam: bool, mp: &MultiProgress) -> anyho
                 })
                 .collect(),
         );
-        let boxes = if colour_only(&a.scene) {
-            f.frame.depth = None;
-            onboard.detect(&f, i)
+        frames.push(if colour_only(&a.scene) {
+            crate::ingest::synth::colour_only_frame(&mut f, &onboard, i)
         } else {
-            Vec::new()
-        };
-        let mut frame = crate::ingest::synth::encode_rgbd(&f.frame);
-        frame.detections = crate::ingest::synth::proto_boxes(&boxes);
-        frames.push(frame);
+            crate::ingest::synth::encode_rgbd(&f.frame)
+        });
         pb.inc(1);
     }
     pb.finish_and_clear();

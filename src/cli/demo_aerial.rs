@@ -54,10 +54,9 @@ pub async fn fly(
         let mut f = sim
             .render(i as usize)
             .map_err(|e| anyhow::anyhow!("rendering aerial frame {i}: {e}"))?;
-        f.frame.depth = None;
-        let mut frame = crate::ingest::synth::encode_rgbd(&f.frame);
-        frame.detections = crate::ingest::synth::proto_boxes(&onboard.detect(&f, i as usize));
-        Ok(frame)
+        Ok(crate::ingest::synth::colour_only_frame(
+            &mut f, &onboard, i as usize,
+        ))
     };
     let flown = drone::fly(url, open, n as u64, make, Pacing::Fast, &pb).await;
     pb.finish_and_clear();

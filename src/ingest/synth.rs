@@ -163,3 +163,16 @@ pub fn proto_boxes(boxes: &[(gs_core::BBox, f64)]) -> Vec<proto::BoxDetection> {
         })
         .collect()
 }
+
+/// A simulated colour-only drone's frame: the render without its depth, sent with the onboard
+/// detector's boxes for frame `index`.
+pub fn colour_only_frame(
+    f: &mut gs_sim::SimFrame,
+    det: &gs_sim::OnboardDetector,
+    index: usize,
+) -> proto::Frame {
+    f.frame.depth = None;
+    let mut frame = encode_rgbd(&f.frame);
+    frame.detections = proto_boxes(&det.detect(f, index));
+    frame
+}

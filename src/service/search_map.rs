@@ -36,7 +36,8 @@ struct Inner {
     frame: Option<EnuFrame>,
     /// The newest sighting's frame and box of each find.
     latest: BTreeMap<u64, SightingRef>,
-    /// The newest sighting's frame and box of each track (a held track's find is made later).
+    /// The newest sighting's frame and box of each track just sighted or still held (a held
+    /// track's find is made later); emptied of the others after every batch.
     by_track: HashMap<(String, u64), SightingRef>,
 }
 
@@ -248,6 +249,10 @@ impl SearchMap {
             // Tracks held long enough that no new sighting joined: joined now.
             let due = g.merger.flush_due(now);
             g.note(due, None, &mut out);
+            let Inner {
+                merger, by_track, ..
+            } = &mut *g;
+            by_track.retain(|(s, t), _| merger.is_held(s, *t));
             let ids: BTreeSet<u64> = out.iter().map(|o| o.2).collect();
             let gone: Vec<u64> = out.iter().filter_map(|o| o.3).collect();
             let changed: Vec<FindRecord> = ids.iter().filter_map(|id| record_of(&g, *id)).collect();

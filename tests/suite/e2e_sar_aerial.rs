@@ -7,8 +7,9 @@
 //! it, the ack saying why.
 
 use crate::e2e_support::*;
-use groundstation::ingest::synth::{encode_rgbd, proto_boxes, proto_intrinsics};
+use groundstation::ingest::synth::{colour_only_frame, proto_intrinsics};
 use groundstation::proto::{self, AckStatus};
+use gs_core::BBox;
 use gs_core::GeoFix;
 use gs_geo::EnuFrame;
 use gs_sim::{aerial_geo, OnboardDetector, SimConfig, Simulator};
@@ -36,11 +37,18 @@ async fn a_colour_only_drone_places_people_on_the_ground_from_20_m() {
     let mut seen: BTreeMap<u64, (usize, Vector3<f64>)> = BTreeMap::new();
     for i in 0..FRAMES {
         let mut f = sim.render(i).expect("render");
-        f.frame.depth = None;
-        let boxes = det.detect(&f, i);
+        let frame = colour_only_frame(&mut f, &det, i);
+        let boxes: Vec<BBox> = frame
+            .detections
+            .iter()
+            .map(|d| {
+                let v = |x: f32| f64::from(x);
+                BBox::new(v(d.left), v(d.top), v(d.width), v(d.height))
+            })
+            .collect();
         for p in &f.people {
             let Some(b) = p.bbox else { continue };
-            if boxes.iter().any(|(d, _)| d.iou(&b) > 0.3) {
+            if boxes.iter().any(|d| d.iou(&b) > 0.3) {
                 let e = seen
                     .entry(p.id)
                     .or_insert((0, Vector3::from(p.ground_world)));
@@ -48,10 +56,8 @@ async fn a_colour_only_drone_places_people_on_the_ground_from_20_m() {
                 e.1 = Vector3::from(p.ground_world);
             }
         }
-        let mut frame = encode_rgbd(&f.frame);
         assert!(frame.depth.is_none() && frame.camera_attitude.is_some());
         assert!(frame.height_above_ground_m.is_some());
-        frame.detections = proto_boxes(&boxes);
         frames.push(frame);
     }
     // A gimbal that reports garbage once: the frame is kept, its attitude is not.

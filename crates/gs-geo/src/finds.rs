@@ -160,6 +160,11 @@ impl FindMerger {
         self.finds.insert(f.id, f);
     }
 
+    /// A new track of `session` whose sightings are still held.
+    pub fn is_held(&self, session: &str, track: u64) -> bool {
+        self.held.contains_key(&(session.to_string(), track))
+    }
+
     /// Every find, by id.
     pub fn finds(&self) -> impl Iterator<Item = &Find> {
         self.finds.values()

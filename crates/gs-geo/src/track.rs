@@ -95,11 +95,12 @@ impl GpsTrack {
         }
     }
 
-    /// The position at `t_s` (after the last fix by at most `max_predict_s`, or before it).
+    /// The position at `t_s`, at most `max_predict_s` from the last fix either way (a
+    /// drone's clock may jump).
     pub fn at(&self, t_s: f64) -> Option<Vector3<f64>> {
         let (t0, axes) = self.state.as_ref()?;
         let dt = t_s - t0;
-        if !dt.is_finite() || dt > self.cfg.max_predict_s {
+        if !dt.is_finite() || dt.abs() > self.cfg.max_predict_s {
             return None;
         }
         Some(Vector3::from_fn(|k, _| axes[k].x[0] + axes[k].x[1] * dt))
@@ -138,6 +139,7 @@ mod tests {
         let (rf, rl) = ((err_filter / n as f64).sqrt(), (err_last / n as f64).sqrt());
         assert!(rf < 0.8 * rl, "filter {rf} m vs last fix {rl} m");
         assert!(t.at(29.8 + 3.0).is_none(), "too long after the last fix");
+        assert!(t.at(29.8 - 3.0).is_none(), "nor long before it");
         // A fix from the past is ignored; one after a long gap restarts at it.
         let before = t.at(29.9);
         t.push(1.0, Vector3::zeros());
