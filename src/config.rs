@@ -175,8 +175,8 @@ pub struct PipelineConfig {
     /// oldest queued frame is dropped. Perception never holds this queue up.
     pub queue_len: usize,
     /// Frames the SLAM stage's input holds: SLAM takes every frame while it keeps up; when
-    /// this many wait, it skips them and goes on from the newest. The 2D and 3D stages hold
-    /// one (the newest frame wins).
+    /// this many wait, every second one is skipped (small gaps, in order). The 2D and 3D
+    /// stages hold one (the newest frame wins).
     pub slam_queue_len: usize,
     /// Most frames committed in one transaction.
     pub batch_size: usize,
@@ -185,6 +185,10 @@ pub struct PipelineConfig {
     /// How long a closing session waits for its stages' late results (the SLAM backend's last
     /// keyframes), milliseconds; what is still in flight after it is logged and lost.
     pub finish_wait_ms: u64,
+    /// Nice level of the 2D stage's thread (Linux): its detector takes the newest frame and
+    /// may skip, while SLAM tracking wants every frame; under contention it yields to them.
+    /// (SLAM's backend runs lower still: gs-slam's `threading.backend_nice`.)
+    pub detector_nice: i32,
 }
 
 impl Default for Config {
@@ -240,6 +244,8 @@ impl Default for PipelineConfig {
             // backend ~6 s behind at close: 5 s lost 3 of 56 keyframes and the ATE went from
             // 0.022 to 0.086 m. A landed drone can wait for its map.
             finish_wait_ms: 30_000,
+            // CFS gives nice 5 about a third of nice 0's share.
+            detector_nice: 5,
         }
     }
 }
@@ -312,6 +318,7 @@ impl Config {
         )?;
         parse_env(&get, "GS_FINISH_WAIT_MS", &mut self.pipeline.finish_wait_ms)?;
         parse_env(&get, "GS_SLAM_QUEUE_LEN", &mut self.pipeline.slam_queue_len)?;
+        parse_env(&get, "GS_DETECTOR_NICE", &mut self.pipeline.detector_nice)?;
         parse_env(&get, "GS_JOB_CONCURRENCY", &mut self.jobs.concurrency)?;
         let mut insecure = !self.auth.enabled;
         parse_env(&get, "GS_INSECURE_NO_AUTH", &mut insecure)?;

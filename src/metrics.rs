@@ -124,7 +124,7 @@ impl Metrics {
             _ => unreachable!("metric options are valid constants"),
         };
         let stage_counts = [
-            (STAGE_SKIPPED, "Frames a stage skipped because it was still busy with an earlier one (the newest frame wins; SLAM goes on from the newest when its input is full)."),
+            (STAGE_SKIPPED, "Frames a stage skipped because it was still busy with an earlier one (the newest frame wins; SLAM skips every second waiting frame when its input is full)."),
             (STAGE_ERRORS, "Frames whose stage results were lost to an error of that stage (the frame is stored)."),
             (STAGE_FAILURES, "Stages turned off for a session after a panic or a failed start (the session goes on)."),
         ]

@@ -8,7 +8,7 @@ use clap::Args;
 use gs_eval::readers::{read_rgbd_folder, StampedPose};
 use gs_eval::{evaluate_trajectory, TrajectoryConfig};
 use gs_sim::{SimConfig, Simulator};
-use gs_slam::{Slam, SlamConfig};
+use gs_slam::{BackendSync, SlamConfig, ThreadedSlam};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -48,14 +48,17 @@ fn render(dir: &Path, n: usize) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// gs-slam over the folder: frontend and backend timed apart (they run in turn here; the
-/// service runs the backend on its own thread).
-fn run_ours(dir: &Path) -> anyhow::Result<Value> {
+/// gs-slam's threaded system (the service's) over the folder in `sync` mode. Lockstep maps
+/// each keyframe before the next frame: the caller's thread CPU is the frontend's alone and the
+/// backend's time per keyframe comes from its own timing. Free runs the frames as fast as the
+/// frontend takes them with the backend beside it, as a live drone's session does: the
+/// keyframes it makes show the backpressure.
+fn run_ours(dir: &Path, sync: BackendSync) -> anyhow::Result<Value> {
     let seq = read_rgbd_folder(dir)?;
     let (k, _) = crate::cli::eval_people3d::read_intrinsics(dir)?
         .context("the rendered folder has no intrinsics.txt")?;
     let cfg = SlamConfig::default();
-    let mut slam = Slam::new(&cfg, &k)?;
+    let mut slam = ThreadedSlam::new(&cfg, &k, sync, "gs-map-bench".into())?.record_trajectory();
     let frames: Vec<_> = seq
         .frames
         .iter()
@@ -63,32 +66,56 @@ fn run_ours(dir: &Path) -> anyhow::Result<Value> {
         .map(|(i, f)| crate::cli::eval_slam::read_frame(f, i, seq.depth_scale))
         .collect::<anyhow::Result<_>>()?;
     let bar = ProgressBar::new(frames.len() as u64).with_style(
-        ProgressStyle::with_template("gs-slam {bar:30} {pos}/{len}")
+        ProgressStyle::with_template(&format!("gs-slam {sync:?} {{bar:30}} {{pos}}/{{len}}"))
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let (mut wall, mut cpu, mut back, mut kfs, mut lost) = (0.0, 0.0, 0.0, 0usize, 0usize);
-    let mut poses = Vec::new();
-    for (f, src) in frames.iter().zip(&seq.frames) {
+    let mut max_waiting = 0;
+    let mut raw = Vec::new();
+    let start = Instant::now();
+    for f in &frames {
         let (t0, c0) = (Instant::now(), thread_cpu_seconds());
-        let out = slam.track(f)?;
-        wall += t0.elapsed().as_secs_f64();
+        let step = slam.track(f)?;
+        let step_back: f64 = step.updates.iter().map(|u| u.timing.total()).sum();
+        back += step_back;
+        // In lockstep the call waited for the backend: that wall time is the backend's.
+        let waited = if sync == BackendSync::Lockstep {
+            step_back
+        } else {
+            0.0
+        };
+        wall += (t0.elapsed().as_secs_f64() - waited).max(0.0);
         cpu += thread_cpu_seconds().zip(c0).map_or(0.0, |(a, b)| a - b);
-        match out.pose {
-            Some(p) => poses.push(StampedPose {
-                timestamp: src.timestamp,
-                pose: p,
+        match step.out.pose {
+            Some(pose) => raw.push(StampedPose {
+                timestamp: f.timestamp_ns as f64 * 1e-9,
+                pose,
             }),
             None => lost += 1,
         }
-        if let Some(kf) = out.new_keyframe {
-            let t1 = Instant::now();
-            slam.map_keyframe(kf)?;
-            back += t1.elapsed().as_secs_f64();
-            kfs += 1;
-        }
+        kfs += usize::from(step.out.new_keyframe.is_some());
+        max_waiting = max_waiting.max(slam.waiting());
         bar.inc(1);
     }
     bar.finish_and_clear();
+    let poses: Vec<StampedPose> = slam
+        .trajectory()
+        .into_iter()
+        .zip(&seq.frames)
+        .filter_map(|((_, p), src)| {
+            p.map(|pose| StampedPose {
+                timestamp: src.timestamp,
+                pose,
+            })
+        })
+        .collect();
+    let (drained, _) = slam.finish(None)?;
+    back += drained
+        .updates
+        .iter()
+        .map(|u| u.timing.total())
+        .sum::<f64>();
+    let run_wall = start.elapsed().as_secs_f64();
     let gt: Vec<StampedPose> = seq
         .frames
         .iter()
@@ -99,20 +126,25 @@ fn run_ours(dir: &Path) -> anyhow::Result<Value> {
             })
         })
         .collect();
-    let ate = evaluate_trajectory(&gt, &poses, &TrajectoryConfig::default())
-        .map(|m| m.ate_rmse)
-        .ok();
+    let ate = |est: &[StampedPose]| {
+        evaluate_trajectory(&gt, est, &TrajectoryConfig::default())
+            .map(|m| m.ate_rmse)
+            .ok()
+    };
     let n = frames.len().max(1) as f64;
     Ok(json!({
-        "system": "gs-slam frontend (dense RGB-D to keyframe)",
+        "system": format!("gs-slam ThreadedSlam, {sync:?} (dense RGB-D to keyframe)"),
         "frames": frames.len(),
         "lost": lost,
         "keyframes": kfs,
+        "max_keyframes_waiting": max_waiting,
         "ms_per_frame": wall * 1e3 / n,
         "cpu_ms_per_frame": cpu * 1e3 / n,
         "cpu_fps": n / cpu.max(f64::MIN_POSITIVE),
         "backend_ms_per_keyframe": back * 1e3 / kfs.max(1) as f64,
-        "ate_rmse_frontend": ate,
+        "run_wall_s": run_wall,
+        "ate_rmse_frontend": ate(&raw),
+        "ate_rmse": ate(&poses),
     }))
 }
 
@@ -155,7 +187,8 @@ pub fn run(a: BenchSlamArgs) -> anyhow::Result<()> {
     let tmp = std::env::temp_dir().join(format!("gs-bench-slam-{}", std::process::id()));
     let dir = a.out.clone().unwrap_or_else(|| tmp.clone());
     render(&dir, a.frames)?;
-    let ours = run_ours(&dir)?;
+    let ours = run_ours(&dir, BackendSync::Lockstep)?;
+    let free = run_ours(&dir, BackendSync::Free)?;
     let peer = run_peer(&a, &dir, a.frames);
     if a.out.is_none() {
         std::fs::remove_dir_all(&tmp).ok();
@@ -174,6 +207,7 @@ pub fn run(a: BenchSlamArgs) -> anyhow::Result<()> {
         "resolution": "640x480",
         "threads": 1,
         "gs_slam": ours,
+        "gs_slam_free_running": free,
         "open3d": peer,
         "peer_over_ours_cpu_time": ratio,
         "target_fps": TARGET_FPS,

@@ -11,14 +11,14 @@ use gs_eval::plots::{plot_trajectory_topdown, Plane};
 use gs_eval::readers::{read_rgbd_folder, write_tum, RgbdFrameRef, StampedPose};
 use gs_eval::trajectory::{associate_and_align, TrajectoryConfig};
 use gs_slam::map::{fuse_keyframes, to_ply};
-use gs_slam::{Slam, SlamConfig, TrackingState};
+use gs_slam::{BackendSync, SlamConfig, ThreadedSlam, TrackingState};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// TUM fr3 factory intrinsics (the cabinet keyframes' camera, per their README).
-const FR3: [f64; 4] = [535.4, 539.2, 320.1, 247.6];
+/// TUM fr3 factory intrinsics (the cabinet keyframes' camera), as replay sends them.
+use crate::cli::replay::source::FR3_INTRINSICS as FR3;
 
 /// Arguments of `eval slam`.
 #[derive(Debug, Args)]
@@ -81,7 +81,10 @@ pub fn run(a: EvalSlamArgs) -> anyhow::Result<()> {
     let k = intrinsics(&a.dataset, first.width, first.height)?;
     let mut cfg = SlamConfig::default();
     cfg.backend.loop_closure = !a.no_loop_closure;
-    let mut slam = Slam::new(&cfg, &k)?;
+    // The service's SLAM in lockstep: each keyframe mapped before the next frame, as in a
+    // replayed session, so the figures do not depend on this machine's timing.
+    let mut slam = ThreadedSlam::new(&cfg, &k, BackendSync::Lockstep, "gs-map-eval".into())?
+        .record_trajectory();
     let bar = ProgressBar::new(n as u64);
     bar.set_style(ProgressStyle::with_template(
         "slam {bar:40} {pos}/{len} frames {eta}",
@@ -91,17 +94,15 @@ pub fn run(a: EvalSlamArgs) -> anyhow::Result<()> {
     for (i, f) in seq.frames.iter().take(n).enumerate() {
         let frame = read_frame(f, i, seq.depth_scale)?;
         let t0 = Instant::now();
-        let out = slam.track(&frame)?;
-        front_ms += t0.elapsed().as_secs_f64() * 1e3;
-        if out.state == TrackingState::Lost {
+        let step = slam.track(&frame)?;
+        // The call waits for the backend in lockstep: its own timing is taken out.
+        let back: f64 = step.updates.iter().map(|u| u.timing.total() * 1e3).sum();
+        front_ms += (t0.elapsed().as_secs_f64() * 1e3 - back).max(0.0);
+        back_ms += back;
+        if step.out.state == TrackingState::Lost {
             failed.push(i);
         }
-        if let Some(kf) = out.new_keyframe {
-            let t1 = Instant::now();
-            slam.map_keyframe(kf)?;
-            back_ms += t1.elapsed().as_secs_f64() * 1e3;
-            keyframes += 1;
-        }
+        keyframes += usize::from(step.out.new_keyframe.is_some());
         if let Some(p) = f.gt_pose {
             gt.push(StampedPose {
                 timestamp: f.timestamp,
@@ -111,9 +112,9 @@ pub fn run(a: EvalSlamArgs) -> anyhow::Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
+    let trajectory = slam.trajectory();
     // Timestamps from the frames (ns) back to the dataset's seconds.
-    let est: Vec<StampedPose> = slam
-        .trajectory()
+    let est: Vec<StampedPose> = trajectory
         .into_iter()
         .zip(seq.frames.iter())
         .filter_map(|((_, p), f)| {
@@ -124,7 +125,9 @@ pub fn run(a: EvalSlamArgs) -> anyhow::Result<()> {
         })
         .collect();
     write_tum(&a.out.join("trajectory.tum"), &est)?;
-    let ply = to_ply(&fuse_keyframes(slam.backend().keyframes(), &cfg.map));
+    let (_, backend) = slam.finish(None)?;
+    let backend = backend.context("the SLAM backend stopped")?;
+    let ply = to_ply(&fuse_keyframes(backend.keyframes(), &cfg.map));
     std::fs::write(a.out.join("map.ply"), ply)?;
     let mut metrics = json!({
         "frames": n,
@@ -132,7 +135,7 @@ pub fn run(a: EvalSlamArgs) -> anyhow::Result<()> {
         "failed_frames": failed.len(),
         "failed": failed,
         "keyframes": keyframes,
-        "loop_closures": slam.backend().loops(),
+        "loop_closures": backend.loops(),
         "frontend_ms_per_frame": front_ms / n as f64,
         "backend_ms_per_keyframe": back_ms / keyframes.max(1) as f64,
     });

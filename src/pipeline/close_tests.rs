@@ -212,7 +212,13 @@ async fn closing_a_slam_session_stores_the_backends_last_edges_and_map_version()
         finish_wait_ms: DEBUG_FINISH_WAIT_MS,
         ..PipelineConfig::default()
     };
-    let stage = crate::pipeline::stages::slam::SlamStage::new(&info).expect("stage");
+    // The backend beside the frontend, as for a live drone (a replayed session's lockstep
+    // would map the last keyframe within its own frame and leave the close hook nothing).
+    let live = SessionInfo {
+        wait_for_perception: false,
+        ..info.clone()
+    };
+    let stage = crate::pipeline::stages::slam::SlamStage::new(&live).expect("stage");
     let p = Pipeline::start_with(
         info.clone(),
         store.clone(),

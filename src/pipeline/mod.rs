@@ -236,6 +236,7 @@ impl Pipeline {
             board,
             finish_wait: std::time::Duration::from_millis(cfg.finish_wait_ms),
             slam_queue_len: cfg.slam_queue_len,
+            detector_nice: cfg.detector_nice,
         };
         let mut threads = Vec::new();
         let mut inputs = Vec::new();

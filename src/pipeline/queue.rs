@@ -66,19 +66,35 @@ impl<T> DropOldestQueue<T> {
         evicted.map_or(Push::Queued, Push::Evicted)
     }
 
-    /// Enqueues; when full, evicts every queued item first, so the consumer goes on from the
-    /// newest (the SLAM stage's policy: every frame while it keeps up, else the newest).
+    /// Enqueues; when full, evicts every second waiting item first, counting back from the
+    /// new one (which is kept), so the consumer stays in order with gaps of two instead of one
+    /// long jump
+    /// (the SLAM stage's policy: tracking survives small gaps, a jump to the newest loses it).
     /// Returns the evicted items, oldest first, or the item itself when closed.
-    pub fn push_restarting(&self, item: T) -> Result<Vec<T>, T> {
+    pub fn push_thinning(&self, item: T) -> Result<Vec<T>, T> {
         let mut g = self.lock();
         if g.closed {
             return Err(item);
         }
-        let evicted = if g.items.len() >= self.cap {
-            g.items.drain(..).collect()
-        } else {
-            Vec::new()
-        };
+        let mut evicted = Vec::new();
+        let n = g.items.len();
+        if n >= self.cap {
+            let kept: VecDeque<T> = g
+                .items
+                .drain(..)
+                .enumerate()
+                .filter_map(|(i, it)| {
+                    // Odd distances from the new item go.
+                    if (n - i) % 2 == 1 {
+                        evicted.push(it);
+                        None
+                    } else {
+                        Some(it)
+                    }
+                })
+                .collect();
+            g.items = kept;
+        }
         g.items.push_back(item);
         drop(g);
         self.ready.notify_one();
@@ -157,15 +173,24 @@ mod tests {
     }
 
     #[test]
-    fn restarting_push_goes_on_from_the_newest_when_full() {
-        let q = DropOldestQueue::new(3);
-        for i in 1..=3 {
-            assert_eq!(q.push_restarting(i), Ok(vec![]));
+    fn thinning_push_halves_a_full_queue_and_keeps_order() {
+        let q = DropOldestQueue::new(4);
+        for i in 1..=4 {
+            assert_eq!(q.push_thinning(i), Ok(vec![]));
         }
-        assert_eq!(q.push_restarting(4), Ok(vec![1, 2, 3]));
-        assert_eq!(q.pop(), Some(4));
+        assert_eq!(q.push_thinning(5), Ok(vec![2, 4]));
+        assert_eq!(q.len(), 3);
+        assert_eq!(q.pop(), Some(1));
+        for i in 6..=7 {
+            assert_eq!(q.push_thinning(i), Ok(vec![]));
+        }
+        // [3, 5, 6, 7] is full: 8 keeps 6 and 3 (even distances back from it).
+        assert_eq!(q.push_thinning(8), Ok(vec![5, 7]));
+        let order: Vec<_> =
+            std::iter::from_fn(|| (!q.is_empty()).then(|| q.pop()).flatten()).collect();
+        assert_eq!(order, vec![3, 6, 8], "in order, the newest kept");
         q.close();
-        assert_eq!(q.push_restarting(5), Err(5));
+        assert_eq!(q.push_thinning(9), Err(9));
     }
 
     #[test]

@@ -27,9 +27,11 @@ pub(super) struct StageFrame {
 pub(super) enum Policy {
     /// One frame waits; a newer one replaces it (2D, 3D).
     NewestWins,
-    /// Every frame while the input has room; when full, the waiting frames are skipped and
-    /// the stage goes on from the newest (SLAM: its motion model wants consecutive frames).
-    EveryFrameThenNewest(usize),
+    /// Every frame while the input has room; when full, every second waiting frame is
+    /// skipped (SLAM: tracking needs small gaps between the frames it sees; jumping to the
+    /// newest frame left gaps of 17 frames under load, each lost and relocalised at several
+    /// times the cost, so the stage fell further behind).
+    EveryFrameThenThinned(usize),
 }
 
 /// Where a stage comes from.
@@ -58,7 +60,7 @@ impl StageInput {
                 Push::Evicted(_) => 1,
                 Push::Queued | Push::Closed(_) => 0,
             },
-            Policy::EveryFrameThenNewest(_) => match self.queue.push_restarting(f) {
+            Policy::EveryFrameThenThinned(_) => match self.queue.push_thinning(f) {
                 Ok(skipped) => skipped.len() as u64,
                 Err(_) => 0,
             },
@@ -90,6 +92,8 @@ pub(super) struct RunnerEnv {
     pub finish_wait: Duration,
     /// Capacity of the SLAM input.
     pub slam_queue_len: usize,
+    /// Nice level of the 2D stage's thread.
+    pub detector_nice: i32,
 }
 
 /// Starts the thread of one stage; returns its input and the thread.
@@ -102,13 +106,13 @@ pub(super) fn spawn(
         Source::Given(s) => (s.name(), s.needs_depth(), s.live_parts().pose),
     };
     let policy = if pose {
-        Policy::EveryFrameThenNewest(env.slam_queue_len.max(1))
+        Policy::EveryFrameThenThinned(env.slam_queue_len.max(1))
     } else {
         Policy::NewestWins
     };
     let cap = match policy {
         Policy::NewestWins => 1,
-        Policy::EveryFrameThenNewest(n) => n,
+        Policy::EveryFrameThenThinned(n) => n,
     };
     let queue = Arc::new(DropOldestQueue::new(cap));
     let q = Arc::clone(&queue);
@@ -172,6 +176,9 @@ fn run(env: &RunnerEnv, name: &'static str, source: Source, queue: &DropOldestQu
         Ok(s) => s,
         Err(reason) => return turn_off(env, name, queue, reason),
     };
+    if name == PipelineKind::Mtdt2d.as_str() && !gs_core::thread_nice(env.detector_nice) {
+        tracing::debug!(stage = name, "could not lower the thread's priority");
+    }
     let parts = stage.live_parts();
     while let Some(sf) = queue.pop() {
         let seq = sf.frame.seq;

@@ -206,8 +206,8 @@ async fn every_frame_is_stored_and_acked_while_every_stage_is_blocked() {
     // Newest wins: frame 1 was taken, 2..=9 each replaced by the next, 10 waited.
     assert_eq!(rec.frames_processed.get("a"), Some(&2), "{by_frame:?}");
     assert_eq!(rec.frames_skipped.get("a"), Some(&(N - 2)));
-    // Every frame while it keeps up, else on from the newest (input of 3): 1 taken; 2, 3, 4
-    // queued; 5 skips 2-4; 6, 7 queued; 8 skips 5-7; 9, 10 queued.
+    // Every frame while it keeps up, else thinned (input of 3): 1 taken; 2, 3, 4 queued; 5
+    // skips 2 and 4; 6 queued; 7 skips 3 and 6; 8 queued; 9 skips 5 and 8; 10 queued.
     assert_eq!(rec.frames_processed.get("slamlike"), Some(&4));
     assert_eq!(rec.frames_skipped.get("slamlike"), Some(&6));
     assert!(rec.failed_stages.is_empty());
@@ -216,7 +216,7 @@ async fn every_frame_is_stored_and_acked_while_every_stage_is_blocked() {
     // which stages processed each frame.
     for m in frames(&store, &info.id).await {
         let want_a = matches!(m.seq, 1 | 10);
-        let want_slam = matches!(m.seq, 1 | 8 | 9 | 10);
+        let want_slam = matches!(m.seq, 1 | 7 | 9 | 10);
         assert_eq!(m.stages.contains(&"a".to_string()), want_a, "{m:?}");
         assert_eq!(
             m.stages.contains(&"slamlike".to_string()),

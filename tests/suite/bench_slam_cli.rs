@@ -30,6 +30,11 @@ fn bench_slam_times_the_frontend_and_reports_the_peer_or_why_not() {
     // The first frames of the flight: the frontend alone stays within centimetres.
     let ate = ours["ate_rmse_frontend"].as_f64().expect("ate");
     assert!(ate < 0.05, "frontend ATE {ate}");
+    // The service's way: the backend beside the frontend, keyframes under backpressure.
+    let free = &v["gs_slam_free_running"];
+    assert_eq!(free["frames"], FRAMES);
+    assert_eq!(free["lost"], 0, "free-running lost frames");
+    assert!(free["max_keyframes_waiting"].as_u64().expect("waiting") <= 8);
     assert_eq!(v["resolution"], "640x480");
     if v["open3d"].is_null() {
         assert!(stderr.contains("peer skipped"), "no reason given: {stderr}");

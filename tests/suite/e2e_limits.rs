@@ -46,6 +46,9 @@ async fn open_sessions_are_capped_and_a_closed_one_makes_room() {
     srv.terminate();
 }
 
+/// How long a closed session's threads may take to end.
+const THREADS_END_WAIT: Duration = Duration::from_secs(30);
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_idle_session_is_closed_and_its_threads_end() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -73,8 +76,10 @@ async fn an_idle_session_is_closed_and_its_threads_end() {
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
     // Its threads end with it (allowing for the runtime's own pool to vary by one or two).
+    // The 2D stage and the SLAM backend run niced: on a machine busy with other tests they
+    // finish their current frame or keyframe later.
     let t0 = Instant::now();
-    while srv.proc_status("Threads") > before + 1 && t0.elapsed() < Duration::from_secs(10) {
+    while srv.proc_status("Threads") > before + 1 && t0.elapsed() < THREADS_END_WAIT {
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
     let after = srv.proc_status("Threads");

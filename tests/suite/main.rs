@@ -37,6 +37,7 @@ mod e2e_tls;
 mod e2e_video;
 mod eval_cli;
 mod eval_slam_cli;
+mod slam_service_eval;
 mod store_frames;
 mod store_outputs;
 mod store_sessions;

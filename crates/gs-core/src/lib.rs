@@ -13,6 +13,7 @@ pub mod hostile;
 pub mod ids;
 pub mod image;
 pub mod pose;
+pub mod thread;
 
 pub use attitude::{CameraAttitude, HeightAgl};
 pub use camera::{Distortion, Intrinsics};
@@ -22,3 +23,4 @@ pub use geo::GeoFix;
 pub use ids::{KeyFrameId, TrackId};
 pub use image::{ColorImage, DepthImage, RgbdFrame};
 pub use pose::Pose;
+pub use thread::thread_nice;

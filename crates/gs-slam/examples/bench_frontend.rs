@@ -1,7 +1,8 @@
 //! Frontend speed at 640x480 on the simulator's loop flight (30 fps motion), one thread:
 //! ms per frame for tracking alone and with the backend run in turn.
 //!
-//! `cargo run -p gs-slam --example bench_frontend [FRAMES]` (gs-slam and its dependencies are
+//! `cargo run -p gs-slam --example bench_frontend [FRAMES [STEP]]` (every STEP-th frame: what a
+//! stage that falls behind sees; gs-slam and its dependencies are
 //! built at opt-level 2 in the dev profile, so this matches a release build closely).
 //! Besides wall time it reports this thread's CPU time (Linux schedstat), which a loaded
 //! machine inflates far less.
@@ -28,19 +29,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(s) => s.parse()?,
         None => DEFAULT_FRAMES,
     };
+    let step: usize = match std::env::args().nth(2) {
+        Some(s) => s.parse::<usize>()?.max(1),
+        None => 1,
+    };
     let sim = Simulator::new(SimConfig::loop_flight())?;
     let frames: Vec<_> = (0..n.min(sim.len()))
+        .step_by(step)
         .map(|i| sim.render(i).map(|f| f.frame))
         .collect::<Result<_, _>>()?;
     let cfg = SlamConfig::default();
     let mut slam = Slam::new(&cfg, &sim.config().intrinsics)?;
     let (mut front, mut front_cpu, mut back, mut kfs, mut lost) = (0.0, 0.0, 0.0, 0usize, 0usize);
+    let mut relocalised = 0usize;
     for f in &frames {
         let (t0, c0) = (Instant::now(), cpu_seconds());
         let out = slam.track(f)?;
         front += t0.elapsed().as_secs_f64();
         front_cpu += cpu_seconds() - c0;
         lost += usize::from(out.pose.is_none());
+        relocalised += usize::from(out.state == gs_slam::TrackingState::Relocalised);
         if let Some(kf) = out.new_keyframe {
             let t1 = Instant::now();
             slam.map_keyframe(kf)?;
@@ -50,7 +58,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let m = frames.len() as f64;
     println!(
-        "{{\"frames\": {}, \"keyframes\": {kfs}, \"lost\": {lost}, \"frontend_ms_per_frame\": {:.2}, \"frontend_fps\": {:.1}, \"frontend_cpu_ms_per_frame\": {:.2}, \"frontend_cpu_fps\": {:.1}, \"backend_ms_per_keyframe\": {:.1}}}",
+        "{{\"frames\": {}, \"keyframes\": {kfs}, \"lost\": {lost}, \"relocalised\": {relocalised}, \"frontend_ms_per_frame\": {:.2}, \"frontend_fps\": {:.1}, \"frontend_cpu_ms_per_frame\": {:.2}, \"frontend_cpu_fps\": {:.1}, \"backend_ms_per_keyframe\": {:.1}}}",
         frames.len(),
         front * 1e3 / m,
         m / front,

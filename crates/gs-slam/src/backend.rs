@@ -57,6 +57,18 @@ pub struct BackendTiming {
     pub optimise: f64,
 }
 
+impl BackendTiming {
+    /// All parts together.
+    pub fn total(&self) -> f64 {
+        self.features
+            + self.odometry
+            + self.loop_search
+            + self.loop_verify
+            + self.places
+            + self.optimise
+    }
+}
+
 /// Seconds since `t`, restarting it.
 fn lap(t: &mut Instant) -> f64 {
     let now = Instant::now();

@@ -486,4 +486,38 @@ pub struct SlamConfig {
     pub map: MapConfig,
     /// Place recognition.
     pub places: PlaceConfig,
+    /// The backend's thread and its keyframe queue.
+    #[serde(default)]
+    pub threading: ThreadingConfig,
+}
+
+/// How the frontend hands keyframes to the backend's thread (ORB-SLAM3's local-mapping
+/// queue): bounded, and the frontend makes fewer keyframes while the backend is behind.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ThreadingConfig {
+    /// Keyframes queued or being mapped at most; while that many wait the frontend makes
+    /// none (it tracks on against its newest keyframe).
+    pub keyframe_queue: usize,
+    /// From this many waiting keyframes the backend counts as busy.
+    pub busy_from: usize,
+    /// While busy, a new keyframe needs this many times the motion thresholds
+    /// (`keyframe_translation`, `keyframe_rotation_deg`); overlap loss still makes one.
+    pub busy_motion_scale: f64,
+    /// The backend thread's nice level (Linux; 0 = the caller's): mapping only improves the
+    /// map and the backpressure makes it do less when it gets less CPU, while tracking and
+    /// the other stages must keep up with the camera.
+    #[serde(default)]
+    pub backend_nice: i32,
+}
+
+impl Default for ThreadingConfig {
+    fn default() -> Self {
+        Self {
+            keyframe_queue: 8,
+            // ORB-SLAM3 inserts while local mapping is busy only if its queue holds < 3.
+            busy_from: 2,
+            busy_motion_scale: 2.0,
+            backend_nice: 10,
+        }
+    }
 }

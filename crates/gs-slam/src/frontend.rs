@@ -50,6 +50,18 @@ pub struct TrackOutput {
     pub fitness: f64,
 }
 
+/// How far behind the backend is, as the frontend's keyframe decision sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum KeyframePressure {
+    /// The backend keeps up: keyframes by the usual thresholds.
+    #[default]
+    Idle,
+    /// Keyframes wait: only larger motion or lost overlap makes one.
+    Busy,
+    /// The queue is full: no new keyframe.
+    Full,
+}
+
 /// The tracking frontend.
 pub struct Frontend {
     cfg: SlamConfig,
@@ -65,6 +77,8 @@ pub struct Frontend {
     /// While lost: the last tracked pose and the frames since (the drone keeps flying, so
     /// relocalisation also tries where the motion model says it went).
     lost_since: Option<(Pose, u32)>,
+    /// The backend's queue as of the next frame.
+    pressure: KeyframePressure,
 }
 
 /// Whether a dense alignment is trustworthy enough to track on.
@@ -93,7 +107,13 @@ impl Frontend {
             last_pose: None,
             velocity: Pose::identity(),
             lost_since: None,
+            pressure: KeyframePressure::Idle,
         })
+    }
+
+    /// Tells the keyframe decision how far behind the backend is (see [`KeyframePressure`]).
+    pub fn set_keyframe_pressure(&mut self, p: KeyframePressure) {
+        self.pressure = p;
     }
 
     /// The keyframes made so far (at the latest poses the backend sent).
@@ -170,12 +190,18 @@ impl Frontend {
             .last()
             .ok_or_else(|| SlamError::NotEnough("no keyframe".into()))?;
         let rel = last_kf.pose.inverse() * pose;
-        let moved = rel.translation.vector.norm() > self.cfg.frontend.keyframe_translation
-            || rel.rotation.angle().to_degrees() > self.cfg.frontend.keyframe_rotation_deg
-            || fitness < self.cfg.frontend.keyframe_min_overlap
-            || surprise > self.cfg.frontend.keyframe_surprise_translation;
+        let f = &self.cfg.frontend;
+        let scale = match self.pressure {
+            KeyframePressure::Idle => 1.0,
+            KeyframePressure::Busy | KeyframePressure::Full => self.cfg.threading.busy_motion_scale,
+        };
+        let moved = rel.translation.vector.norm() > scale * f.keyframe_translation
+            || rel.rotation.angle().to_degrees() > scale * f.keyframe_rotation_deg
+            || fitness < f.keyframe_min_overlap
+            || surprise > scale * f.keyframe_surprise_translation;
         let last_id = last_kf.id;
-        if moved || state == TrackingState::Relocalised {
+        let room = self.pressure != KeyframePressure::Full;
+        if room && (moved || state == TrackingState::Relocalised) {
             let kf = self.add_keyframe(frame, depth, pose, pyr, features)?;
             return Ok(TrackOutput {
                 pose: Some(pose),

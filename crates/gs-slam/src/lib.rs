@@ -21,8 +21,10 @@ pub mod pose_graph;
 pub mod pyramid;
 pub mod rigid;
 pub mod system;
+pub mod threaded;
 
 pub use config::SlamConfig;
 pub use error::{Result, SlamError};
 pub use frontend::{TrackOutput, TrackingState};
 pub use system::Slam;
+pub use threaded::{BackendSync, ThreadedSlam};

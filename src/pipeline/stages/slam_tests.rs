@@ -5,6 +5,7 @@ use super::*;
 use crate::pipeline::stages::slam_codec::{decode_color, decode_depth, decode_features};
 use crate::pipeline::PipelineKind;
 use gs_sim::{SimConfig, Simulator};
+use std::sync::Arc;
 use std::time::Duration;
 
 /// Frames of the loop flight the test tracks (an arc of about 30 degrees).
@@ -103,7 +104,6 @@ fn tracks_the_simulator_and_stores_keyframes_edges_and_map_versions() {
     }
     assert!(edges.iter().all(|e| e.information.len() == 36));
     assert!(versions >= 1, "the backend's optimisation was never stored");
-    assert_eq!(stage.backlog(), 0);
     assert_eq!(stage.waiting(), 0, "finish maps every keyframe");
 }
 
@@ -115,7 +115,7 @@ fn a_stopped_backend_counts_its_keyframes_lost() {
     let lost = || lost_total(crate::metrics::LOST_BACKEND_STOPPED);
     let before = lost();
     // The backend thread ends on its next keyframe once the stage asks it to stop.
-    stage.stop.store(true, Ordering::Relaxed);
+    stage.slam.stop_backend();
     let mut made = 0u64;
     for i in 0..FRAMES {
         let f = sim.render(i).expect("render");
