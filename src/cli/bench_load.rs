@@ -47,6 +47,13 @@ pub struct LoadBench {
     /// walking person), flown forth and back so the camera path stays continuous.
     #[arg(long, default_value_t = 150)]
     pub distinct: usize,
+    /// Frames one lap of the flight takes (450 = the loop flight's own 15 s lap at 30 fps,
+    /// 24 deg/s; sessions 5-10 measured with 150: the same lap three times as fast).
+    #[arg(long, default_value_t = 450)]
+    pub lap_frames: usize,
+    /// The sessions' 2D detector (as `replay --detector-2d`); the server's default otherwise.
+    #[arg(long, value_parser = ["motion_hog", "classical", "upper_body", "learned"])]
+    pub detector_2d: Option<String>,
     /// Image scale of the simulated camera (1 = VGA).
     #[arg(long, default_value_t = 1.0)]
     pub scale: f64,
@@ -183,15 +190,16 @@ fn histogram_quantiles(metrics: &str, name: &str, stage: &str) -> (u64, f64, f64
 /// Renders the frames the drones cycle through.
 fn render(a: &LoadBench) -> anyhow::Result<(Vec<proto::Frame>, gs_sim::SimConfig)> {
     let mut cfg = gs_sim::SimConfig::loop_flight().scaled(a.scale);
-    cfg.frames = a.distinct.max(1);
+    cfg.frames = a.lap_frames.max(1);
     let sim = gs_sim::Simulator::new(cfg.clone()).context("building the simulated flight")?;
-    let pb = ProgressBar::new(sim.len() as u64);
+    let n = a.distinct.clamp(1, sim.len());
+    let pb = ProgressBar::new(n as u64);
     pb.set_style(
         ProgressStyle::with_template("rendering {bar:40} {pos}/{len} frames")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let mut frames = Vec::with_capacity(sim.len());
-    for i in 0..sim.len() {
+    let mut frames = Vec::with_capacity(n);
+    for i in 0..n {
         let f = sim
             .render(i)
             .map_err(|e| anyhow::anyhow!("rendering frame {i}: {e}"))?;
@@ -337,6 +345,7 @@ pub fn run(a: LoadBench) -> anyhow::Result<()> {
         frame_rate: a.fps as f32,
         pipelines: pipelines.iter().map(|p| p.to_proto() as i32).collect(),
         store_frames: Some(false),
+        detector_2d: super::replay::detector_2d_proto(a.detector_2d.as_deref()) as i32,
         ..Default::default()
     };
     // Storage only: an empty list would mean "every pipeline the frames allow".

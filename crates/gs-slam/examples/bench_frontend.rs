@@ -19,6 +19,26 @@ fn cpu_seconds() -> f64 {
         .map_or(0.0, |ns| ns as f64 * 1e-9)
 }
 
+/// The image after a JPEG encode and decode at quality `q`.
+fn jpeg_roundtrip(
+    c: &gs_core::ColorImage,
+    q: u8,
+) -> Result<gs_core::ColorImage, Box<dyn std::error::Error>> {
+    let mut buf = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut buf, q).encode(
+        &c.data,
+        c.width,
+        c.height,
+        image::ExtendedColorType::Rgb8,
+    )?;
+    let back = image::load_from_memory(&buf)?.to_rgb8();
+    Ok(gs_core::ColorImage::new(
+        c.width,
+        c.height,
+        back.into_raw(),
+    )?)
+}
+
 /// Frames timed unless given on the command line.
 const DEFAULT_FRAMES: usize = 150;
 
@@ -34,10 +54,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => 1,
     };
     let sim = Simulator::new(SimConfig::loop_flight())?;
-    let frames: Vec<_> = (0..n.min(sim.len()))
-        .step_by(step)
-        .map(|i| sim.render(i).map(|f| f.frame))
-        .collect::<Result<_, _>>()?;
+    // GS_BENCH_JPEG=Q sends the colour through JPEG at quality Q first, as a drone's stream
+    // arrives.
+    let jpeg: Option<u8> = std::env::var("GS_BENCH_JPEG")
+        .ok()
+        .and_then(|q| q.parse().ok());
+    let mut frames = Vec::new();
+    for i in (0..n.min(sim.len())).step_by(step) {
+        let mut f = sim.render(i)?.frame;
+        if let Some(q) = jpeg {
+            f.color = jpeg_roundtrip(&f.color, q)?;
+        }
+        frames.push(f);
+    }
     let cfg = SlamConfig::default();
     let mut slam = Slam::new(&cfg, &sim.config().intrinsics)?;
     let (mut front, mut front_cpu, mut back, mut kfs, mut lost) = (0.0, 0.0, 0.0, 0usize, 0usize);

@@ -495,8 +495,10 @@ pub struct SlamConfig {
 /// queue): bounded, and the frontend makes fewer keyframes while the backend is behind.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ThreadingConfig {
-    /// Keyframes queued or being mapped at most; while that many wait the frontend makes
-    /// none (it tracks on against its newest keyframe).
+    /// Keyframes queued or being mapped at most; while that many wait the frontend makes one
+    /// only when its overlap with the newest is lost (`busy_motion_scale` squared on the
+    /// motion thresholds), and handing it over waits for room: tracking far from any keyframe
+    /// would fall to the feature path at ten times the cost.
     pub keyframe_queue: usize,
     /// From this many waiting keyframes the backend counts as busy.
     pub busy_from: usize,
@@ -517,7 +519,9 @@ impl Default for ThreadingConfig {
             // ORB-SLAM3 inserts while local mapping is busy only if its queue holds < 3.
             busy_from: 2,
             busy_motion_scale: 2.0,
-            backend_nice: 10,
+            // The 2D detector's level (the pipeline's `detector_nice`): a full queue makes the
+            // frontend wait for the backend, which must not starve behind the detector.
+            backend_nice: 5,
         }
     }
 }

@@ -58,7 +58,8 @@ pub enum KeyframePressure {
     Idle,
     /// Keyframes wait: only larger motion or lost overlap makes one.
     Busy,
-    /// The queue is full: no new keyframe.
+    /// The queue is full: motion thresholds scaled twice over, so in practice only lost
+    /// overlap makes one (and handing it over waits for room).
     Full,
 }
 
@@ -191,17 +192,21 @@ impl Frontend {
             .ok_or_else(|| SlamError::NotEnough("no keyframe".into()))?;
         let rel = last_kf.pose.inverse() * pose;
         let f = &self.cfg.frontend;
+        let busy = self.cfg.threading.busy_motion_scale;
         let scale = match self.pressure {
             KeyframePressure::Idle => 1.0,
-            KeyframePressure::Busy | KeyframePressure::Full => self.cfg.threading.busy_motion_scale,
+            KeyframePressure::Busy => busy,
+            // Only what tracking needs (lost overlap): a keyframe made then waits for room in
+            // the queue, while one not made would leave tracking ever further from its
+            // reference (dense tracking fails, the feature path costs 10x).
+            KeyframePressure::Full => busy * busy,
         };
         let moved = rel.translation.vector.norm() > scale * f.keyframe_translation
             || rel.rotation.angle().to_degrees() > scale * f.keyframe_rotation_deg
             || fitness < f.keyframe_min_overlap
             || surprise > scale * f.keyframe_surprise_translation;
         let last_id = last_kf.id;
-        let room = self.pressure != KeyframePressure::Full;
-        if room && (moved || state == TrackingState::Relocalised) {
+        if moved || state == TrackingState::Relocalised {
             let kf = self.add_keyframe(frame, depth, pose, pyr, features)?;
             return Ok(TrackOutput {
                 pose: Some(pose),

@@ -1,8 +1,10 @@
 //! The SLAM system the service, `eval slam` and `bench slam` all run: the tracking frontend on
 //! the caller's thread, the backend (features, edges, loop closure, pose graph) on a thread of
 //! its own behind a bounded keyframe queue. While keyframes wait the frontend makes fewer
-//! (ORB-SLAM3's local-mapping backpressure), so the queue never grows without bound and a
-//! backend that cannot keep up costs keyframes, never frames.
+//! (ORB-SLAM3's local-mapping backpressure); when the queue is full it makes only those its
+//! tracking needs and waits for room to hand them over, so the queue never grows without bound
+//! and a backend that cannot keep up costs keyframes first and frames (skipped by the stage's
+//! input) only then, never tracking.
 
 use crate::backend::{Backend, BackendUpdate};
 use crate::config::SlamConfig;
@@ -239,9 +241,8 @@ impl ThreadedSlam {
         match tx.try_send(kf) {
             Ok(()) => self.sent += 1,
             Err(TrySendError::Full(kf)) => {
-                // The frontend makes no keyframe while the queue is full, so this only
-                // happens when `keyframe_queue` is below what is in flight: wait for room
-                // rather than lose a graph node.
+                // A keyframe tracking needed while the queue is full: wait for room rather
+                // than lose a graph node.
                 match tx.send(kf) {
                     Ok(()) => self.sent += 1,
                     Err(_) => self.gone(1),

@@ -91,7 +91,7 @@ fn keyframes_at(sim: &Simulator, frames: &[RgbdFrame], p: KeyframePressure) -> u
 }
 
 #[test]
-fn a_busy_backend_gets_fewer_keyframes_and_a_full_queue_none() {
+fn a_busy_backend_gets_fewer_keyframes_and_a_full_queue_fewer_still() {
     let (sim, frames, _) = flight();
     let idle = keyframes_at(&sim, &frames, KeyframePressure::Idle);
     let busy = keyframes_at(&sim, &frames, KeyframePressure::Busy);
@@ -99,10 +99,10 @@ fn a_busy_backend_gets_fewer_keyframes_and_a_full_queue_none() {
     assert!(idle >= 4, "{idle} keyframes while idle");
     assert!(busy < idle, "busy {busy}, idle {idle}");
     assert!(busy >= 2, "busy still makes keyframes: {busy}");
-    assert_eq!(
-        full, 1,
-        "only the first frame's keyframe while the queue is full"
-    );
+    assert!(full <= busy, "full {full}, busy {busy}");
+    // Those tracking needs (overlap lost) are still made: without them it would track ever
+    // further from its reference.
+    assert!(full >= 2, "full {full}");
 }
 
 #[test]
@@ -116,7 +116,12 @@ fn free_running_keeps_the_queue_bounded_and_tracks_every_frame() {
     for f in &frames {
         let step = ours.track(f).expect("track");
         made += u64::from(step.out.new_keyframe.is_some());
-        assert!(ours.waiting() <= 2, "{} keyframes waiting", ours.waiting());
+        // Queued, one being mapped, and the one handed over during this frame.
+        assert!(
+            ours.waiting() <= 2 + 2,
+            "{} keyframes waiting",
+            ours.waiting()
+        );
     }
     assert!(max_error(&ours.trajectory(), &truth) < MAX_ERROR_M);
     let (drained, backend) = ours.finish(None).expect("finish");
