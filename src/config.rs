@@ -187,7 +187,7 @@ pub struct PipelineConfig {
     pub finish_wait_ms: u64,
     /// Nice level of the 2D stage's thread (Linux): its detector takes the newest frame and
     /// may skip, while SLAM tracking wants every frame; under contention it yields to them.
-    /// (SLAM's backend runs lower still: gs-slam's `threading.backend_nice`.)
+    /// (SLAM's backend runs at gs-slam's `threading.backend_nice`, the same level by default.)
     pub detector_nice: i32,
 }
 

@@ -68,8 +68,8 @@ impl<T> DropOldestQueue<T> {
 
     /// Enqueues; when full, evicts every second waiting item first, counting back from the
     /// new one (which is kept), so the consumer stays in order with gaps of two instead of one
-    /// long jump
-    /// (the SLAM stage's policy: tracking survives small gaps, a jump to the newest loses it).
+    /// long jump (the SLAM stage's policy: tracking survives small gaps, a jump to the newest
+    /// loses it).
     /// Returns the evicted items, oldest first, or the item itself when closed.
     pub fn push_thinning(&self, item: T) -> Result<Vec<T>, T> {
         let mut g = self.lock();

@@ -5,6 +5,7 @@
 use crate::backend::{Backend, BackendUpdate};
 use crate::config::SlamConfig;
 use crate::frontend::{Frontend, TrackOutput, TrackingState};
+use crate::keyframes::KeyFrames;
 use crate::Result;
 use gs_core::{Intrinsics, KeyFrameId, Pose, RgbdFrame};
 
@@ -19,6 +20,20 @@ pub struct FrameRecord {
     pub state: TrackingState,
     /// Reference keyframe and `T_kf_cam`, `None` when lost.
     pub reference: Option<(KeyFrameId, Pose)>,
+}
+
+/// Per frame: timestamp and `T_world_cam` as its reference keyframe's pose in `kfs` times the
+/// frame's pose relative to it (`None` when lost).
+pub fn trajectory(frames: &[FrameRecord], kfs: &KeyFrames) -> Vec<(i64, Option<Pose>)> {
+    frames
+        .iter()
+        .map(|f| {
+            let pose = f
+                .reference
+                .and_then(|(id, rel)| kfs.get(id).map(|k| k.pose * rel));
+            (f.timestamp_ns, pose)
+        })
+        .collect()
 }
 
 /// The whole SLAM system, synchronous.
@@ -74,17 +89,7 @@ impl Slam {
 
     /// Per frame: timestamp and `T_world_cam` at the optimised keyframe poses (`None` if lost).
     pub fn trajectory(&self) -> Vec<(i64, Option<Pose>)> {
-        let kfs = self.backend.keyframes();
-        self.frames
-            .iter()
-            .map(|f| {
-                (
-                    f.timestamp_ns,
-                    f.reference
-                        .and_then(|(id, rel)| kfs.get(id).map(|k| k.pose * rel)),
-                )
-            })
-            .collect()
+        trajectory(&self.frames, self.backend.keyframes())
     }
 
     /// The per-frame records.

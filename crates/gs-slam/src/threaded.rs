@@ -8,11 +8,11 @@
 
 use crate::backend::{Backend, BackendUpdate};
 use crate::config::SlamConfig;
-use crate::frontend::{Frontend, KeyframePressure, TrackOutput, TrackingState};
+use crate::frontend::{Frontend, KeyframePressure, TrackOutput};
 use crate::keyframes::KeyFrame;
 use crate::system::FrameRecord;
 use crate::{Result, SlamError};
-use gs_core::{Intrinsics, KeyFrameId, Pose, RgbdFrame};
+use gs_core::{Intrinsics, Pose, RgbdFrame};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
@@ -151,11 +151,6 @@ impl ThreadedSlam {
         self
     }
 
-    /// The frontend (keyframes at the newest optimised poses).
-    pub fn frontend(&self) -> &Frontend {
-        &self.frontend
-    }
-
     /// Keyframes handed to the backend and not mapped yet.
     pub fn waiting(&self) -> u64 {
         if self.backend_gone {
@@ -245,16 +240,17 @@ impl ThreadedSlam {
                 // than lose a graph node.
                 match tx.send(kf) {
                     Ok(()) => self.sent += 1,
-                    Err(_) => self.gone(1),
+                    Err(_) => self.gone(),
                 }
             }
-            Err(TrySendError::Disconnected(_)) => self.gone(1),
+            Err(TrySendError::Disconnected(_)) => self.gone(),
         }
     }
 
-    /// The backend is gone; `refused` keyframes never reached it.
-    fn gone(&mut self, refused: u64) {
-        self.sent += refused;
+    /// The backend is gone with the keyframe just refused (counted as sent, so it is
+    /// reported lost with the others).
+    fn gone(&mut self) {
+        self.sent += 1;
         self.backend_gone = true;
     }
 
@@ -335,30 +331,10 @@ impl ThreadedSlam {
     /// Per recorded frame: timestamp and `T_world_cam` at the newest keyframe poses (`None`
     /// when lost; empty unless [`ThreadedSlam::record_trajectory`] was asked for).
     pub fn trajectory(&self) -> Vec<(i64, Option<Pose>)> {
-        let kfs = self.frontend.keyframes();
-        self.frames
-            .iter()
-            .flatten()
-            .map(|f| {
-                let pose = f
-                    .reference
-                    .and_then(|(id, rel): (KeyFrameId, Pose)| kfs.get(id).map(|k| k.pose * rel));
-                (f.timestamp_ns, pose)
-            })
-            .collect()
-    }
-
-    /// The per-frame records (empty unless recorded).
-    pub fn frames(&self) -> &[FrameRecord] {
-        self.frames.as_deref().unwrap_or(&[])
-    }
-
-    /// Frames recorded as lost.
-    pub fn lost_frames(&self) -> usize {
-        self.frames()
-            .iter()
-            .filter(|f| f.state == TrackingState::Lost)
-            .count()
+        crate::system::trajectory(
+            self.frames.as_deref().unwrap_or(&[]),
+            self.frontend.keyframes(),
+        )
     }
 }
 

@@ -33,6 +33,8 @@ pub struct SlamStage {
     /// session even when a restarted server starts a new SLAM run on it.
     stored: Vec<(Pose, u64)>,
     session_id: String,
+    /// The backend's stop has been logged.
+    logged_gone: bool,
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -64,6 +66,7 @@ impl SlamStage {
             slam,
             stored: Vec::new(),
             session_id: session.id.clone(),
+            logged_gone: false,
         })
     }
 
@@ -85,16 +88,11 @@ impl SlamStage {
         ctx: &mut StageContext,
         timeout: Duration,
     ) -> Result<bool, StageError> {
-        let d = self
-            .slam
-            .drain(Some(Instant::now() + timeout))
-            .map_err(err)?;
-        self.absorb(d.updates, &d.errors, ctx);
-        self.count_lost(d.missing);
-        Ok(d.missing == 0 && !self.slam.backend_gone())
+        self.drain(ctx, timeout)?;
+        Ok(self.waiting() == 0 && !self.slam.backend_gone())
     }
 
-    /// Like [`SlamStage::finish`], within `wait`; logs what it could not wait for.
+    /// Maps what waits within `wait` into `ctx`; logs what it could not wait for.
     fn drain(&mut self, ctx: &mut StageContext, wait: Duration) -> Result<(), StageError> {
         let d = self.slam.drain(Some(Instant::now() + wait)).map_err(err)?;
         self.absorb(d.updates, &d.errors, ctx);
@@ -111,13 +109,19 @@ impl SlamStage {
         Ok(())
     }
 
-    /// Counts keyframes that will never be mapped, by why.
-    fn count_lost(&self, n: u64) {
+    /// Counts keyframes that will never be mapped, by why (the backend's stop logged once).
+    fn count_lost(&mut self, n: u64) {
         if n == 0 {
             return;
         }
         if self.slam.backend_gone() {
-            tracing::error!(session = %self.session_id, lost = n, "SLAM backend stopped");
+            if !self.logged_gone {
+                self.logged_gone = true;
+                tracing::error!(
+                    session = %self.session_id,
+                    "SLAM backend stopped: tracking goes on, new keyframes are not mapped"
+                );
+            }
             crate::metrics::slam_keyframes_lost(LOST_BACKEND_STOPPED, n);
         } else {
             crate::metrics::slam_keyframes_lost(LOST_CLOSE_TIMEOUT, n);

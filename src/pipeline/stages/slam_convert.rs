@@ -68,9 +68,7 @@ pub fn tum(p: &Pose) -> [f64; 7] {
 }
 
 /// True when every component of the pose is finite (a diverged estimate is never stored).
-pub fn finite(p: &Pose) -> bool {
-    tum(p).iter().all(|v| v.is_finite())
-}
+pub use gs_slam::threaded::finite;
 
 /// True when `b` differs from `a` by more than the storage tolerance.
 pub fn pose_moved(a: &Pose, b: &Pose) -> bool {
