@@ -495,6 +495,48 @@ impl SimConfig {
         cfg
     }
 
+    /// SLAM hold-out (never tuned on, also not diagnosed on): a drone flies a tilted lap
+    /// around an 8 x 6.5 x 2.8 m room of its own textures, looking half outwards and half
+    /// along its path, with two people walking across its view, one walking the other way
+    /// round and one standing; shelves, a coat stand, a lamp and chairs (450 frames).
+    pub fn slam_holdout() -> Self {
+        let mut blocks = coat_stand(-2.6, 2.3);
+        blocks.extend(floor_lamp(2.9, 2.4));
+        blocks.extend(chair(1.9, -2.3));
+        blocks.extend(chair(-1.2, -2.5));
+        blocks.push(block(
+            [3.5, -1.2, 0.0],
+            [3.9, 0.4, 1.9],
+            BlockKind::Bookshelf,
+        ));
+        blocks.push(block([-3.9, -0.6, 0.0], [-3.5, 0.9, 1.6], BlockKind::Metal));
+        let mut rounder = vperson(
+            3,
+            1.70,
+            1.05,
+            0.9,
+            &[[-2.8, 2.0], [2.8, 2.0], [2.8, -2.0], [-2.8, -2.0]],
+            0.0,
+        );
+        rounder.looped = true;
+        let people = vec![
+            vperson(1, 1.82, 1.1, 1.1, &[[-3.0, 0.8], [3.0, -0.4]], 1.0),
+            vperson(2, 1.62, 0.9, 1.0, &[[1.0, 2.9], [-0.5, -2.9]], 4.0),
+            rounder,
+            still(4, 1.74, 1.0, [-1.8, -1.6], [0.0, 0.0]),
+        ];
+        let traj = Trajectory::Loop {
+            center: [0.2, -0.1, 1.5],
+            radius: [1.5, 1.1],
+            pitch_deg: -18.0,
+            bob: 0.1,
+            heading_offset_deg: 35.0,
+        };
+        let mut cfg = base(traj, 450, people, 13);
+        cfg.room = validation_room([8.0, 6.5, 2.8], 97, blocks);
+        cfg
+    }
+
     /// The validation family: sequences for scoring only, never for tuning.
     pub fn validation_family() -> Vec<(&'static str, Self)> {
         vec![
