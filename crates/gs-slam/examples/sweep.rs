@@ -2,7 +2,8 @@
 //! and without loop closure (with each loop edge's error against the simulator's truth) and the
 //! frontend's CPU ms per frame at 640x480, for the default config patched by the JSON in
 //! `SLAM_CFG` (e.g. `SLAM_CFG='{"dense":{"convergence":1e-4}}'`); `WHAT=cab,loop,bench` picks
-//! the parts. `cargo run --release -p gs-slam --example sweep`.
+//! the parts (`pingpong` adds flights that revisit their path: keyframes per pass, ATE).
+//! `cargo run --release -p gs-slam --example sweep`.
 use gs_core::{ColorImage, DepthImage, Intrinsics, RgbdFrame};
 use gs_eval::readers::{read_rgbd_folder, StampedPose};
 use gs_eval::{evaluate_trajectory, TrajectoryConfig};
@@ -29,15 +30,7 @@ fn cpu() -> f64 {
 }
 /// The optimised trajectory as stamped poses.
 fn traj(slam: &Slam) -> Vec<StampedPose> {
-    slam.trajectory()
-        .into_iter()
-        .filter_map(|(t, p)| {
-            p.map(|pose| StampedPose {
-                timestamp: t as f64 * 1e-9,
-                pose,
-            })
-        })
-        .collect()
+    StampedPose::tracked(slam.trajectory())
 }
 /// The cabinet keyframes (GS_SHARED_DATA, else ../shared/data next to the repository).
 fn cabinet_dir() -> std::path::PathBuf {
@@ -265,6 +258,76 @@ fn main() {
             "DEMO ate {ate:.4} lost {lost} kfs {}",
             slam.backend().keyframes().len()
         );
+    }
+    if what.contains("pingpong") {
+        // Three passes forth and back over one stretch of path, 640x480 at 30 fps: a map that
+        // reuses its keyframes stops growing after the first pass. The loop flight's first
+        // 150 frames (tuned on) and the validation arc (never tuned on).
+        for (name, cfg_sim, n) in [
+            ("loop_flight", SimConfig::loop_flight(), 150),
+            ("validation_arc", SimConfig::validation_arc(), 300),
+            ("validation_group", SimConfig::validation_group(), 300),
+        ] {
+            let mut cfg_sim = cfg_sim;
+            if std::env::var("NOPEOPLE").is_ok() {
+                cfg_sim.people.clear();
+            }
+            let sim = Simulator::new(cfg_sim).unwrap();
+            let n = n.min(sim.len());
+            if !std::env::var("SCENES").map_or(true, |v| v.contains(name)) {
+                continue;
+            }
+            let passes: usize = std::env::var("PASSES").map_or(3, |v| v.parse().unwrap());
+            let n = std::env::var("PASS_FRAMES").map_or(n, |v| v.parse::<usize>().unwrap().min(n));
+            let period = 2 * n - 2;
+            let mut slam = Slam::new(&cfg, &sim.config().intrinsics).unwrap();
+            let (mut gt, mut ft, mut lost, mut per_pass) = (Vec::new(), 0.0, 0, Vec::new());
+            for k in 0..passes * n {
+                let i = if k % period < n {
+                    k % period
+                } else {
+                    period - k % period
+                };
+                let mut f = sim.render(i).unwrap().frame;
+                f.seq = k as u64;
+                f.timestamp_ns = (k as f64 * 1e9 / 30.0) as i64;
+                gt.push(StampedPose {
+                    timestamp: f.timestamp_ns as f64 * 1e-9,
+                    pose: sim.pose(i),
+                });
+                let c0 = cpu();
+                let out = slam.track(&f).unwrap();
+                ft += cpu() - c0;
+                lost += usize::from(out.pose.is_none());
+                if std::env::var("VERBOSE").is_ok() {
+                    let err = out.pose.map(|p| {
+                        let d = sim.pose(0).inverse() * sim.pose(i);
+                        (d.inverse() * p).translation.vector.norm()
+                    });
+                    println!(
+                        "  {k} src {i} {:?} kf {} fit {:.3} err {err:?} ms {:.0}",
+                        out.state,
+                        out.new_keyframe.is_some(),
+                        out.fitness,
+                        (cpu() - c0) * 1e3
+                    );
+                }
+                if let Some(kf) = out.new_keyframe.clone() {
+                    slam.map_keyframe(kf).unwrap();
+                }
+                if (k + 1) % n == 0 {
+                    per_pass.push(slam.backend().keyframes().len());
+                }
+            }
+            let m = evaluate_trajectory(&gt, &traj(&slam), &TrajectoryConfig::default()).unwrap();
+            println!(
+                "PINGPONG {name} kfs_per_pass {per_pass:?} ate {:.4} lost {lost} loops {} \
+                 front_cpu_ms {:.1}",
+                m.ate_rmse,
+                slam.backend().loops(),
+                ft * 1e3 / (passes * n) as f64
+            );
+        }
     }
     if what.contains("bench") {
         let sim = Simulator::new(SimConfig::loop_flight()).unwrap();

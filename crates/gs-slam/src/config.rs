@@ -134,6 +134,7 @@ impl Default for IcpConfig {
 
 /// Dense photometric + geometric alignment (frame-to-keyframe tracking and keyframe edges).
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
 pub struct DenseConfig {
     /// Pyramid levels (each halves the resolution).
     pub levels: usize,
@@ -153,8 +154,11 @@ pub struct DenseConfig {
     pub min_depth: f64,
     /// See `min_depth`.
     pub max_depth: f64,
-    /// Neighbouring depths differing by more than this are a discontinuity, metres.
+    /// Neighbouring depths differing by more than this are a discontinuity, metres ...
     pub max_depth_jump: f64,
+    /// ... unless a surface slanted up to this angle from facing the camera spans the
+    /// difference (degrees; the jump then allowed grows with depth and pixel size).
+    pub max_surface_slant_deg: f64,
     /// Correspondences whose depth residual exceeds this are occlusions/outliers (Open3D's
     /// `max_depth_diff`), metres.
     pub max_depth_residual: f64,
@@ -199,6 +203,9 @@ impl Default for DenseConfig {
             min_depth: 0.3,
             max_depth: 4.0,
             max_depth_jump: 0.07,
+            // Below the sensor's own limit (~80 deg): at 80 the cabinet's real edges were bridged on
+            // coarse levels (ATE 0.038 m); 70-80 all track the tilted-down validation scenes.
+            max_surface_slant_deg: 75.0,
             max_depth_residual: 0.07,
             intensity_sigma: 0.03,
             depth_sigma: 0.01,

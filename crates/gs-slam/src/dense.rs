@@ -6,7 +6,7 @@
 
 use crate::config::DenseConfig;
 use crate::icp::{exp_left, renormalise};
-use crate::pyramid::{Level, Pyramid};
+use crate::pyramid::{DepthJump, Level, Pyramid};
 use crate::{Result, SlamError};
 use gs_core::Pose;
 use nalgebra::{Matrix6, Point3, Vector6};
@@ -16,7 +16,8 @@ use nalgebra::{Matrix6, Point3, Vector6};
 pub struct DenseResult {
     /// `T_target_source`.
     pub pose: Pose,
-    /// Fraction of valid source pixels with a consistent correspondence at the finest level.
+    /// Fraction of source pixels on a continuous surface with a consistent correspondence at
+    /// the finest level.
     pub inlier_ratio: f64,
     /// Correspondences at the finest level.
     pub correspondences: usize,
@@ -56,7 +57,10 @@ fn source_points(l: &Level, stride: usize) -> Vec<(Point3<f64>, f32)> {
         for x in (0..l.width).step_by(stride.max(1)) {
             let i = y * l.width + x;
             let z = l.depth[i] as f64;
-            if z <= 0.0 {
+            // Only pixels on a continuous surface (their depth gradient exists): an edge or
+            // an isolated pixel has no reliable match, and counting it would make the overlap
+            // depend on how much of a scene is edges and holes rather than on the motion.
+            if z <= 0.0 || l.dgrad[i][0].is_nan() {
                 continue;
             }
             let p = Point3::new((x as f64 - cx) / fx * z, (y as f64 - cy) / fy * z, z);
@@ -81,7 +85,7 @@ fn twist_row(a: f64, b: f64, c: f64, q: &Point3<f64>) -> Vector6<f64> {
 
 fn linearise(src: &[(Point3<f64>, f32)], target: &Level, pose: &Pose, cfg: &DenseConfig) -> Normal {
     let [fx, fy, cx, cy] = target.k;
-    let jump = cfg.max_depth_jump as f32;
+    let jump = DepthJump::new(cfg, fx);
     let mut n = Normal::default();
     let wi = 1.0 / (cfg.intensity_sigma * cfg.intensity_sigma);
     for (p, gs) in src {

@@ -10,6 +10,48 @@ const LUMA: [f32; 3] = [0.299 / 255.0, 0.587 / 255.0, 0.114 / 255.0];
 /// Levels smaller than this per side are not built.
 const MIN_SIDE: usize = 8;
 
+/// When two neighbouring depths belong to one surface: they differ by at most `floor`
+/// metres, or by what a surface slanted up to the configured angle spans between them (it
+/// grows with depth and with the pixel's size, so coarse levels and far, grazing floors,
+/// which a drone's tilted camera sees most, are not taken for edges).
+#[derive(Debug, Clone, Copy)]
+pub struct DepthJump {
+    /// Jump always allowed, metres.
+    pub floor: f32,
+    /// Jump allowed per metre of depth between neighbours one pixel apart.
+    pub per_metre: f32,
+}
+
+impl DepthJump {
+    /// The test for neighbours one pixel apart on a level of focal length `fx`.
+    pub fn new(cfg: &DenseConfig, fx: f64) -> Self {
+        let slope = cfg.max_surface_slant_deg.to_radians().tan();
+        let per_metre = if fx > 0.0 && slope.is_finite() {
+            (slope / fx) as f32
+        } else {
+            0.0
+        };
+        Self {
+            floor: cfg.max_depth_jump as f32,
+            per_metre,
+        }
+    }
+
+    /// A test that allows `floor` metres whatever the depth.
+    pub fn fixed(floor: f32) -> Self {
+        Self {
+            floor,
+            per_metre: 0.0,
+        }
+    }
+
+    /// True when depths `lo <= hi` can be one surface.
+    #[inline]
+    pub fn allows(&self, lo: f32, hi: f32) -> bool {
+        hi - lo <= self.floor.max(self.per_metre * hi)
+    }
+}
+
 /// One pyramid level: pinhole intrinsics and row-major images.
 #[derive(Debug, Clone)]
 pub struct Level {
@@ -55,9 +97,9 @@ impl Level {
     }
 
     /// Bilinear sample of intensity, depth and both gradients at (x, y); `None` outside the
-    /// image, on invalid depth, or when the four depths disagree by more than `max_jump`.
+    /// image, on invalid depth, or when the four depths are not one surface (`jump`).
     #[inline]
-    pub fn sample(&self, x: f64, y: f64, max_jump: f32) -> Option<Sample> {
+    pub fn sample(&self, x: f64, y: f64, jump: DepthJump) -> Option<Sample> {
         // Compared as floats before the cast: a projection through extreme intrinsics is huge
         // or NaN, and `as usize` would saturate it into an index that overflows.
         let inside =
@@ -92,7 +134,7 @@ impl Level {
             s.dgrad[0] += wj * dg[0];
             s.dgrad[1] += wj * dg[1];
         }
-        (dmax - dmin <= max_jump).then_some(s)
+        jump.allows(dmin, dmax).then_some(s)
     }
 }
 
@@ -110,7 +152,14 @@ pub struct Sample {
 }
 
 /// Gradients of a level (only when `needed`; stepping-stone levels skip them).
-fn gradients(gray: &[f32], depth: &[f32], w: usize, h: usize, jump: f32, needed: bool) -> Level {
+fn gradients(
+    gray: &[f32],
+    depth: &[f32],
+    w: usize,
+    h: usize,
+    jump: DepthJump,
+    needed: bool,
+) -> Level {
     let n = if needed { w * h } else { 0 };
     let mut grad = vec![[0.0f32; 2]; n];
     let mut dgrad = vec![[f32::NAN; 2]; n];
@@ -123,7 +172,10 @@ fn gradients(gray: &[f32], depth: &[f32], w: usize, h: usize, jump: f32, needed:
             ];
             let n = [depth[i - 1], depth[i + 1], depth[i - w], depth[i + w]];
             let d = depth[i];
-            if d > 0.0 && n.iter().all(|&v| v > 0.0 && (v - d).abs() <= jump) {
+            if d > 0.0
+                && n.iter()
+                    .all(|&v| v > 0.0 && jump.allows(v.min(d), v.max(d)))
+            {
                 dgrad[i] = [0.5 * (n[1] - n[0]), 0.5 * (n[3] - n[2])];
             }
         }
@@ -140,7 +192,7 @@ fn gradients(gray: &[f32], depth: &[f32], w: usize, h: usize, jump: f32, needed:
 }
 
 /// Halves an image: 2x2 mean of intensity; depth averaged over valid pixels that agree.
-fn downsample(l: &Level, jump: f32) -> (Vec<f32>, Vec<f32>, usize, usize) {
+fn downsample(l: &Level, jump: DepthJump) -> (Vec<f32>, Vec<f32>, usize, usize) {
     let (w, h) = (l.width / 2, l.height / 2);
     let mut gray = vec![0.0; w * h];
     let mut depth = vec![0.0; w * h];
@@ -159,7 +211,7 @@ fn downsample(l: &Level, jump: f32) -> (Vec<f32>, Vec<f32>, usize, usize) {
                     n += 1;
                 }
             }
-            if n > 0 && hi - lo <= jump {
+            if n > 0 && jump.allows(lo, hi) {
                 depth[y * w + x] = sum / n as f32;
             }
         }
@@ -213,8 +265,14 @@ impl Pyramid {
                 }
             })
             .collect();
-        let jump = cfg.max_depth_jump as f32;
-        let mut first = gradients(&gray, &dm, w, h, jump, cfg.finest_level == 0);
+        let mut first = gradients(
+            &gray,
+            &dm,
+            w,
+            h,
+            DepthJump::new(cfg, k.fx),
+            cfg.finest_level == 0,
+        );
         first.k = [k.fx, k.fy, k.cx, k.cy];
         let mut levels = vec![first];
         while levels.len() < cfg.levels.max(1) {
@@ -222,7 +280,9 @@ impl Pyramid {
             if prev.width < MIN_SIDE || prev.height < MIN_SIDE {
                 break;
             }
-            let (g, d, w2, h2) = downsample(prev, jump);
+            // The 2x2 block spans one pixel of the finer level; gradients span one of this.
+            let (g, d, w2, h2) = downsample(prev, DepthJump::new(cfg, prev.k[0]));
+            let jump = DepthJump::new(cfg, prev.k[0] * 0.5);
             let mut l = gradients(&g, &d, w2, h2, jump, levels.len() >= cfg.finest_level);
             // Pixel centres: x_half = (x + 0.5) / 2 - 0.5.
             let pk = prev.k;
@@ -248,5 +308,41 @@ impl Pyramid {
             *l = Level::empty(l.width, l.height, l.k);
         }
         Ok(Self { levels })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_grazing_floor_is_one_surface_on_coarse_levels_and_a_step_is_not() {
+        let cfg = DenseConfig::default();
+        // Level 3 of a 525 px focal length: neighbours 1/65.6 rad apart. A floor 4 m away
+        // seen 71 deg from facing it (a camera 1.35 m up) spans ~0.18 m between them.
+        let coarse = DepthJump::new(&cfg, 525.0 / 8.0);
+        let z = 4.0f32;
+        let floor_step = z * (1.0 / 65.625) * 71f32.to_radians().tan();
+        assert!(coarse.allows(z, z + floor_step));
+        // A person 1 m in front of the wall behind is an edge at any level.
+        assert!(!coarse.allows(z - 1.0, z));
+        // Full resolution near the camera: only the fixed floor applies.
+        let fine = DepthJump::new(&cfg, 525.0);
+        assert!(fine.allows(1.0, 1.0 + 0.9 * cfg.max_depth_jump as f32));
+        assert!(!fine.allows(1.0, 1.2));
+        // The fixed test ignores depth.
+        assert!(!DepthJump::fixed(0.07).allows(z, z + floor_step));
+    }
+
+    #[test]
+    fn a_slant_of_zero_or_a_broken_focal_length_keeps_the_fixed_test() {
+        let mut cfg = DenseConfig {
+            max_surface_slant_deg: 0.0,
+            ..DenseConfig::default()
+        };
+        assert_eq!(DepthJump::new(&cfg, 65.0).per_metre, 0.0);
+        cfg.max_surface_slant_deg = 90.0;
+        assert_eq!(DepthJump::new(&cfg, 0.0).per_metre, 0.0);
+        assert_eq!(DepthJump::new(&cfg, f64::NAN).per_metre, 0.0);
     }
 }

@@ -73,16 +73,7 @@ fn cabinet_keyframes_ate_below_target() {
             });
         }
     }
-    let est: Vec<StampedPose> = slam
-        .trajectory()
-        .into_iter()
-        .filter_map(|(t, p)| {
-            p.map(|pose| StampedPose {
-                timestamp: t as f64 * 1e-9,
-                pose,
-            })
-        })
-        .collect();
+    let est: Vec<StampedPose> = StampedPose::tracked(slam.trajectory());
     let m = evaluate_trajectory(&gt, &est, &TrajectoryConfig::default()).expect("metrics");
     let mf = evaluate_trajectory(&gt, &front, &TrajectoryConfig::default()).expect("metrics");
     eprintln!(

@@ -9,7 +9,7 @@ use gs_slam::backend::Backend;
 use gs_slam::config::DenseConfig;
 use gs_slam::dense::align;
 use gs_slam::frontend::Frontend;
-use gs_slam::pyramid::Pyramid;
+use gs_slam::pyramid::{DepthJump, Pyramid};
 use gs_slam::SlamConfig;
 use nalgebra::Vector3;
 use proptest::prelude::*;
@@ -134,7 +134,7 @@ fn principal_point_far_outside_the_image_aligns_without_panicking() {
             (f64::NAN, 1.0),
             (-1e300, 2.0),
         ] {
-            assert!(finest.sample(x, y, 1.0).is_none());
+            assert!(finest.sample(x, y, DepthJump::fixed(1.0)).is_none());
         }
     }
 }

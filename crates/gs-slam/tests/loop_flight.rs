@@ -1,9 +1,13 @@
-//! The simulator's loop flight: the loop is closed, and loop closure at least halves the ATE.
+//! The simulator's loop flight: the loop is closed with edges that agree with the truth, and
+//! the trajectory stays within centimetres with and without loop closure. (Loop closure
+//! halved the ATE while tracking drifted 1.1 m over the lap; since the coarse pyramid levels
+//! stopped taking the tilted floor for edges, tracking alone drifts millimetres.)
 
 use gs_core::RgbdFrame;
 use gs_eval::readers::StampedPose;
 use gs_eval::{evaluate_trajectory, TrajectoryConfig};
 use gs_sim::{SimConfig, Simulator};
+use gs_slam::pose_graph::EdgeKind;
 use gs_slam::{Slam, SlamConfig};
 
 /// Every n-th frame of the 450 (keeps the debug test short; motion stays trackable).
@@ -13,21 +17,18 @@ const MAX_LOST_DEN: usize = 20;
 /// Half resolution (320x240).
 const SCALE: f64 = 0.5;
 
-fn run(frames: &[RgbdFrame], sim: &Simulator, cfg: &SlamConfig) -> (f64, usize, usize) {
+/// Largest ATE accepted, metres (measured 0.003-0.004 with and without loop closure).
+const MAX_ATE: f64 = 0.02;
+/// Largest error of a loop edge against the truth: translation (m), rotation (deg).
+const MAX_LOOP_ERROR: (f64, f64) = (0.02, 1.0);
+
+/// ATE, loops, lost frames and the worst loop edge's error against the truth.
+fn run(frames: &[RgbdFrame], sim: &Simulator, cfg: &SlamConfig) -> (f64, usize, usize, (f64, f64)) {
     let mut slam = Slam::new(cfg, &sim.config().intrinsics).expect("slam");
     for f in frames {
         slam.process(f).expect("process");
     }
-    let est: Vec<StampedPose> = slam
-        .trajectory()
-        .into_iter()
-        .filter_map(|(t, p)| {
-            p.map(|pose| StampedPose {
-                timestamp: t as f64 * 1e-9,
-                pose,
-            })
-        })
-        .collect();
+    let est: Vec<StampedPose> = StampedPose::tracked(slam.trajectory());
     let gt: Vec<StampedPose> = (0..sim.len())
         .step_by(STEP)
         .map(|i| StampedPose {
@@ -37,11 +38,25 @@ fn run(frames: &[RgbdFrame], sim: &Simulator, cfg: &SlamConfig) -> (f64, usize, 
         .collect();
     let lost = gt.len() - est.len();
     let m = evaluate_trajectory(&gt, &est, &TrajectoryConfig::default()).expect("metrics");
-    (m.ate_rmse, slam.backend().loops(), lost)
+    let seqs: Vec<u64> = slam.backend().keyframes().iter().map(|k| k.seq).collect();
+    let mut worst = (0.0f64, 0.0f64);
+    for e in slam
+        .backend()
+        .edges()
+        .iter()
+        .filter(|e| e.kind == EdgeKind::Loop)
+    {
+        // A keyframe's seq is its frame's index in the simulator.
+        let pose = |kf: usize| sim.pose(seqs[kf] as usize);
+        let d = (pose(e.from).inverse() * pose(e.to)).inverse() * e.measurement;
+        worst.0 = worst.0.max(d.translation.vector.norm());
+        worst.1 = worst.1.max(d.rotation.angle().to_degrees());
+    }
+    (m.ate_rmse, slam.backend().loops(), lost, worst)
 }
 
 #[test]
-fn loop_closure_halves_the_loop_flight_ate() {
+fn the_loop_flight_closes_its_loop_correctly_and_stays_within_centimetres() {
     let sim = Simulator::new(SimConfig::loop_flight().scaled(SCALE)).expect("sim");
     let frames: Vec<RgbdFrame> = (0..sim.len())
         .step_by(STEP)
@@ -50,19 +65,22 @@ fn loop_closure_halves_the_loop_flight_ate() {
     let on = SlamConfig::default();
     let mut off = on.clone();
     off.backend.loop_closure = false;
-    let (ate_on, loops, lost) = run(&frames, &sim, &on);
-    let (ate_off, no_loops, _) = run(&frames, &sim, &off);
+    let (ate_on, loops, lost, worst) = run(&frames, &sim, &on);
+    let (ate_off, no_loops, _, _) = run(&frames, &sim, &off);
     eprintln!(
-        "loop flight: ATE {ate_on:.4} m with loop closure ({loops} loops, {lost} lost), \
-         {ate_off:.4} m without"
+        "loop flight: ATE {ate_on:.4} m with loop closure ({loops} loops, {lost} lost, worst \
+         loop edge {:.4} m {:.2} deg), {ate_off:.4} m without",
+        worst.0, worst.1
     );
-    // Known gap: a few frames facing a bare wall at the lap's far side are lost (reported, and
-    // recovered by relocalisation); the bound keeps that from growing unnoticed.
+    // Frames facing the bare wall at the lap's far side were lost (7 of 150) until the floor
+    // below it counted; the bound keeps a regression from going unnoticed.
     assert!(lost * MAX_LOST_DEN <= frames.len(), "{lost} lost frames");
     assert_eq!(no_loops, 0);
     assert!(loops > 0, "the loop was not closed");
     assert!(
-        ate_on <= 0.5 * ate_off,
-        "ATE {ate_on} with vs {ate_off} without"
+        worst.0 <= MAX_LOOP_ERROR.0 && worst.1 <= MAX_LOOP_ERROR.1,
+        "a loop edge is {worst:?} off the truth"
     );
+    assert!(ate_on <= MAX_ATE, "ATE {ate_on} with loop closure");
+    assert!(ate_off <= MAX_ATE, "ATE {ate_off} without");
 }

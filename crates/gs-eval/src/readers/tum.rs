@@ -20,6 +20,22 @@ pub struct StampedPose {
     pub pose: Pose,
 }
 
+impl StampedPose {
+    /// The tracked poses of a SLAM trajectory (`(timestamp ns, pose or lost)`), lost ones left
+    /// out.
+    pub fn tracked(trajectory: impl IntoIterator<Item = (i64, Option<Pose>)>) -> Vec<Self> {
+        trajectory
+            .into_iter()
+            .filter_map(|(t, p)| {
+                p.map(|pose| Self {
+                    timestamp: t as f64 * 1e-9,
+                    pose,
+                })
+            })
+            .collect()
+    }
+}
+
 /// Parses TUM trajectory text; `path` only names the source in errors.
 pub fn parse_tum(text: &str, path: &Path) -> Result<Vec<StampedPose>> {
     data_lines(text)
