@@ -2,7 +2,8 @@
 //! and without loop closure (with each loop edge's error against the simulator's truth) and the
 //! frontend's CPU ms per frame at 640x480, for the default config patched by the JSON in
 //! `SLAM_CFG` (e.g. `SLAM_CFG='{"dense":{"convergence":1e-4}}'`); `WHAT=cab,loop,bench` picks
-//! the parts (`pingpong` adds flights that revisit their path: keyframes per pass, ATE).
+//! the parts (`pingpong` adds flights that revisit their path: keyframes per pass, ATE;
+//! `holdout` the scene nobody tunes on).
 //! `cargo run --release -p gs-slam --example sweep`.
 use gs_core::{ColorImage, DepthImage, Intrinsics, RgbdFrame};
 use gs_eval::readers::{read_rgbd_folder, StampedPose};
@@ -328,6 +329,31 @@ fn main() {
                 ft * 1e3 / (passes * n) as f64
             );
         }
+    }
+    if what.contains("holdout") {
+        // The SLAM hold-out scene (gs-sim `slam_holdout`): nobody tunes or diagnoses on it;
+        // one lap, 640x480, every frame.
+        let sim = Simulator::new(SimConfig::slam_holdout()).unwrap();
+        let mut slam = Slam::new(&cfg, &sim.config().intrinsics).unwrap();
+        let (mut gt, mut lost) = (Vec::new(), 0);
+        for i in 0..sim.len() {
+            let f = sim.render(i).unwrap().frame;
+            gt.push(StampedPose {
+                timestamp: f.timestamp_ns as f64 * 1e-9,
+                pose: sim.pose(i),
+            });
+            lost += usize::from(slam.process(&f).unwrap().pose.is_none());
+        }
+        let m = evaluate_trajectory(&gt, &traj(&slam), &TrajectoryConfig::default()).unwrap();
+        println!(
+            "HOLDOUT ate {:.4} rpe {:.4} {:.2} lost {lost} of {} kfs {} loops {}",
+            m.ate_rmse,
+            m.rpe_trans_rmse,
+            m.rpe_rot_rmse_deg,
+            sim.len(),
+            slam.backend().keyframes().len(),
+            slam.backend().loops()
+        );
     }
     if what.contains("bench") {
         let sim = Simulator::new(SimConfig::loop_flight()).unwrap();

@@ -123,9 +123,11 @@ impl Backend {
         let mut kf = kf;
         // The frontend's pose is relative to its (possibly older) view of the map: re-anchor on
         // the previous keyframe's optimised pose.
-        if let Some(prev) = self.keyframes.last() {
-            if let Some(prev_front) = kf.anchor.take() {
-                kf.pose = renormalise(&(prev.pose * prev_front.inverse() * kf.pose));
+        // the keyframe it was tracked against (the newest, or an older one it came back to).
+        let anchor = kf.anchor.take();
+        if let Some((id, front)) = anchor {
+            if let Some(reference) = self.keyframes.get(id) {
+                kf.pose = renormalise(&(reference.pose * front.inverse() * kf.pose));
             }
         }
         let idx = self.keyframes.len();
@@ -143,7 +145,12 @@ impl Backend {
             }
         }
         update.timing.features = lap(&mut t);
-        for prev in self.keyframes.recent(self.cfg.backend.odometry_edges) {
+        // The newest keyframes, and the one tracking came back to when it is older.
+        let recent = self.keyframes.recent(self.cfg.backend.odometry_edges);
+        let older = anchor
+            .and_then(|(id, _)| self.keyframes.get(id))
+            .filter(|r| recent.first().is_none_or(|f| r.id.0 < f.id.0));
+        for prev in older.into_iter().chain(recent) {
             if let (Some(a), Some(b)) = (&kf.dense, &prev.dense) {
                 let init = prev.pose.inverse() * kf.pose;
                 if let Ok(r) = align(a, b, &init, &self.cfg.dense) {
@@ -197,7 +204,8 @@ impl Backend {
             }
         }
         if update.edges.is_empty() {
-            if let Some(prev) = self.keyframes.last() {
+            let reference = anchor.and_then(|(id, _)| self.keyframes.get(id));
+            if let Some(prev) = reference.or(self.keyframes.last()) {
                 update.edges.push(Edge {
                     from: prev.id.0 as usize,
                     to: idx,

@@ -232,6 +232,7 @@ impl DenseConfig {
 
 /// Frame-to-model tracking and keyframe selection.
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
 pub struct FrontendConfig {
     /// Keyframes fused into the local model the frame is tracked against.
     pub local_map_keyframes: usize,
@@ -266,6 +267,12 @@ pub struct FrontendConfig {
     /// keyframe: either the camera jerked or tracking slid into a false minimum, and as a
     /// keyframe it gets the backend's multi-edge and loop checks.
     pub keyframe_surprise_translation: f64,
+    /// Where a keyframe is due, the nearest older keyframes within the keyframe thresholds
+    /// (at most this many) are tried first: a frame that overlaps one of them as well as a
+    /// keyframe must (`keyframe_min_overlap`) tracks against it instead, so a drone that
+    /// flies over mapped ground grows the map by the area it sees, not by its flight time
+    /// (ORB-SLAM's reference keyframe). 0 = always a new keyframe.
+    pub reuse_candidates: usize,
 }
 
 impl Default for FrontendConfig {
@@ -287,6 +294,7 @@ impl Default for FrontendConfig {
             max_keyframe_rotation_deg: 25.0,
             defer_keyframe_features: true,
             keyframe_surprise_translation: 0.05,
+            reuse_candidates: 2,
         }
     }
 }

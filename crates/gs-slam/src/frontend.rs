@@ -80,6 +80,9 @@ pub struct Frontend {
     lost_since: Option<(Pose, u32)>,
     /// The backend's queue as of the next frame.
     pressure: KeyframePressure,
+    /// The keyframe frames are tracked against: the newest, or an older one tracking came
+    /// back to (`None` = the newest).
+    reference: Option<KeyFrameId>,
 }
 
 /// Whether a dense alignment is trustworthy enough to track on.
@@ -109,6 +112,7 @@ impl Frontend {
             velocity: Pose::identity(),
             lost_since: None,
             pressure: KeyframePressure::Idle,
+            reference: None,
         })
     }
 
@@ -187,8 +191,7 @@ impl Frontend {
         self.last_pose = Some(pose);
         self.lost_since = None;
         let last_kf = self
-            .keyframes
-            .last()
+            .reference_keyframe()
             .ok_or_else(|| SlamError::NotEnough("no keyframe".into()))?;
         let rel = last_kf.pose.inverse() * pose;
         let f = &self.cfg.frontend;
@@ -206,6 +209,24 @@ impl Frontend {
             || fitness < f.keyframe_min_overlap
             || surprise > scale * f.keyframe_surprise_translation;
         let last_id = last_kf.id;
+        if moved && state == TrackingState::Tracking {
+            if let Some((id, rel, overlap)) = self.reusable(&pyr, &pose, last_id) {
+                self.reference = Some(id);
+                // The pose as that keyframe holds it, so the frame and its reference agree.
+                let pose = match self.keyframes.get(id) {
+                    Some(k) => renormalise(&(k.pose * rel)),
+                    None => pose,
+                };
+                self.last_pose = Some(pose);
+                return Ok(TrackOutput {
+                    pose: Some(pose),
+                    state,
+                    reference: Some((id, rel)),
+                    new_keyframe: None,
+                    fitness: overlap,
+                });
+            }
+        }
         if moved || state == TrackingState::Relocalised {
             let kf = self.add_keyframe(frame, depth, pose, pyr, features)?;
             return Ok(TrackOutput {
@@ -271,6 +292,58 @@ impl Frontend {
         Ok(())
     }
 
+    /// The keyframe frames are tracked against.
+    fn reference_keyframe(&self) -> Option<&KeyFrame> {
+        self.reference
+            .and_then(|id| self.keyframes.get(id))
+            .or(self.keyframes.last())
+    }
+
+    /// Where a keyframe is due at `pose`: the nearest older keyframes within the keyframe
+    /// thresholds that this frame overlaps as well as a keyframe must; returns the first
+    /// that holds, with `T_kf_cam` and the overlap.
+    fn reusable(
+        &self,
+        pyr: &Pyramid,
+        pose: &Pose,
+        current: KeyFrameId,
+    ) -> Option<(KeyFrameId, Pose, f64)> {
+        let f = &self.cfg.frontend;
+        if f.reuse_candidates == 0 {
+            return None;
+        }
+        let mut near: Vec<(f64, &KeyFrame)> = self
+            .keyframes
+            .iter()
+            .filter(|k| k.id != current && k.dense.is_some())
+            .filter_map(|k| {
+                let rel = k.pose.inverse() * pose;
+                let t = rel.translation.vector.norm();
+                let close = t <= f.keyframe_translation
+                    && rel.rotation.angle().to_degrees() <= f.keyframe_rotation_deg;
+                close.then_some((t, k))
+            })
+            .collect();
+        near.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (_, k) in near.into_iter().take(f.reuse_candidates) {
+            let target = k.dense.as_ref()?;
+            let seed = k.pose.inverse() * pose;
+            let Ok(r) = align(pyr, target, &seed, &self.track_dense) else {
+                continue;
+            };
+            // Tracking already holds this pose: a reference that needs a large correction
+            // disagrees with it (drift, or a false minimum) and is left to loop closure.
+            let shift = (seed.inverse() * r.pose).translation.vector.norm();
+            if dense_ok(&r, &self.cfg.dense)
+                && r.inlier_ratio >= f.keyframe_min_overlap
+                && shift <= f.keyframe_surprise_translation
+            {
+                return Some((k.id, r.pose, r.inlier_ratio));
+            }
+        }
+        None
+    }
+
     /// Scenes of boxes and planes have symmetric minima (a cabinet turned by 90 degrees fits
     /// well): a motion relative to the keyframe beyond what the camera can do is refused.
     fn plausible(&self, rel: &Pose) -> bool {
@@ -304,7 +377,7 @@ impl Frontend {
         features: &mut Option<Features>,
         predicted: &[Pose],
     ) -> Result<Option<(Pose, DenseResult)>> {
-        let Some(kf) = self.keyframes.last().cloned() else {
+        let Some(kf) = self.reference_keyframe().cloned() else {
             return Ok(None);
         };
         let Some(target) = kf.dense.clone() else {
@@ -475,7 +548,7 @@ impl Frontend {
         };
         let cloud =
             Cloud::from_frame(Some(&frame.color), depth, &self.intrinsics, &self.cfg.cloud)?;
-        let anchor = self.keyframes.last().map(|k| k.pose);
+        let anchor = self.reference_keyframe().map(|k| (k.id, k.pose));
         let kf = KeyFrame {
             anchor,
             id: self.keyframes.next_id(),
@@ -488,6 +561,7 @@ impl Frontend {
             pending,
         };
         self.keyframes.push(kf.clone());
+        self.reference = None;
         Ok(kf)
     }
 }

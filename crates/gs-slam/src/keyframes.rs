@@ -48,8 +48,9 @@ pub struct KeyFrame {
     pub cloud: Arc<Cloud>,
     /// Features with 3D points, camera frame.
     pub features: Arc<Features>,
-    /// The frontend's pose of the previous keyframe when this one was made (re-anchoring).
-    pub anchor: Option<Pose>,
+    /// The keyframe this one was tracked against and the frontend's pose of it when this one
+    /// was made (the backend re-anchors on its optimised pose and links the two).
+    pub anchor: Option<(KeyFrameId, Pose)>,
     /// Intensity/depth pyramid for dense alignment; `None` for keyframes restored without
     /// images (they fall back to GICP).
     pub dense: Option<Arc<Pyramid>>,
