@@ -178,6 +178,10 @@ pub struct PipelineConfig {
     /// this many wait, every second one is skipped (small gaps, in order). The 2D and 3D
     /// stages hold one (the newest frame wins).
     pub slam_queue_len: usize,
+    /// SLAM tracking leaves out the people the drone's boxes and the 2D stage's tracks show
+    /// (gs-slam `mask`). Off by default: on the SLAM hold-out scene the learned detector's
+    /// boxes made tracking worse (docs/BENCHMARKS.md), although true boxes make it exact.
+    pub slam_leave_out_people: bool,
     /// Most frames committed in one transaction.
     pub batch_size: usize,
     /// How long the writer waits to fill a batch once it holds a frame, milliseconds.
@@ -237,6 +241,7 @@ impl Default for PipelineConfig {
             // A quarter second at 30 Hz: a keyframe's encoding or a backend catch-up passes
             // without a skip, a stage that is really slower than the camera jumps ahead.
             slam_queue_len: 8,
+            slam_leave_out_people: false,
             batch_size: 32,
             batch_latency_ms: 2,
             // Several pose-graph optimisations of a release build; a drain never hangs longer.
@@ -319,6 +324,11 @@ impl Config {
         parse_env(&get, "GS_FINISH_WAIT_MS", &mut self.pipeline.finish_wait_ms)?;
         parse_env(&get, "GS_SLAM_QUEUE_LEN", &mut self.pipeline.slam_queue_len)?;
         parse_env(&get, "GS_DETECTOR_NICE", &mut self.pipeline.detector_nice)?;
+        parse_env(
+            &get,
+            "GS_SLAM_LEAVE_OUT_PEOPLE",
+            &mut self.pipeline.slam_leave_out_people,
+        )?;
         parse_env(&get, "GS_JOB_CONCURRENCY", &mut self.jobs.concurrency)?;
         let mut insecure = !self.auth.enabled;
         parse_env(&get, "GS_INSECURE_NO_AUTH", &mut insecure)?;
@@ -501,5 +511,16 @@ mod tests {
         c.apply_env(|k| (k == "GS_MAX_DRONE_BOXES").then(|| "12".into()))
             .expect("env");
         assert_eq!(c.ingest.max_drone_boxes, 12);
+    }
+
+    #[test]
+    fn slam_leaves_out_people_only_when_asked() {
+        let mut c = Config::default();
+        assert!(!c.pipeline.slam_leave_out_people);
+        c.apply_env(|k| (k == "GS_SLAM_LEAVE_OUT_PEOPLE").then(|| "true".into()))
+            .expect("env");
+        assert!(c.pipeline.slam_leave_out_people);
+        let f: Config = toml::from_str("[pipeline]\nslam_leave_out_people = true\n").expect("toml");
+        assert!(f.pipeline.slam_leave_out_people);
     }
 }

@@ -24,7 +24,7 @@ mod worker;
 mod writer;
 
 pub use kind::PipelineKind;
-pub use stage::{LiveResults, SessionInfo, Stage, StageContext, StageError};
+pub use stage::{LiveResults, SessionInfo, Stage, StageContext, StageError, StageOptions};
 
 use crate::config::{IngestConfig, PipelineConfig};
 use crate::ingest::decode::{check_frame, FrameSpec};
@@ -237,6 +237,9 @@ impl Pipeline {
             finish_wait: std::time::Duration::from_millis(cfg.finish_wait_ms),
             slam_queue_len: cfg.slam_queue_len,
             detector_nice: cfg.detector_nice,
+            stage_options: StageOptions {
+                slam_leave_out_people: cfg.slam_leave_out_people,
+            },
         };
         let mut threads = Vec::new();
         let mut inputs = Vec::new();

@@ -4,7 +4,7 @@
 
 use super::live::{LiveBoard, LiveParts};
 use super::queue::{DropOldestQueue, Push};
-use super::stage::{SessionInfo, Stage, StageContext};
+use super::stage::{SessionInfo, Stage, StageContext, StageOptions};
 use super::stages::build_stage;
 use super::writer::{Late, StageResult, ToWriter};
 use super::PipelineKind;
@@ -94,6 +94,8 @@ pub(super) struct RunnerEnv {
     pub slam_queue_len: usize,
     /// Nice level of the 2D stage's thread.
     pub detector_nice: i32,
+    /// What the server's configuration fixes for the stages.
+    pub stage_options: StageOptions,
 }
 
 /// Starts the thread of one stage; returns its input and the thread.
@@ -141,10 +143,10 @@ pub(super) fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
-fn build(info: &SessionInfo, source: Source) -> Result<Box<dyn Stage>, String> {
+fn build(info: &SessionInfo, source: Source, opts: StageOptions) -> Result<Box<dyn Stage>, String> {
     match source {
         Source::Given(s) => Ok(s),
-        Source::Kind(k) => match catch_unwind(AssertUnwindSafe(|| build_stage(k, info))) {
+        Source::Kind(k) => match catch_unwind(AssertUnwindSafe(|| build_stage(k, info, opts))) {
             Ok(Ok(Some(s))) => Ok(s),
             Ok(Ok(None)) => Err("not available in this build".into()),
             Ok(Err(e)) => Err(format!("could not start: {e}")),
@@ -172,7 +174,7 @@ fn turn_off(
 }
 
 fn run(env: &RunnerEnv, name: &'static str, source: Source, queue: &DropOldestQueue<StageFrame>) {
-    let mut stage = match build(&env.info, source) {
+    let mut stage = match build(&env.info, source, env.stage_options) {
         Ok(s) => s,
         Err(reason) => return turn_off(env, name, queue, reason),
     };

@@ -9,6 +9,14 @@ use crate::store::StageOutputs;
 use gs_core::{Intrinsics, RgbdFrame};
 use std::sync::Arc;
 
+/// What the server's configuration fixes for every session's stages.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StageOptions {
+    /// SLAM leaves out the people the drone and the 2D stage found (`pipeline`
+    /// `slam_leave_out_people`).
+    pub slam_leave_out_people: bool,
+}
+
 /// What a session fixes for its stages.
 #[derive(Debug, Clone)]
 pub struct SessionInfo {

@@ -48,6 +48,8 @@ async fn open_sessions_are_capped_and_a_closed_one_makes_room() {
 
 /// How long a closed session's threads may take to end.
 const THREADS_END_WAIT: Duration = Duration::from_secs(30);
+/// Threads of the runtime's and the database's pools that may outlive a session.
+const POOL_SLACK: u64 = 4;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_idle_session_is_closed_and_its_threads_end() {
@@ -66,6 +68,17 @@ async fn an_idle_session_is_closed_and_its_threads_end() {
         busy > before,
         "a live session runs threads ({before} -> {busy})"
     );
+    let session_threads = || {
+        srv.thread_names()
+            .into_iter()
+            .filter(|n| n.starts_with("gs-"))
+            .collect::<Vec<_>>()
+    };
+    assert!(
+        !session_threads().is_empty(),
+        "a live session's threads are named gs-: {:?}",
+        srv.thread_names()
+    );
     let t0 = Instant::now();
     loop {
         let s = srv.session(&id).await;
@@ -75,15 +88,22 @@ async fn an_idle_session_is_closed_and_its_threads_end() {
         assert!(t0.elapsed() < Duration::from_secs(20), "still {s}");
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
-    // Its threads end with it (allowing for the runtime's own pool to vary by one or two).
-    // The 2D stage and the SLAM backend run niced: on a machine busy with other tests they
-    // finish their current frame or keyframe later.
+    // Its threads end with it: every thread a session starts is named `gs-...` (stages,
+    // hand-over, SLAM backend). The 2D stage and the SLAM backend run niced: on a machine
+    // busy with other tests they finish their current frame or keyframe later. The total may
+    // stay a few above the start: the runtime's blocking pool and the database pool's
+    // connection threads grow under load and idle out on their own clocks.
     let t0 = Instant::now();
-    while srv.proc_status("Threads") > before + 1 && t0.elapsed() < THREADS_END_WAIT {
+    while !session_threads().is_empty() && t0.elapsed() < THREADS_END_WAIT {
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
+    let left = session_threads();
     let after = srv.proc_status("Threads");
-    assert!(after <= before + 1, "threads {before} -> {busy} -> {after}");
+    assert!(left.is_empty(), "session threads left: {left:?}");
+    assert!(
+        after <= before + POOL_SLACK,
+        "threads {before} -> {busy} -> {after}"
+    );
     // What it stored stays, and the closed session refuses frames with the reason.
     assert_eq!(srv.frame_seqs(&id).await, vec![1, 2, 3]);
     let e = stream(&mut c, frames(&id, 4, 4, W, H))

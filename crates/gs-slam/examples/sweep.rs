@@ -203,7 +203,9 @@ fn main() {
                 .iter()
                 .filter(|e| e.kind == gs_slam::pose_graph::EdgeKind::Loop)
             {
-                let g = sim.pose(kfs[e.from] as usize).inverse() * sim.pose(kfs[e.to] as usize);
+                // The simulator numbers frames from 1 (`seq = index + 1`).
+                let at = |kf: usize| sim.pose((kfs[kf] as usize).saturating_sub(1));
+                let g = at(e.from).inverse() * at(e.to);
                 let d = g.inverse() * e.measurement;
                 println!(
                     "  loop kf {}->{} seq {}->{} gt dist {:.3} err {:.3} m {:.2} deg",
@@ -289,7 +291,14 @@ fn main() {
                 } else {
                     period - k % period
                 };
-                let mut f = sim.render(i).unwrap().frame;
+                let sf = sim.render(i).unwrap();
+                let mut f = sf.frame;
+                if std::env::var("MASKPEOPLE").is_ok() {
+                    // Oracle: the people's true boxes left out, as the stage leaves out the
+                    // boxes its person detectors found.
+                    let boxes: Vec<_> = sf.people.iter().filter_map(|p| p.bbox).collect();
+                    f = gs_slam::mask::without_people(&f, &boxes, cfg.frontend.people_margin);
+                }
                 f.seq = k as u64;
                 f.timestamp_ns = (k as f64 * 1e9 / 30.0) as i64;
                 gt.push(StampedPose {
@@ -337,7 +346,12 @@ fn main() {
         let mut slam = Slam::new(&cfg, &sim.config().intrinsics).unwrap();
         let (mut gt, mut lost) = (Vec::new(), 0);
         for i in 0..sim.len() {
-            let f = sim.render(i).unwrap().frame;
+            let sf = sim.render(i).unwrap();
+            let mut f = sf.frame;
+            if std::env::var("MASKPEOPLE").is_ok() {
+                let boxes: Vec<_> = sf.people.iter().filter_map(|p| p.bbox).collect();
+                f = gs_slam::mask::without_people(&f, &boxes, cfg.frontend.people_margin);
+            }
             gt.push(StampedPose {
                 timestamp: f.timestamp_ns as f64 * 1e-9,
                 pose: sim.pose(i),

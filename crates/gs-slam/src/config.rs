@@ -273,6 +273,15 @@ pub struct FrontendConfig {
     /// flies over mapped ground grows the map by the area it sees, not by its flight time
     /// (ORB-SLAM's reference keyframe). 0 = always a new keyframe.
     pub reuse_candidates: usize,
+    /// Whether a caller that knows where people are (the service's SLAM stage) leaves them
+    /// out of tracking (see `mask`); off by default (BENCHMARKS: it depends on the boxes).
+    pub leave_out_people: bool,
+    /// People's boxes handed to tracking lose their depth with this much of their width and
+    /// height added on each side (the detectors' boxes are tight; limbs swing out).
+    pub people_margin: f64,
+    /// People's boxes from another stage older or newer than this many frames are not used
+    /// (shifted by their velocity up to then).
+    pub people_max_age_frames: u64,
 }
 
 impl Default for FrontendConfig {
@@ -295,6 +304,10 @@ impl Default for FrontendConfig {
             defer_keyframe_features: true,
             keyframe_surprise_translation: 0.05,
             reuse_candidates: 2,
+            leave_out_people: false,
+            people_margin: 0.1,
+            // Half a second at 30 fps: a walker moves ~0.6 m, a box's width at 3 m.
+            people_max_age_frames: 15,
         }
     }
 }

@@ -14,6 +14,7 @@ pub mod icp;
 pub mod keyframes;
 pub mod loop_closure;
 pub mod map;
+pub mod mask;
 pub mod matching;
 pub mod octree;
 pub mod places;

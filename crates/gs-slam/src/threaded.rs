@@ -10,9 +10,10 @@ use crate::backend::{Backend, BackendUpdate};
 use crate::config::SlamConfig;
 use crate::frontend::{Frontend, KeyframePressure, TrackOutput};
 use crate::keyframes::KeyFrame;
+use crate::mask::without_people;
 use crate::system::FrameRecord;
 use crate::{Result, SlamError};
-use gs_core::{Intrinsics, Pose, RgbdFrame};
+use gs_core::{BBox, Intrinsics, Pose, RgbdFrame};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
@@ -181,6 +182,16 @@ impl ThreadedSlam {
         } else {
             KeyframePressure::Busy
         }
+    }
+
+    /// [`ThreadedSlam::track`] with the people in `people` (image boxes) left out: see
+    /// [`crate::mask`].
+    pub fn track_without_people(&mut self, frame: &RgbdFrame, people: &[BBox]) -> Result<Step> {
+        if people.is_empty() {
+            return self.track(frame);
+        }
+        let masked = without_people(frame, people, self.cfg.frontend.people_margin);
+        self.track(&masked)
     }
 
     /// Tracks one frame: takes what the backend finished, tracks, and hands a new keyframe

@@ -46,8 +46,8 @@ fn run(frames: &[RgbdFrame], sim: &Simulator, cfg: &SlamConfig) -> (f64, usize, 
         .iter()
         .filter(|e| e.kind == EdgeKind::Loop)
     {
-        // A keyframe's seq is its frame's index in the simulator.
-        let pose = |kf: usize| sim.pose(seqs[kf] as usize);
+        // The simulator numbers frames from 1 (`seq = index + 1`).
+        let pose = |kf: usize| sim.pose((seqs[kf] as usize).saturating_sub(1));
         let d = (pose(e.from).inverse() * pose(e.to)).inverse() * e.measurement;
         worst.0 = worst.0.max(d.translation.vector.norm());
         worst.1 = worst.1.max(d.rotation.angle().to_degrees());

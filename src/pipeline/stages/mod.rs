@@ -12,14 +12,16 @@ pub mod sighting_join;
 pub mod slam;
 pub mod slam_codec;
 pub(crate) mod slam_convert;
+pub(crate) mod slam_people;
 
-use crate::pipeline::stage::{SessionInfo, Stage, StageError};
+use crate::pipeline::stage::{SessionInfo, Stage, StageError, StageOptions};
 use crate::pipeline::PipelineKind;
 
 /// Builds the stage of one pipeline for `session`; `Ok(None)` while it does not exist yet.
 pub fn build_stage(
     kind: PipelineKind,
     session: &SessionInfo,
+    opts: StageOptions,
 ) -> Result<Option<Box<dyn Stage>>, StageError> {
     let _ = session;
     Ok(match kind {
@@ -28,7 +30,7 @@ pub fn build_stage(
         // mtdt3d: Some(Box::new(mtdt3d::Mtdt3dStage::new(session)?))
         PipelineKind::Mtdt3d => Some(Box::new(mtdt3d::Mtdt3dStage::new(session)?)),
         // slam: Some(Box::new(slam::SlamStage::new(session)?))
-        PipelineKind::Slam => Some(Box::new(slam::SlamStage::new(session)?)),
+        PipelineKind::Slam => Some(Box::new(slam::SlamStage::with_options(session, opts)?)),
     })
 }
 
@@ -38,7 +40,7 @@ pub fn build_stages(session: &SessionInfo) -> Result<Vec<Box<dyn Stage>>, StageE
     kinds.sort();
     let mut out = Vec::new();
     for k in kinds {
-        if let Some(s) = build_stage(k, session)? {
+        if let Some(s) = build_stage(k, session, StageOptions::default())? {
             out.push(s);
         }
     }

@@ -6,12 +6,15 @@
 //! the backend sends them); the backend's edges and moved keyframe poses (a new map version)
 //! are stored with the frame during which they arrive. At session close `finish_session`
 //! drains the backend (bounded) so the last keyframes' edges and map version are stored too.
+//! With `pipeline.slam_leave_out_people`, the people the drone or the 2D stage found are left
+//! out of tracking (`slam_people`).
 
 use super::slam_codec::{color_jpeg, depth_png, encode_features};
 pub use super::slam_convert::{edge_kind_name, finite, pose_moved, tracking_names, tum};
 use super::slam_convert::{edge_record, proto_pose};
+use super::slam_people::people_in;
 use crate::metrics::{LOST_BACKEND_STOPPED, LOST_CLOSE_TIMEOUT};
-use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
+use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError, StageOptions};
 use crate::store::{KeyframeFeatures, KeyframePose, KeyframeRecord, KeyframeRef};
 use gs_core::Pose;
 use gs_core::RgbdFrame;
@@ -35,6 +38,10 @@ pub struct SlamStage {
     session_id: String,
     /// The backend's stop has been logged.
     logged_gone: bool,
+    /// People boxes from the 2D stage at most this many frames away are left out.
+    people_max_age: u64,
+    /// Whether tracking leaves out people at all.
+    leave_out_people: bool,
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -47,7 +54,14 @@ fn err(e: impl std::fmt::Display) -> StageError {
 impl SlamStage {
     /// A stage with the default configuration for `session`'s camera.
     pub fn new(session: &SessionInfo) -> Result<Self, StageError> {
-        Self::with_config(session, &SlamConfig::default())
+        Self::with_options(session, StageOptions::default())
+    }
+
+    /// A stage with the default configuration and the server's stage options.
+    pub fn with_options(session: &SessionInfo, opts: StageOptions) -> Result<Self, StageError> {
+        let mut cfg = SlamConfig::default();
+        cfg.frontend.leave_out_people = opts.slam_leave_out_people;
+        Self::with_config(session, &cfg)
     }
 
     /// A stage with an explicit configuration. A session that waits for perception (a
@@ -67,6 +81,8 @@ impl SlamStage {
             stored: Vec::new(),
             session_id: session.id.clone(),
             logged_gone: false,
+            people_max_age: cfg.frontend.people_max_age_frames,
+            leave_out_people: cfg.frontend.leave_out_people,
         })
     }
 
@@ -206,7 +222,15 @@ impl Stage for SlamStage {
 impl SlamStage {
     /// One frame through the frontend (see [`Stage::process`]).
     fn track(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError> {
-        let step = self.slam.track(frame).map_err(err)?;
+        let people = if self.leave_out_people {
+            people_in(frame.seq, ctx, self.people_max_age)
+        } else {
+            Vec::new()
+        };
+        let step = self
+            .slam
+            .track_without_people(frame, &people)
+            .map_err(err)?;
         self.count_lost(step.lost);
         let mut out = step.out;
         let diverged = out.pose.as_ref().is_some_and(|p| !finite(p));

@@ -147,3 +147,49 @@ fn lost_total(reason: &str) -> u64 {
         .and_then(|v| v.trim().parse().ok())
         .expect("lost counter present")
 }
+
+/// Tracking error at the end of the first `frames` frames of the validation arc (people walk
+/// 1-3 m from the camera), with the people's true boxes sent as the drone's own detections.
+fn arc_error(frames: usize, leave_out_people: bool) -> f64 {
+    let sim = Simulator::new(SimConfig::validation_arc().scaled(SCALE)).expect("sim");
+    let info = session(&sim);
+    let opts = StageOptions {
+        slam_leave_out_people: leave_out_people,
+    };
+    let mut stage = SlamStage::with_options(&info, opts).expect("stage");
+    let first = sim.pose(0);
+    let mut err = f64::INFINITY;
+    for i in 0..frames {
+        let f = sim.render(i).expect("render");
+        let mut ctx = StageContext::new(info.clone());
+        ctx.external = f
+            .people
+            .iter()
+            .filter_map(|p| p.bbox)
+            .map(|bbox| gs_core::Detection2D {
+                bbox,
+                score: 1.0,
+                source: "external".into(),
+            })
+            .collect();
+        stage.process(&f.frame, &mut ctx).expect("process");
+        err = ctx.outputs.pose.map_or(f64::INFINITY, |p| {
+            let truth = (first.inverse() * f.pose).translation.vector;
+            (nalgebra::Vector3::new(p[0], p[1], p[2]) - truth).norm()
+        });
+    }
+    err
+}
+
+#[test]
+fn people_the_drone_boxed_are_left_out_of_tracking_when_configured() {
+    // By frame 60 tracking has followed a walker across the view.
+    let frames = 60;
+    let with = arc_error(frames, true);
+    let without = arc_error(frames, false);
+    eprintln!(
+        "validation arc after {frames} frames: {with:.3} m leaving people out, {without:.3} m not"
+    );
+    assert!(with < MAX_ERROR_M, "{with:.3} m leaving people out");
+    assert!(without > 2.0 * with, "{without:.3} m not leaving them out");
+}

@@ -190,6 +190,16 @@ impl Server {
             .expect("a number")
     }
 
+    /// Names of the server's threads (Linux `comm`, at most 15 bytes).
+    pub fn thread_names(&self) -> Vec<String> {
+        let dir = format!("/proc/{}/task", self.pid());
+        std::fs::read_dir(&dir)
+            .expect("task dir")
+            .filter_map(|e| std::fs::read_to_string(e.ok()?.path().join("comm")).ok())
+            .map(|n| n.trim_end().to_owned())
+            .collect()
+    }
+
     /// SIGKILL: no shutdown, no flushing.
     pub fn kill(mut self) {
         self.child.kill().expect("kill");
