@@ -279,14 +279,15 @@ impl Frontend {
 
     /// Applies optimised keyframe poses from the backend and moves the live pose with them.
     pub fn apply_optimised(&mut self, poses: &[(KeyFrameId, Pose)]) -> Result<()> {
-        let Some(last) = self.keyframes.last().map(|k| (k.id, k.pose)) else {
+        let Some(last) = self.reference_keyframe().map(|k| (k.id, k.pose)) else {
             return Ok(());
         };
         for (id, p) in poses {
             self.keyframes.set_pose(*id, *p);
         }
         if let (Some(live), Some(now)) = (self.last_pose, self.keyframes.get(last.0)) {
-            // Keep the live pose rigidly attached to the newest keyframe.
+            // Keep the live pose rigidly attached to the keyframe it is tracked against (the
+            // newest, or the older one tracking came back to).
             self.last_pose = Some(renormalise(&(now.pose * last.1.inverse() * live)));
         }
         Ok(())
