@@ -122,8 +122,8 @@ impl Backend {
     pub fn add_keyframe(&mut self, kf: KeyFrame) -> Result<BackendUpdate> {
         let mut kf = kf;
         // The frontend's pose is relative to its (possibly older) view of the map: re-anchor on
-        // the previous keyframe's optimised pose.
-        // the keyframe it was tracked against (the newest, or an older one it came back to).
+        // the optimised pose of the keyframe it was tracked against (the newest, or an older
+        // one tracking came back to).
         let anchor = kf.anchor.take();
         if let Some((id, front)) = anchor {
             if let Some(reference) = self.keyframes.get(id) {

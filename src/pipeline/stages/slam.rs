@@ -38,10 +38,8 @@ pub struct SlamStage {
     session_id: String,
     /// The backend's stop has been logged.
     logged_gone: bool,
-    /// People boxes from the 2D stage at most this many frames away are left out.
-    people_max_age: u64,
-    /// Whether tracking leaves out people at all.
-    leave_out_people: bool,
+    /// When tracking leaves out people: the oldest 2D result used, in frames (`None` = off).
+    people_max_age: Option<u64>,
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -81,8 +79,10 @@ impl SlamStage {
             stored: Vec::new(),
             session_id: session.id.clone(),
             logged_gone: false,
-            people_max_age: cfg.frontend.people_max_age_frames,
-            leave_out_people: cfg.frontend.leave_out_people,
+            people_max_age: cfg
+                .frontend
+                .leave_out_people
+                .then_some(cfg.frontend.people_max_age_frames),
         })
     }
 
@@ -222,11 +222,9 @@ impl Stage for SlamStage {
 impl SlamStage {
     /// One frame through the frontend (see [`Stage::process`]).
     fn track(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError> {
-        let people = if self.leave_out_people {
-            people_in(frame.seq, ctx, self.people_max_age)
-        } else {
-            Vec::new()
-        };
+        let people = self
+            .people_max_age
+            .map_or_else(Vec::new, |age| people_in(frame.seq, ctx, age));
         let step = self
             .slam
             .track_without_people(frame, &people)
