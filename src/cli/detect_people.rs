@@ -92,7 +92,8 @@ pub fn to_json(out: &FrameDetections) -> Value {
     })
 }
 
-pub(crate) fn read_color(path: &Path) -> anyhow::Result<ColorImage> {
+/// An 8-bit colour image read from a file (PNG or JPEG).
+pub fn read_color(path: &Path) -> anyhow::Result<ColorImage> {
     let img = image::open(path)
         .with_context(|| format!("reading colour image {}", path.display()))?
         .to_rgb8();
@@ -100,7 +101,8 @@ pub(crate) fn read_color(path: &Path) -> anyhow::Result<ColorImage> {
     Ok(ColorImage::new(w, h, img.into_raw())?)
 }
 
-pub(crate) fn read_depth(path: &Path, scale: f32) -> anyhow::Result<DepthImage> {
+/// A 16-bit depth PNG read from a file, in metres (`scale` units a metre).
+pub fn read_depth(path: &Path, scale: f32) -> anyhow::Result<DepthImage> {
     let img =
         image::open(path).with_context(|| format!("reading depth image {}", path.display()))?;
     let image::DynamicImage::ImageLuma16(d) = img else {

@@ -185,7 +185,7 @@ fn open_request(
 }
 
 /// The proto choice of a `--detector-2d` name (its proto name, upper-cased and prefixed).
-pub(crate) fn detector_2d_proto(name: Option<&str>) -> proto::PersonDetector {
+pub fn detector_2d_proto(name: Option<&str>) -> proto::PersonDetector {
     name.and_then(|n| {
         proto::PersonDetector::from_str_name(&format!("PERSON_DETECTOR_{}", n.to_uppercase()))
     })

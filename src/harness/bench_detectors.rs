@@ -4,7 +4,7 @@
 //! Each is timed on one thread (decoding outside the clock) and, with ground truth, scored
 //! by recall and precision at IoU 0.5.
 
-use crate::cli::bench_mtdt2d::thread_cpu_seconds;
+use crate::harness::bench_mtdt2d::thread_cpu_seconds;
 use anyhow::Context;
 use gs_core::BBox;
 use gs_eval::readers::{read_mot, MotRow};

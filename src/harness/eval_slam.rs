@@ -2,9 +2,9 @@
 //! (rgb.txt, depth.txt, groundtruth.txt, optional intrinsics.txt) or the cabinet keyframe
 //! layout; writes metrics.json, trajectory.tum, a top-down plot and map.ply.
 
-use super::detect_people::{read_color, read_depth};
 use anyhow::Context;
 use clap::Args;
+use groundstation::cli::detect_people::{read_color, read_depth};
 use gs_core::{Intrinsics, RgbdFrame};
 use gs_eval::evaluate_trajectory;
 use gs_eval::plots::{plot_trajectory_topdown, Plane};
@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// TUM fr3 factory intrinsics (the cabinet keyframes' camera), as replay sends them.
-use crate::cli::replay::source::FR3_INTRINSICS as FR3;
+use groundstation::cli::replay::source::FR3_INTRINSICS as FR3;
 
 /// Arguments of `eval slam`.
 #[derive(Debug, Args)]
@@ -40,7 +40,7 @@ pub struct EvalSlamArgs {
 /// intrinsics.txt (`fx fy cx cy width height [depth_scale]`), else fr3 for the keyframe layout,
 /// else the Kinect defaults.
 fn intrinsics(dir: &Path, w: u32, h: u32) -> anyhow::Result<Intrinsics> {
-    if let Some((k, _)) = crate::cli::eval_people3d::read_intrinsics(dir)? {
+    if let Some((k, _)) = crate::harness::eval_people3d::read_intrinsics(dir)? {
         return Ok(k);
     }
     if dir.join("truth_cam_poses.txt").is_file() {

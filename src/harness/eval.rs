@@ -3,7 +3,7 @@
 //! Adding a subcommand is a 2-line change here: one variant in [`EvalCommand`] whose args type
 //! lives in the command's own module (e.g. `Mot(super::eval_mot::EvalMotArgs)`), and one arm in
 //! [`run`] (e.g. `EvalCommand::Mot(a) => super::eval_mot::run(a)`), plus the `pub mod` line in
-//! src/cli/mod.rs.
+//! src/harness/mod.rs.
 
 use anyhow::Context;
 use clap::{Args, Subcommand};

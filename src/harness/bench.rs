@@ -2,11 +2,11 @@
 //! depth over real gRPC into SQLite or PostgreSQL). The `bench` enum lives in
 //! bench_people3d.rs; this is its `Ingest` variant.
 
-use super::replay::drone::{self, Pacing};
-use super::serve;
-use crate::config::Config;
-use crate::ingest::synth;
-use crate::proto;
+use groundstation::cli::replay::drone::{self, Pacing};
+use groundstation::cli::serve;
+use groundstation::config::Config;
+use groundstation::ingest::synth;
+use groundstation::proto;
 use indicatif::ProgressBar;
 use std::time::Instant;
 
@@ -66,9 +66,9 @@ pub fn ingest(a: IngestBench) -> anyhow::Result<()> {
     rt.block_on(async {
         let server = serve::start(cfg.clone()).await?;
         // As `serve` runs: tokens on, the drones hold an admin's (several drone ids' sessions).
-        let token = crate::service::auth::issue(
+        let token = groundstation::service::auth::issue(
             server.sessions.store(),
-            crate::service::auth::Role::Admin,
+            groundstation::service::auth::Role::Admin,
             None,
             "bench ingest",
         )
@@ -80,7 +80,7 @@ pub fn ingest(a: IngestBench) -> anyhow::Result<()> {
             depth_scale: synth::SYNTH_DEPTH_SCALE,
             frame_rate: 30.0,
             store_frames: Some(a.store_frames),
-            pipelines: crate::pipeline::PipelineKind::parse_list(&a.pipelines)
+            pipelines: groundstation::pipeline::PipelineKind::parse_list(&a.pipelines)
                 .map_err(anyhow::Error::msg)?
                 .iter()
                 .map(|p| p.to_proto() as i32)

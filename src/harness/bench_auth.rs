@@ -2,8 +2,8 @@
 //! Argon2id hash (on purpose slow); later uses hit the in-memory cache. gRPC checks once per
 //! call (a stream's frames ride on it), REST once per request. Wall and CPU time.
 
-use crate::service::auth::{self, Auth, Role};
-use crate::store::Store;
+use groundstation::service::auth::{self, Auth, Role};
+use groundstation::store::Store;
 use std::time::Instant;
 
 /// Flags of `bench auth`.

@@ -37,21 +37,21 @@ pub struct BenchArgs {
 pub enum BenchCommand {
     /// 3D people detection + tracking per frame, against PCL's people detector.
     People3d(BenchPeople3dArgs),
-    /// Ingest throughput over real gRPC into SQLite or PostgreSQL (src/cli/bench.rs).
+    /// Ingest throughput over real gRPC into SQLite or PostgreSQL (src/harness/bench.rs).
     Ingest(super::bench::IngestBench),
     /// 2D MTDT speed: motion path vs an OpenCV-Python peer, the whole stage, tracking alone
-    /// (src/cli/bench_mtdt2d.rs).
+    /// (src/harness/bench_mtdt2d.rs).
     Mtdt2d(super::bench_mtdt2d::BenchMtdt2dArgs),
     /// The whole service under load: N drones streaming VGA RGB-D by the clock over real
-    /// gRPC (src/cli/bench_load.rs).
+    /// gRPC (src/harness/bench_load.rs).
     Load(super::bench_load::LoadBench),
-    /// What a token check costs: first use (Argon2id) and cached (src/cli/bench_auth.rs).
+    /// What a token check costs: first use (Argon2id) and cached (src/harness/bench_auth.rs).
     Auth(super::bench_auth::AuthBench),
     /// SLAM frontend speed at 640x480 against Open3D's RGB-D odometry on the same frames
-    /// (src/cli/bench_slam.rs).
+    /// (src/harness/bench_slam.rs).
     Slam(super::bench_slam::BenchSlamArgs),
     /// The SAR map's finds against the simulator's people: one or two drones with GNSS
-    /// through the real service (src/cli/bench_finds.rs).
+    /// through the real service (src/harness/bench_finds.rs).
     Finds(super::bench_finds::FindsBench),
 }
 
@@ -69,7 +69,7 @@ pub struct BenchPeople3dArgs {
     pub pcd_dir: Option<PathBuf>,
     /// Instead of timing: compare the HOG cue's classifiers (OpenCV's people SVM, PCL's
     /// HOG + SVM) on every 3D proposal of `--frames` frames of two simulated sequences
-    /// (src/cli/bench_people3d_hog.rs).
+    /// (src/harness/bench_people3d_hog.rs).
     #[arg(long)]
     pub hog_compare: bool,
     /// The PCL person classifier binary for `--hog-compare` (skipped when absent).
@@ -191,7 +191,7 @@ fn run_peer(
         write_pcd(&dir.join(format!("{i:05}.pcd")), c, d, k)?;
     }
     let g = frames[0].2;
-    let svm = crate::cli::replay::shared_data().join(PCL_SVM);
+    let svm = groundstation::cli::replay::shared_data().join(PCL_SVM);
     let out = std::process::Command::new(&a.pcl_peer)
         .arg(&dir)
         .arg(format!("{},{},{},{}", g[0], g[1], g[2], g[3]))

@@ -98,7 +98,7 @@ pub fn run(frames: usize, peer: &Path) -> anyhow::Result<()> {
         bar.finish_and_clear();
     }
     let pcl = if peer.is_file() {
-        let svm = crate::cli::replay::shared_data().join(super::bench_people3d::PCL_SVM);
+        let svm = groundstation::cli::replay::shared_data().join(super::bench_people3d::PCL_SVM);
         Some(run_classifier(peer, &svm, &requests)?)
     } else {
         eprintln!(

@@ -2,9 +2,9 @@
 //! with the simulator's people.txt; 3D MOTA/MOTP (head within 0.5 m), IDF1, ID switches,
 //! detection recall/precision, ms per frame, and a top-down plot of tracks against truth.
 
-use super::detect_people::{read_color, read_depth};
 use anyhow::Context;
 use clap::Args;
+use groundstation::cli::detect_people::{read_color, read_depth};
 use gs_core::Intrinsics;
 use gs_eval::plots::{plot_tracks3d_topdown, Plane, Track3d};
 use gs_eval::readers::{read_people, read_rgbd_folder};

@@ -7,13 +7,13 @@
 //! people split over several finds, finds holding two people, finds that are no one, and how
 //! long after the confirming frame a find appeared.
 
-use super::replay::drone::{self, Pacing};
-use super::serve;
-use crate::config::Config;
-use crate::pipeline::events::KIND_FIND;
-use crate::proto;
-use crate::store::{FindRecord, Store};
 use anyhow::Context;
+use groundstation::cli::replay::drone::{self, Pacing};
+use groundstation::cli::serve;
+use groundstation::config::Config;
+use groundstation::pipeline::events::KIND_FIND;
+use groundstation::proto;
+use groundstation::store::{FindRecord, Store};
 use gs_core::GeoFix;
 use gs_geo::EnuFrame;
 use gs_sim::{GeoSpec, SimConfig, Simulator};
@@ -167,9 +167,9 @@ fn render(a: &FindsBench, drone: usize, slam: bool, mp: &MultiProgress) -> anyho
                 .collect(),
         );
         frames.push(if colour_only(&a.scene) {
-            crate::ingest::synth::colour_only_frame(&mut f, &onboard, i)
+            groundstation::ingest::synth::colour_only_frame(&mut f, &onboard, i)
         } else {
-            crate::ingest::synth::encode_rgbd(&f.frame)
+            groundstation::ingest::synth::encode_rgbd(&f.frame)
         });
         pb.inc(1);
     }
@@ -250,9 +250,9 @@ async fn settled_finds(store: &Store) -> anyhow::Result<Vec<FindRecord>> {
 pub fn run(a: FindsBench) -> anyhow::Result<()> {
     serve::init_tracing();
     anyhow::ensure!((1..=2).contains(&a.drones), "--drones is 1 or 2");
-    let kinds = crate::pipeline::PipelineKind::parse_list(&a.pipelines)
+    let kinds = groundstation::pipeline::PipelineKind::parse_list(&a.pipelines)
         .map_err(|e| anyhow::anyhow!("--pipelines: {e}"))?;
-    let slam = kinds.contains(&crate::pipeline::PipelineKind::Slam);
+    let slam = kinds.contains(&groundstation::pipeline::PipelineKind::Slam);
     let (pipelines, track_kind): (Vec<i32>, &str) = if colour_only(&a.scene) {
         (vec![proto::Pipeline::Mtdt2d as i32], "2d")
     } else {
@@ -303,7 +303,9 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
         for f in &flights {
             let open = proto::OpenSessionRequest {
                 drone_id: f.drone_id.clone(),
-                intrinsics: Some(crate::ingest::synth::proto_intrinsics(&base.intrinsics)),
+                intrinsics: Some(groundstation::ingest::synth::proto_intrinsics(
+                    &base.intrinsics,
+                )),
                 depth_scale: base.depth_scale,
                 frame_rate: base.fps as f32,
                 pipelines: pipelines.clone(),
@@ -347,7 +349,7 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
             for (track, person) in track_people(&store, s, &f.truth, track_kind).await? {
                 people_of.insert((s.clone(), track), person);
             }
-            let q = crate::store::FrameQuery {
+            let q = groundstation::store::FrameQuery {
                 from_seq: None,
                 to_seq: None,
                 limit: u32::MAX,

@@ -4,11 +4,11 @@
 //! frames processed and skipped and the latency quantiles, and the server's CPU and RSS
 //! sampled every second; JSON on stdout.
 
-use super::serve;
-use crate::config::Config;
-use crate::pipeline::PipelineKind;
-use crate::proto::{self, AckStatus};
 use anyhow::Context;
+use groundstation::cli::serve;
+use groundstation::config::Config;
+use groundstation::pipeline::PipelineKind;
+use groundstation::proto::{self, AckStatus};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
 use std::collections::HashMap;
@@ -203,7 +203,7 @@ fn render(a: &LoadBench) -> anyhow::Result<(Vec<proto::Frame>, gs_sim::SimConfig
         let f = sim
             .render(i)
             .map_err(|e| anyhow::anyhow!("rendering frame {i}: {e}"))?;
-        frames.push(crate::ingest::synth::encode_rgbd(&f.frame));
+        frames.push(groundstation::ingest::synth::encode_rgbd(&f.frame));
         pb.inc(1);
     }
     pb.finish_and_clear();
@@ -212,13 +212,13 @@ fn render(a: &LoadBench) -> anyhow::Result<(Vec<proto::Frame>, gs_sim::SimConfig
 
 /// One drone: opens a session, sends `n` frames at `fps` by the clock, collects the acks.
 async fn drone(
-    url: super::replay::drone::Target,
+    url: groundstation::cli::replay::drone::Target,
     open: proto::OpenSessionRequest,
     frames: Arc<Vec<proto::Frame>>,
     n: u64,
     fps: f64,
 ) -> anyhow::Result<DroneStats> {
-    let mut c = super::replay::drone::connect(&url).await?;
+    let mut c = groundstation::cli::replay::drone::connect(&url).await?;
     let session = c
         .open_session(open)
         .await
@@ -321,31 +321,36 @@ pub fn run(a: LoadBench) -> anyhow::Result<()> {
         None => Some(server_rt.block_on(serve::start(cfg.clone()))?),
     };
     let url = match (&a.server, &server) {
-        (Some(u), _) => super::replay::drone::Target::new(u, a.token.as_deref()),
+        (Some(u), _) => groundstation::cli::replay::drone::Target::new(u, a.token.as_deref()),
         (None, Some(s)) => {
             // The in-process server runs as `serve` does, tokens on: the drones get one.
             let token = match s.sessions.auth().enabled() {
                 // One admin token for all drones (each flies its own drone id).
-                true => Some(server_rt.block_on(crate::service::auth::issue(
+                true => Some(server_rt.block_on(groundstation::service::auth::issue(
                     s.sessions.store(),
-                    crate::service::auth::Role::Admin,
+                    groundstation::service::auth::Role::Admin,
                     None,
                     "bench load",
                 ))?),
                 false => None,
             };
-            super::replay::drone::Target::new(&format!("http://{}", s.grpc_addr), token.as_deref())
+            groundstation::cli::replay::drone::Target::new(
+                &format!("http://{}", s.grpc_addr),
+                token.as_deref(),
+            )
         }
         (None, None) => anyhow::bail!("no server"),
     };
     let open = proto::OpenSessionRequest {
         drone_id: DRONE_ID.into(),
-        intrinsics: Some(crate::ingest::synth::proto_intrinsics(&sim.intrinsics)),
+        intrinsics: Some(groundstation::ingest::synth::proto_intrinsics(
+            &sim.intrinsics,
+        )),
         depth_scale: sim.depth_scale,
         frame_rate: a.fps as f32,
         pipelines: pipelines.iter().map(|p| p.to_proto() as i32).collect(),
         store_frames: Some(false),
-        detector_2d: super::replay::detector_2d_proto(a.detector_2d.as_deref()) as i32,
+        detector_2d: groundstation::cli::replay::detector_2d_proto(a.detector_2d.as_deref()) as i32,
         ..Default::default()
     };
     // Storage only: an empty list would mean "every pipeline the frames allow".
@@ -404,7 +409,7 @@ pub fn run(a: LoadBench) -> anyhow::Result<()> {
 async fn summarise(
     a: &LoadBench,
     drones: &[DroneStats],
-    store: Option<&crate::store::Store>,
+    store: Option<&groundstation::store::Store>,
     samples: &Mutex<Vec<Sample>>,
     wall: f64,
 ) -> anyhow::Result<Value> {
@@ -433,10 +438,10 @@ async fn summarise(
     }
     let mut stages = serde_json::Map::new();
     if store.is_some() {
-        let metrics = crate::metrics::render();
+        let metrics = groundstation::metrics::render();
         for k in PipelineKind::ALL {
             let (count, p50, p99) =
-                histogram_quantiles(&metrics, crate::metrics::STAGE_LATENCY, k.as_str());
+                histogram_quantiles(&metrics, groundstation::metrics::STAGE_LATENCY, k.as_str());
             stages.insert(
                 k.as_str().into(),
                 json!({"frames": count, "latency_p50_ms": p50, "latency_p99_ms": p99,

@@ -9,10 +9,10 @@
 //! Frame decoding is outside the clock for every run (the peer does the same), so what is
 //! compared is the pipeline.
 
-use crate::pipeline::stages::mtdt2d::Mtdt2dStage;
-use crate::pipeline::{PipelineKind, SessionInfo, Stage, StageContext};
 use anyhow::Context;
 use clap::Args;
+use groundstation::pipeline::stages::mtdt2d::Mtdt2dStage;
+use groundstation::pipeline::{PipelineKind, SessionInfo, Stage, StageContext};
 use gs_core::{Detection2D, Intrinsics, RgbdFrame};
 use gs_eval::readers::{read_mot, MotRow};
 use gs_eval::{evaluate_mot_challenge, Mot2dConfig};
@@ -178,7 +178,7 @@ fn run_motion(video: &Path, limit: u64) -> anyhow::Result<RunResult> {
         frames,
         seconds: clock.wall,
         cpu_seconds: clock.cpu,
-        rows: crate::cli::eval_mot::report_rows(&log),
+        rows: crate::harness::eval_mot::report_rows(&log),
         pass_frames: frames,
     })
 }
@@ -312,7 +312,7 @@ fn run_assoc(det: &Path, limit: u64, reps: u32) -> anyhow::Result<RunResult> {
         frames: seq.len() as u64 * u64::from(reps.max(1)),
         seconds: clock.wall,
         cpu_seconds: clock.cpu,
-        rows: crate::cli::eval_mot::report_rows(&log),
+        rows: crate::harness::eval_mot::report_rows(&log),
         pass_frames: seq.len() as u64,
     })
 }
@@ -378,7 +378,7 @@ pub fn run(a: BenchMtdt2dArgs) -> anyhow::Result<()> {
     let video = a
         .video
         .clone()
-        .unwrap_or_else(|| crate::cli::replay::shared_data().join("pets09-s2l1/vtest.avi"));
+        .unwrap_or_else(|| groundstation::cli::replay::shared_data().join("pets09-s2l1/vtest.avi"));
     anyhow::ensure!(video.is_file(), "no video at {}", video.display());
     let limit = a.frames.unwrap_or(u64::MAX);
     let gt = a.gt.as_deref().map(read_mot).transpose()?;
@@ -387,17 +387,18 @@ pub fn run(a: BenchMtdt2dArgs) -> anyhow::Result<()> {
     let stage = run_stage(
         &video,
         limit,
-        crate::pipeline::detector2d::config_for(None),
+        groundstation::pipeline::detector2d::config_for(None),
         "rust 2D stage (person cues)",
     )?;
     let models_dir = a
         .models_dir
         .clone()
-        .unwrap_or_else(crate::pipeline::detector2d::models_dir);
+        .unwrap_or_else(groundstation::pipeline::detector2d::models_dir);
     let model = models_dir.join(gs_mtdt::learned::MODEL_FILE);
     let learned = match gs_mtdt::learned::read_checked(&model, gs_mtdt::learned::MODEL_SHA256) {
         Ok(_) => {
-            let mut cfg = crate::pipeline::detector2d::config_for(Some(DetectorKind::Learned));
+            let mut cfg =
+                groundstation::pipeline::detector2d::config_for(Some(DetectorKind::Learned));
             cfg.learned.model = model.clone();
             Some(run_stage(
                 &video,
@@ -411,7 +412,8 @@ pub fn run(a: BenchMtdt2dArgs) -> anyhow::Result<()> {
             None
         }
     };
-    let detectors = crate::cli::bench_detectors::run_all(&a.python, &video, limit, &models_dir)?;
+    let detectors =
+        crate::harness::bench_detectors::run_all(&a.python, &video, limit, &models_dir)?;
     let assoc = match &a.detections {
         Some(d) => Some(run_assoc(d, limit, a.repetitions)?),
         None => None,
@@ -450,7 +452,7 @@ pub fn run(a: BenchMtdt2dArgs) -> anyhow::Result<()> {
 fn report(
     video: &Path,
     runs: &[RunResult],
-    detectors: &[crate::cli::bench_detectors::DetectorRun],
+    detectors: &[crate::harness::bench_detectors::DetectorRun],
     gt: Option<&[MotRow]>,
     summary: Option<String>,
     targets: Value,
@@ -499,7 +501,7 @@ fn report(
     table.push(String::new());
     table.push(format!(
         "| detector alone | frames | ms/frame (wall) | ms/frame (CPU) | recall@{iou} | precision@{iou} |",
-        iou = crate::cli::bench_detectors::MATCH_IOU
+        iou = crate::harness::bench_detectors::MATCH_IOU
     ));
     table.push("| --- | ---: | ---: | ---: | ---: | ---: |".into());
     let mut json_detectors = Vec::new();

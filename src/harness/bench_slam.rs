@@ -55,7 +55,7 @@ fn render(dir: &Path, n: usize) -> anyhow::Result<()> {
 /// keyframes it makes show the backpressure.
 fn run_ours(dir: &Path, sync: BackendSync) -> anyhow::Result<Value> {
     let seq = read_rgbd_folder(dir)?;
-    let (k, _) = crate::cli::eval_people3d::read_intrinsics(dir)?
+    let (k, _) = crate::harness::eval_people3d::read_intrinsics(dir)?
         .context("the rendered folder has no intrinsics.txt")?;
     let cfg = SlamConfig::default();
     let mut slam = ThreadedSlam::new(&cfg, &k, sync, "gs-map-bench".into())?.record_trajectory();
@@ -63,7 +63,7 @@ fn run_ours(dir: &Path, sync: BackendSync) -> anyhow::Result<Value> {
         .frames
         .iter()
         .enumerate()
-        .map(|(i, f)| crate::cli::eval_slam::read_frame(f, i, seq.depth_scale))
+        .map(|(i, f)| crate::harness::eval_slam::read_frame(f, i, seq.depth_scale))
         .collect::<anyhow::Result<_>>()?;
     let bar = ProgressBar::new(frames.len() as u64).with_style(
         ProgressStyle::with_template(&format!("gs-slam {sync:?} {{bar:30}} {{pos}}/{{len}}"))
