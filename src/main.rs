@@ -46,7 +46,33 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// glibc's own setting of the malloc arena count; when set, it is left as given.
+const ARENA_ENV: &str = "MALLOC_ARENA_MAX";
+
+/// One malloc arena per core instead of glibc's eight. A session runs a thread per stage and
+/// frees on other threads what one allocated (frames, keyframes); with many arenas the freed
+/// memory stays spread over them: four drones' RSS grew 19 % from minute 1 to 5 and stopped
+/// at the arena count, with one per core it is flat and the stages process more frames (see
+/// docs/BENCHMARKS.md, "malloc arenas").
+#[cfg(target_env = "gnu")]
+fn limit_malloc_arenas() {
+    if std::env::var_os(ARENA_ENV).is_some() {
+        return;
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let arenas = i32::try_from(cores).unwrap_or(i32::MAX);
+    // SAFETY: mallopt takes two integers; called first in main, before any thread exists.
+    unsafe {
+        libc::mallopt(libc::M_ARENA_MAX, arenas);
+    }
+}
+
+/// Other C libraries keep their own allocator's behaviour.
+#[cfg(not(target_env = "gnu"))]
+fn limit_malloc_arenas() {}
+
 fn main() -> std::process::ExitCode {
+    limit_malloc_arenas();
     match run(Cli::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

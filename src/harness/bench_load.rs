@@ -88,22 +88,27 @@ struct Sample {
     rss_mb: f64,
 }
 
-/// CPU seconds of this process's threads that are not the drones', and RSS.
+/// utime + stime, in clock ticks, of a `/proc/.../stat` text (the 12th and 13th fields after
+/// the parenthesised name).
+fn stat_ticks(stat: &str) -> u64 {
+    let rest = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let field = |i: usize| f.get(i).and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+    field(11) + field(12)
+}
+
+/// CPU seconds of this process less its drones' threads, and RSS. The process's own total
+/// counts threads that have ended (a closed session's stage threads); the drones' threads live
+/// for the whole run.
 pub(crate) fn sample_self(tick: f64) -> Option<(f64, f64)> {
-    let mut cpu_ticks = 0u64;
+    let total = stat_ticks(&std::fs::read_to_string("/proc/self/stat").ok()?);
+    let mut drone_ticks = 0u64;
     for task in std::fs::read_dir("/proc/self/task").ok()?.flatten() {
         let p = task.path();
         let comm = std::fs::read_to_string(p.join("comm")).unwrap_or_default();
         if comm.starts_with(DRONE_THREADS) {
-            continue;
+            drone_ticks += stat_ticks(&std::fs::read_to_string(p.join("stat")).unwrap_or_default());
         }
-        let stat = std::fs::read_to_string(p.join("stat")).unwrap_or_default();
-        // Fields after the parenthesised name: utime and stime are the 12th and 13th.
-        let rest = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
-        let f: Vec<&str> = rest.split_whitespace().collect();
-        let ut: u64 = f.get(11).and_then(|v| v.parse().ok()).unwrap_or(0);
-        let st: u64 = f.get(12).and_then(|v| v.parse().ok()).unwrap_or(0);
-        cpu_ticks += ut + st;
     }
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let rss_kb: f64 = status
@@ -111,7 +116,10 @@ pub(crate) fn sample_self(tick: f64) -> Option<(f64, f64)> {
         .find(|l| l.starts_with("VmRSS:"))
         .and_then(|l| l.split_whitespace().nth(1))
         .and_then(|v| v.parse().ok())?;
-    Some((cpu_ticks as f64 / tick, rss_kb / 1024.0))
+    Some((
+        total.saturating_sub(drone_ticks) as f64 / tick,
+        rss_kb / 1024.0,
+    ))
 }
 
 /// The index of the `i`-th frame sent when `n` frames are flown forth and back.
