@@ -2,9 +2,10 @@
 //! `pipeline::events`, where the session writers publish on it after each commit).
 
 pub use crate::pipeline::events::{
-    Event, EventBus, FrameEvent, MapEvent, SessionEvent, StageFailedEvent, EVENT_BUFFER,
+    Event, EventBody, EventBus, FindChangeKind, FindEvent, FrameEvent, MapEvent, MapSource,
+    SessionEvent, SightingEvent, StageFailedEvent, EVENT_BUFFER,
 };
-pub use crate::pipeline::track_events::{EventBox, TrackChange, TrackEvent};
+pub use crate::pipeline::track_events::{TrackChange, TrackEvent};
 
 use super::ApiState;
 use axum::extract::{Path, State};
@@ -32,7 +33,7 @@ fn filtered_stream(
         let out = match item {
             Ok(e) if keep(&e) => Some(
                 SseEvent::default()
-                    .event(e.kind.clone())
+                    .event(e.body.kind())
                     .json_data(&e)
                     .unwrap_or_else(|_| SseEvent::default().event("error")),
             ),
@@ -56,8 +57,9 @@ fn filtered_stream(
 /// - `track` (payload TrackEvent): `change` is `created` (a track is confirmed: seen in more
 ///   than 8 frames), `updated` (a confirmed track matched a detection again), `lost` (its
 ///   first frame without a detection; the box is now predicted) or `deleted` (it ended);
-///   with `kind` ("2d" or "3d"), `track_id`, `seq`, `bbox` {left, top, width, height}
-///   (null when deleted), `velocity`, `head` (3D, metres) and `state`.
+///   with `kind` ("2d" or "3d"), `track_id`, `seq`, `bbox` {x, y, w, h} (left, top, width,
+///   height in pixels, the one box shape of every response; null when deleted), `velocity`,
+///   `head` (3D, metres) and `state`.
 /// - `frame` (payload FrameEvent): a frame was stored; `seq`, and the newest live results
 ///   when it was: `tracks`, `people`, `keyframe` with the frames they belong to
 ///   (`tracks_seq`, `people_seq`, `pose_seq`; perception runs after storage).
@@ -69,7 +71,8 @@ fn filtered_stream(
 ///   close) or by a job; `session_id`, `map_version`, `keyframes`, `loops` (loop-closure
 ///   edges), `source` ("backend" or "job"). Refetch the trajectory and map products then.
 /// - `sighting` (payload SightingEvent): a confirmed 3D person of a frame placed on Earth
-///   (sessions whose frames carry `gps`); `lat`, `lon`, `alt`, `sigma_m`, `track_id`, `seq`.
+///   (sessions whose frames carry `gps`); `lat`, `lon`, `alt`, `sigma_m`, `track_id`, `seq`,
+///   `bbox`.
 /// - `find` (payload FindEvent): the search map changed because of this session's sighting;
 ///   `change` is `new`, `updated` or `merged` (with `merged_from`), `find` the find now.
 /// - `lagged` (data `{"missed": N}`): this subscriber fell behind and lost N events.

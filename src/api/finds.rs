@@ -284,13 +284,18 @@ pub async fn find_crop(
 }
 
 /// The box (with [`CROP_MARGIN`]) of a stored image as JPEG; the whole image without a box.
-fn crop_jpeg(data: &[u8], bbox: Option<[f64; 4]>) -> crate::Result<Vec<u8>> {
+fn crop_jpeg(data: &[u8], bbox: Option<gs_core::BBox>) -> crate::Result<Vec<u8>> {
     let img = image::load_from_memory(data)
         .map_err(|e| crate::Error::Internal(format!("a stored frame does not decode: {e}")))?
         .to_rgb8();
     let (w, h) = (f64::from(img.width()), f64::from(img.height()));
     let [x0, y0, x1, y1] = match bbox {
-        Some([l, t, bw, bh]) if [l, t, bw, bh].iter().all(|v| v.is_finite()) => {
+        Some(gs_core::BBox {
+            x: l,
+            y: t,
+            w: bw,
+            h: bh,
+        }) if [l, t, bw, bh].iter().all(|v| v.is_finite()) => {
             let (mx, my) = (bw * CROP_MARGIN, bh * CROP_MARGIN);
             [
                 (l - mx).max(0.0),

@@ -134,7 +134,8 @@ pub struct ErrorDetail {
         events::MapEvent,
         events::StageFailedEvent,
         crate::pipeline::events::SightingEvent,
-        crate::service::search_map::FindEvent
+        events::FindEvent,
+        events::EventBody
     )),
     modifiers(&BearerScheme),
     security(("bearer" = []))

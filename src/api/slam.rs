@@ -77,8 +77,8 @@ pub struct TrajectoryPoint {
     pub timestamp: f64,
     /// T_world_cam at the latest optimised keyframe poses, TUM order; null when lost.
     pub pose: Option<[f64; 7]>,
-    /// "initializing", "ok", "relocalized" or "lost".
-    pub tracking_state: String,
+    /// SLAM's tracking state of the frame.
+    pub tracking_state: crate::store::TrackingState,
 }
 
 /// A session's SLAM trajectory.

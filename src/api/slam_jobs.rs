@@ -10,7 +10,7 @@ use super::slam_map::reoptimise;
 use super::{ApiState, ErrorBody};
 use crate::pipeline::map_events::{publish_map, SOURCE_JOB};
 use crate::service::job_recovery::JOB_HEARTBEAT;
-use crate::store::{JobRecord, JobStatus};
+use crate::store::{JobKind, JobRecord, JobStatus};
 use axum::body::Bytes;
 use axum::extract::{Path, State};
 use axum::http::StatusCode;
@@ -18,26 +18,6 @@ use axum::Json;
 use serde::Deserialize;
 use serde_json::{json, Value};
 use utoipa::ToSchema;
-
-/// What a job does.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum JobKind {
-    /// Pose-graph optimisation over the stored edges from the latest poses: a new map version.
-    Reoptimize,
-    /// Rebuilds the map products (PLY, PCD, occupancy) of the latest map version.
-    RebuildMap,
-}
-
-impl JobKind {
-    /// The stored name.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            JobKind::Reoptimize => "reoptimize",
-            JobKind::RebuildMap => "rebuild_map",
-        }
-    }
-}
 
 /// The body of a job request.
 #[derive(Debug, Deserialize, ToSchema)]
@@ -78,7 +58,7 @@ pub async fn create_job(
     let job = JobRecord {
         id: uuid::Uuid::new_v4().to_string(),
         session_id: id,
-        kind: req.kind.as_str().into(),
+        kind: req.kind,
         status: JobStatus::Queued,
         result: None,
         error: None,

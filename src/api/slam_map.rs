@@ -14,7 +14,7 @@ use gs_slam::features::Features;
 use gs_slam::keyframes::{KeyFrame, KeyFrames};
 use gs_slam::map::{fuse_keyframes, occupancy, to_pcd, to_ply};
 use gs_slam::octree::OcTree;
-use gs_slam::pose_graph::{optimise, Edge, EdgeKind, OptimiseReport};
+use gs_slam::pose_graph::{optimise, Edge, OptimiseReport};
 use gs_slam::SlamConfig;
 use nalgebra::Matrix6;
 use std::collections::HashMap;
@@ -200,11 +200,7 @@ pub fn reoptimise(keyframes: &[KeyframeMeta], edges: &[EdgeRecord]) -> crate::Re
             to,
             measurement: pose_of(&e.relative)?,
             information: Matrix6::from_row_slice(&e.information),
-            kind: if e.kind == "loop" {
-                EdgeKind::Loop
-            } else {
-                EdgeKind::Odometry
-            },
+            kind: crate::pipeline::stages::slam::edge_kind_of(e.kind),
         });
     }
     if graph.is_empty() {

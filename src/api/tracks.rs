@@ -3,7 +3,7 @@
 
 use super::query::{page_of, Paging};
 use super::{ApiQuery, ApiState, ErrorBody};
-use crate::store::{StoredTrackState, TrackUpsert};
+use crate::store::{StoredTrackState, TrackKind, TrackUpsert};
 use axum::extract::{Path, State};
 use axum::http::header;
 use axum::response::IntoResponse;
@@ -13,10 +13,8 @@ use std::collections::HashMap;
 use std::fmt::Write as _;
 use utoipa::{IntoParams, ToSchema};
 
-/// The track kinds the pipelines store, in lookup order.
-pub const TRACK_KINDS: [&str; 2] = ["2d", "3d"];
 /// The kind served as tracks.csv.
-const CSV_KIND: &str = "2d";
+const CSV_KIND: TrackKind = TrackKind::TwoD;
 /// MOTChallenge's confidence of a reported state (the tracker reports, it does not score).
 const CSV_CONFIDENCE: f64 = 1.0;
 
@@ -40,27 +38,6 @@ pub struct TrackKindQuery {
 pub const DEFAULT_TRACK_LIMIT: u32 = 1000;
 /// States per page of one track when `limit` is absent (over 5 minutes at 30 fps).
 pub const DEFAULT_STATE_LIMIT: u32 = 10_000;
-
-/// The kind of a track.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, ToSchema)]
-pub enum TrackKind {
-    /// Image-plane (2D) tracks.
-    #[serde(rename = "2d")]
-    TwoD,
-    /// Camera- and map-frame (3D) tracks.
-    #[serde(rename = "3d")]
-    ThreeD,
-}
-
-impl TrackKind {
-    /// The stored name.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            TrackKind::TwoD => TRACK_KINDS[0],
-            TrackKind::ThreeD => TRACK_KINDS[1],
-        }
-    }
-}
 
 /// A session's confirmed tracks.
 #[derive(Debug, Serialize, ToSchema)]
@@ -113,7 +90,7 @@ pub async fn list_tracks(
     require_session(&state, &id).await?;
     let mut tracks = state.store.list_tracks(&id).await?;
     if let Some(k) = q.kind {
-        tracks.retain(|t| t.kind == k.as_str());
+        tracks.retain(|t| t.kind == k);
     }
     let (tracks, page) = page_of(tracks, q.limit, q.offset, DEFAULT_TRACK_LIMIT)?;
     Ok(Json(TrackList {
@@ -149,9 +126,9 @@ pub async fn get_track(
     })?;
     require_session(&state, &id).await?;
     let tracks = state.store.list_tracks(&id).await?;
-    let found = TRACK_KINDS
+    let found = TrackKind::ALL
         .iter()
-        .filter(|k| q.kind.is_none_or(|want| want.as_str() == **k))
+        .filter(|k| q.kind.is_none_or(|want| want == **k))
         .find_map(|k| tracks.iter().find(|t| t.track_id == tid && t.kind == *k));
     let Some(track) = found.cloned() else {
         return Err(crate::Error::NotFound(format!(
@@ -160,7 +137,7 @@ pub async fn get_track(
     };
     let states = state
         .store
-        .list_track_states(&id, &track.kind, track.track_id)
+        .list_track_states(&id, track.kind, track.track_id)
         .await?;
     let (states, page) = page_of(states, q.limit, q.offset, DEFAULT_STATE_LIMIT)?;
     Ok(Json(TrackDetail {
@@ -197,14 +174,15 @@ pub fn mot_csv(states: &[StoredTrackState]) -> String {
     out
 }
 
-/// The session's 2D tracks in MOTChallenge format (frame = seq).
+/// The session's 2D tracks in MOTChallenge format (frame = seq): left, top, width, height are
+/// the JSON box's `x`, `y`, `w`, `h`.
 #[utoipa::path(
     get,
     path = "/api/v1/sessions/{id}/tracks.csv",
     tag = "tracks",
     params(("id" = String, Path, description = "Session id")),
     responses(
-        (status = 200, description = "frame,id,left,top,width,height,conf,-1,-1,-1 rows",
+        (status = 200, description = "frame,id,left,top,width,height,conf,-1,-1,-1 rows (left, top, width, height = the JSON box's x, y, w, h)",
          body = String, content_type = "text/csv"),
         (status = 404, description = "Unknown session", body = ErrorBody),
     )

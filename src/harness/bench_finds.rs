@@ -11,8 +11,9 @@ use anyhow::Context;
 use groundstation::cli::replay::drone::{self, Pacing};
 use groundstation::cli::serve;
 use groundstation::config::Config;
-use groundstation::pipeline::events::KIND_FIND;
+use groundstation::pipeline::events::{EventBody, FindChangeKind};
 use groundstation::proto;
+use groundstation::store::TrackKind;
 use groundstation::store::{FindRecord, Store};
 use gs_core::GeoFix;
 use gs_geo::EnuFrame;
@@ -187,7 +188,7 @@ async fn track_people(
     store: &Store,
     session: &str,
     truth: &[Truth],
-    kind: &str,
+    kind: TrackKind,
 ) -> anyhow::Result<HashMap<u64, u64>> {
     let states = store.list_session_track_states(session, kind).await?;
     let mut votes: HashMap<u64, HashMap<u64, usize>> = HashMap::new();
@@ -253,10 +254,13 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
     let kinds = groundstation::pipeline::PipelineKind::parse_list(&a.pipelines)
         .map_err(|e| anyhow::anyhow!("--pipelines: {e}"))?;
     let slam = kinds.contains(&groundstation::pipeline::PipelineKind::Slam);
-    let (pipelines, track_kind): (Vec<i32>, &str) = if colour_only(&a.scene) {
-        (vec![proto::Pipeline::Mtdt2d as i32], "2d")
+    let (pipelines, track_kind): (Vec<i32>, TrackKind) = if colour_only(&a.scene) {
+        (vec![proto::Pipeline::Mtdt2d as i32], TrackKind::TwoD)
     } else {
-        (kinds.iter().map(|k| k.to_proto() as i32).collect(), "3d")
+        (
+            kinds.iter().map(|k| k.to_proto() as i32).collect(),
+            TrackKind::ThreeD,
+        )
     };
     let tmp =
         std::env::temp_dir().join(format!("gs-bench-finds-{}", uuid::Uuid::new_v4().simple()));
@@ -284,19 +288,15 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
         let sink = Arc::clone(&born);
         let listener = tokio::spawn(async move {
             while let Ok(e) = rx.recv().await {
-                if e.kind != KIND_FIND || e.payload["change"] != "new" {
-                    continue;
-                }
-                let (Some(id), Some(seq), Some(sess)) = (
-                    e.payload["find"]["id"].as_u64(),
-                    e.payload["find"]["latest"]["seq"].as_u64(),
-                    e.payload["find"]["latest"]["session_id"].as_str(),
-                ) else {
+                let EventBody::Find(f) = e.body else {
                     continue;
                 };
+                if f.change != FindChangeKind::New {
+                    continue;
+                }
+                let (id, seq, sess) = (f.find.id, f.find.latest.seq, f.find.latest.session_id);
                 let mut g = sink.lock().unwrap_or_else(|p| p.into_inner());
-                g.entry(id)
-                    .or_insert((chrono::Utc::now(), sess.to_string(), seq));
+                g.entry(id).or_insert((chrono::Utc::now(), sess, seq));
             }
         });
         let mut runs = Vec::new();

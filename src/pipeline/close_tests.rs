@@ -3,7 +3,7 @@
 
 use super::*;
 use crate::ingest::synth;
-use crate::store::{EdgeRecord, KeyframePose, NewSession, StageOutputs};
+use crate::store::{EdgeKind, EdgeRecord, KeyframePose, NewSession, StageOutputs};
 use gs_sim::{SimConfig, Simulator};
 use std::time::Duration;
 
@@ -11,6 +11,8 @@ const W: u32 = 32;
 const H: u32 = 24;
 /// Frames each test streams.
 const FRAMES: u64 = 5;
+/// The track id of the late event a stage emits at close.
+const LATE_TRACK: u64 = 999;
 /// Frames of the simulator's loop flight the SLAM test streams (an arc of about 30 degrees).
 const SIM_FRAMES: usize = 40;
 /// Image scale of the simulator (320x240: a debug build tracks it in seconds).
@@ -20,7 +22,11 @@ const MIN_KEYFRAMES: usize = 3;
 /// A debug build's backend needs far more than the release default to drain.
 const DEBUG_FINISH_WAIT_MS: u64 = 120_000;
 
-async fn session(store: &Store, k: gs_core::Intrinsics, pipelines: Vec<String>) -> SessionInfo {
+async fn session(
+    store: &Store,
+    k: gs_core::Intrinsics,
+    pipelines: Vec<PipelineKind>,
+) -> SessionInfo {
     let rec = store
         .create_session(&NewSession {
             id: uuid::Uuid::new_v4().to_string(),
@@ -72,7 +78,7 @@ impl Stage for LateBackend {
         ctx.outputs.edges.push(EdgeRecord {
             from_kf: 1,
             to_kf: FRAMES,
-            kind: "loop".into(),
+            kind: EdgeKind::Loop,
             relative: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
             information: vec![1.0; 36],
         });
@@ -80,10 +86,10 @@ impl Stage for LateBackend {
             kf_id: FRAMES,
             pose: [1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0],
         });
-        ctx.events.push(events::StageEvent {
-            kind: events::KIND_TRACK,
-            payload: serde_json::json!({"late": true}),
-        });
+        ctx.events
+            .push(crate::pipeline::track_events::test_track_event(
+                FRAMES, LATE_TRACK,
+            ));
         Ok(())
     }
 }
@@ -143,7 +149,7 @@ async fn late_outputs_are_stored_with_the_last_frame_and_published_after_commit(
     // Events before close are the frames'; the late one comes last, once it is stored.
     let mut late = None;
     while let Ok(e) = rx.try_recv() {
-        if e.payload.get("late").is_some() {
+        if matches!(&e.body, events::EventBody::Track(t) if t.track_id == LATE_TRACK) {
             late = Some(e);
         }
     }
@@ -204,7 +210,12 @@ async fn closing_a_slam_session_stores_the_backends_last_edges_and_map_version()
     let sim = Simulator::new(SimConfig::loop_flight().scaled(SIM_SCALE)).expect("sim");
     let dir = tempfile::tempdir().expect("tmp");
     let store = sqlite(&dir).await;
-    let mut info = session(&store, sim.config().intrinsics.clone(), vec!["slam".into()]).await;
+    let mut info = session(
+        &store,
+        sim.config().intrinsics.clone(),
+        vec![PipelineKind::Slam],
+    )
+    .await;
     info.wait_for_perception = true;
     let cfg = PipelineConfig {
         // Every frame is kept: the test is about the backend, not the drop policy.
@@ -280,7 +291,7 @@ async fn closing_a_slam_session_stores_the_backends_last_edges_and_map_version()
         assert!(
             edges
                 .iter()
-                .any(|e| e.to_kf == to && e.from_kf < to && e.kind == "odometry"),
+                .any(|e| e.to_kf == to && e.from_kf < to && e.kind == EdgeKind::Odometry),
             "no odometry edge into keyframe {to}: {edges:?}"
         );
     }

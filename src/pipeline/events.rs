@@ -11,42 +11,54 @@ use tokio::sync::broadcast;
 /// drones at 30 fps with eight people each publish ~500 sightings a second, and the search map
 /// stores its finds between batches).
 pub const EVENT_BUFFER: usize = 8192;
-/// Event kind of a track change.
-pub const KIND_TRACK: &str = "track";
-/// Event kind of a stored frame.
-pub const KIND_FRAME: &str = "frame";
-/// Event kind of a session status change.
-pub const KIND_SESSION: &str = "session";
-/// Event kind of a new stored map version.
-pub const KIND_MAP: &str = "map";
-/// Event kind of a stage turned off for a session after it failed.
-pub const KIND_STAGE_FAILED: &str = "stage_failed";
-/// Event kind of a confirmed 3D person placed on Earth (the search map merges these).
-pub const KIND_SIGHTING: &str = "sighting";
-/// Event kind of a change on the search map (a find new, updated or merged).
-pub const KIND_FIND: &str = "find";
-
-/// One live event of a session.
+/// One live event of a session: `session_id` beside the tagged body (`kind` names the
+/// payload's type, `payload` its data), as SSE and the dashboard receive it.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Event {
     /// The session it belongs to.
     pub session_id: String,
-    /// What happened: "track" (payload: TrackEvent), "frame" (FrameEvent), "session"
-    /// (SessionEvent), "map" (MapEvent), "stage_failed" (StageFailedEvent).
-    pub kind: String,
-    /// The event's data.
-    #[schema(value_type = Object)]
-    pub payload: serde_json::Value,
+    /// What happened.
+    #[serde(flatten)]
+    pub body: EventBody,
+}
+
+/// What happened, by kind: serialised as `{"kind": "track", "payload": {...}}`.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+#[serde(tag = "kind", content = "payload", rename_all = "snake_case")]
+pub enum EventBody {
+    /// A track changed (created, updated, lost, deleted).
+    Track(crate::pipeline::track_events::TrackEvent),
+    /// A frame was stored.
+    Frame(FrameEvent),
+    /// A session's status changed.
+    Session(SessionEvent),
+    /// A new map version was stored.
+    Map(MapEvent),
+    /// A stage was turned off for the session after it failed.
+    StageFailed(StageFailedEvent),
+    /// A confirmed person of a frame placed on Earth (the search map merges these).
+    Sighting(SightingEvent),
+    /// The search map changed (a find new, updated or merged).
+    Find(FindEvent),
+}
+
+impl EventBody {
+    /// The kind's name (SSE's `event:` field).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            EventBody::Track(_) => "track",
+            EventBody::Frame(_) => "frame",
+            EventBody::Session(_) => "session",
+            EventBody::Map(_) => "map",
+            EventBody::StageFailed(_) => "stage_failed",
+            EventBody::Sighting(_) => "sighting",
+            EventBody::Find(_) => "find",
+        }
+    }
 }
 
 /// An event a stage emits for its frame (the session id is added when it is published).
-#[derive(Debug, Clone, PartialEq)]
-pub struct StageEvent {
-    /// The event kind, e.g. [`KIND_TRACK`].
-    pub kind: &'static str,
-    /// The event's data.
-    pub payload: serde_json::Value,
-}
+pub type StageEvent = EventBody;
 
 /// A broadcast bus of live events; publishers never block, slow subscribers lose old events.
 #[derive(Debug, Clone)]
@@ -73,12 +85,11 @@ impl EventBus {
         let _ = self.tx.send(event);
     }
 
-    /// Publishes `kind` with `payload` for `session_id`.
-    pub fn emit(&self, session_id: &str, kind: &str, payload: serde_json::Value) {
+    /// Publishes `body` for `session_id`.
+    pub fn emit(&self, session_id: &str, body: EventBody) {
         self.publish(Event {
             session_id: session_id.to_owned(),
-            kind: kind.to_owned(),
-            payload,
+            body,
         });
     }
 
@@ -127,8 +138,8 @@ pub struct StageFailedEvent {
 /// Payload of a "session" event.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct SessionEvent {
-    /// The new status: "closed".
-    pub status: String,
+    /// The new status.
+    pub status: crate::store::SessionStatus,
     /// Frames stored in the session so far.
     pub frames_stored: u64,
 }
@@ -144,13 +155,41 @@ pub struct MapEvent {
     pub keyframes: u64,
     /// Loop-closure edges in the session's pose graph.
     pub loops: u64,
-    /// Who made it: "backend" (live optimisation, e.g. after a loop closed) or "job".
-    pub source: String,
+    /// Who made it: the live backend (e.g. after a loop closed) or a job.
+    pub source: MapSource,
 }
 
-/// Serialises a payload struct (these structs always serialise; `Null` is never reached).
-pub fn payload<T: Serialize>(p: &T) -> serde_json::Value {
-    serde_json::to_value(p).unwrap_or(serde_json::Value::Null)
+/// Who made a map version.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum MapSource {
+    /// The live SLAM backend's optimisation.
+    Backend,
+    /// A job (re-optimise).
+    Job,
+}
+
+/// What changed on the search map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FindChangeKind {
+    /// A new find.
+    New,
+    /// A find got a sighting.
+    Updated,
+    /// `merged_from` was found to be this find and is gone.
+    Merged,
+}
+
+/// Payload of a "find" event.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct FindEvent {
+    /// What changed.
+    pub change: FindChangeKind,
+    /// The find as it is now.
+    pub find: crate::store::FindRecord,
+    /// For a merge: the id that no longer exists.
+    pub merged_from: Option<u64>,
 }
 
 /// Payload of a "sighting" event: a confirmed person of a frame placed on Earth (a 3D head
@@ -169,8 +208,9 @@ pub struct SightingEvent {
     /// horizontal standard deviation (m).
     #[serde(flatten)]
     pub at: crate::pipeline::stages::geo_locate::Located,
-    /// The person's box in the colour image (left, top, width, height), if seen.
-    pub bbox: Option<[f64; 4]>,
+    /// The person's box in the colour image, if seen.
+    #[schema(value_type = Option<crate::store::BBoxDoc>)]
+    pub bbox: Option<gs_core::BBox>,
     /// The detector's confidence.
     pub confidence: f64,
     /// How long before the newest frame the 3D stage had taken when it placed this sighting
@@ -184,9 +224,6 @@ pub struct SightingEvent {
 impl SightingEvent {
     /// The sighting as its stage's event.
     pub fn to_stage_event(&self) -> StageEvent {
-        StageEvent {
-            kind: KIND_SIGHTING,
-            payload: payload(self),
-        }
+        EventBody::Sighting(self.clone())
     }
 }

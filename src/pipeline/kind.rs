@@ -4,7 +4,20 @@ use crate::proto;
 use serde::{Deserialize, Serialize};
 
 /// One perception pipeline.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    Deserialize,
+    utoipa::ToSchema,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum PipelineKind {
     /// RGB-D visual SLAM (runs first: the 3D people stage uses its pose).
     Slam,

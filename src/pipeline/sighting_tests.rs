@@ -3,7 +3,7 @@
 //! not at the drone's fix.
 
 use super::*;
-use crate::pipeline::events::{SightingEvent, KIND_SIGHTING};
+use crate::pipeline::events::{EventBody, SightingEvent};
 use crate::pipeline::stages::mtdt3d::Mtdt3dStage;
 use crate::pipeline::stages::slam_convert::proto_pose;
 use crate::store::NewSession;
@@ -69,10 +69,7 @@ async fn people_wait_for_slams_pose_of_their_frame_and_land_where_they_are() {
             intrinsics: cfg.intrinsics.clone(),
             depth_scale: cfg.depth_scale,
             frame_rate: cfg.fps as f32,
-            pipelines: vec![
-                PipelineKind::Slam.as_str().into(),
-                PipelineKind::Mtdt3d.as_str().into(),
-            ],
+            pipelines: vec![PipelineKind::Slam, PipelineKind::Mtdt3d],
             store_frames: false,
             detector_2d: None,
             // Every stage sees every frame; SLAM still finishes each after the 3D stage.
@@ -114,8 +111,7 @@ async fn people_wait_for_slams_pose_of_their_frame_and_land_where_they_are() {
     let sink = Arc::clone(&seen);
     let collector = tokio::spawn(async move {
         while let Ok(e) = rx.recv().await {
-            if e.kind == KIND_SIGHTING {
-                let s = serde_json::from_value::<SightingEvent>(e.payload).expect("sighting");
+            if let EventBody::Sighting(s) = e.body {
                 sink.lock().expect("sink").push(s);
             }
         }

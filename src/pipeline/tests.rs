@@ -4,7 +4,7 @@
 
 use super::*;
 use crate::ingest::synth;
-use crate::store::{FrameMeta, FrameQuery, NewSession};
+use crate::store::{FrameMeta, FrameQuery, NewSession, TrackKind, TrackingState};
 use std::sync::{Condvar, Mutex as StdMutex};
 use std::time::{Duration, Instant};
 
@@ -124,7 +124,7 @@ impl Stage for Blocked {
         self.gate.wait();
         if self.pose {
             ctx.outputs.pose = Some([f.seq as f64, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
-            ctx.outputs.tracking_state = Some("ok".into());
+            ctx.outputs.tracking_state = Some(TrackingState::Ok);
             ctx.live.pose = Some(proto::Pose {
                 tx: f.seq as f64,
                 qw: 1.0,
@@ -132,7 +132,7 @@ impl Stage for Blocked {
             });
         }
         ctx.outputs.detections.push(crate::store::DetectionRecord {
-            kind: "2d".into(),
+            kind: TrackKind::TwoD,
             source: self.name.into(),
             bbox: Some(gs_core::BBox::new(1.0, 2.0, 3.0, 4.0)),
             position: None,
@@ -328,10 +328,8 @@ impl Stage for Emits {
         f: &gs_core::RgbdFrame,
         ctx: &mut StageContext,
     ) -> Result<(), StageError> {
-        ctx.events.push(events::StageEvent {
-            kind: events::KIND_TRACK,
-            payload: serde_json::json!({"seq": f.seq, "track_id": 1}),
-        });
+        ctx.events
+            .push(crate::pipeline::track_events::test_track_event(f.seq, 1));
         Ok(())
     }
 }
@@ -372,11 +370,11 @@ async fn a_panicking_stage_is_turned_off_and_the_session_goes_on() {
         // Wait for the other stage's event of this frame, so it skips none.
         loop {
             let e = next_event(&mut rx).await;
-            if e.kind == events::KIND_STAGE_FAILED {
-                failed.push(e.payload.clone());
+            if let events::EventBody::StageFailed(f) = &e.body {
+                failed.push(f.clone());
             }
-            if e.kind == events::KIND_TRACK {
-                assert_eq!(e.payload["seq"].as_u64(), Some(seq));
+            if let events::EventBody::Track(t) = &e.body {
+                assert_eq!(t.seq, seq);
                 // The frame is in the store by the time its stage's event is seen.
                 assert!(store.frame_exists(&info.id, seq).await.expect("exists"));
                 break;
@@ -385,13 +383,13 @@ async fn a_panicking_stage_is_turned_off_and_the_session_goes_on() {
     }
     p.shutdown().await;
     while let Ok(e) = rx.try_recv() {
-        if e.kind == events::KIND_STAGE_FAILED {
-            failed.push(e.payload.clone());
+        if let events::EventBody::StageFailed(f) = e.body {
+            failed.push(f);
         }
     }
     assert_eq!(failed.len(), 1, "{failed:?}");
-    assert_eq!(failed[0]["stage"], "fragile");
-    let reason = failed[0]["reason"].as_str().expect("reason");
+    assert_eq!(failed[0].stage, "fragile");
+    let reason = failed[0].reason.as_str();
     assert!(
         reason.contains("index out of bounds on frame 3"),
         "{reason}"
@@ -428,10 +426,8 @@ impl Stage for Poses {
             qw: 1.0,
             ..Default::default()
         });
-        ctx.events.push(events::StageEvent {
-            kind: events::KIND_TRACK,
-            payload: serde_json::json!({"seq": f.seq}),
-        });
+        ctx.events
+            .push(crate::pipeline::track_events::test_track_event(f.seq, 1));
         Ok(())
     }
 }
@@ -459,7 +455,7 @@ async fn live_results_in_an_ack_name_the_frame_they_belong_to() {
         .await
         .expect("ack");
     assert_eq!(first.status, AckStatus::AckStored as i32);
-    while next_event(&mut rx).await.kind != events::KIND_TRACK {}
+    while next_event(&mut rx).await.body.kind() != "track" {}
     let second = p
         .submit(synth::rgbd_frame(&info.id, 2, W, H))
         .await

@@ -1,7 +1,8 @@
 //! Track change events ("track" kind) of the 2D and 3D stages: the payload operators get
 //! over SSE, built from the 2D tracker's own events or from 3D track states frame to frame.
 
-use super::events::{payload, StageEvent, KIND_TRACK};
+use super::events::{EventBody, StageEvent};
+use crate::store::{TrackKind, TrackState};
 use gs_core::BBox;
 use gs_mtdt::{FrameResult, TrackEventKind};
 use serde::Serialize;
@@ -32,64 +33,33 @@ impl From<TrackEventKind> for TrackChange {
     }
 }
 
-/// An image box in the event payload (pixels, MOTChallenge order).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, utoipa::ToSchema)]
-pub struct EventBox {
-    /// Left edge.
-    pub left: f64,
-    /// Top edge.
-    pub top: f64,
-    /// Width.
-    pub width: f64,
-    /// Height.
-    pub height: f64,
-}
-
-impl From<BBox> for EventBox {
-    fn from(b: BBox) -> Self {
-        Self {
-            left: b.x,
-            top: b.y,
-            width: b.w,
-            height: b.h,
-        }
-    }
-}
-
 /// Payload of a "track" event.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct TrackEvent {
     /// created, updated, lost or deleted.
     pub change: TrackChange,
-    /// "2d" (image tracks) or "3d" (people in the camera frame).
-    pub kind: String,
+    /// 2D (image tracks) or 3D (people in the camera frame).
+    pub kind: TrackKind,
     /// The track's id (the same id as in /tracks, unique per session and kind).
     pub track_id: u64,
     /// The frame it happened in.
     pub seq: u64,
     /// Image box now (null for a deleted track, and for a 3D track not seen this frame).
-    pub bbox: Option<EventBox>,
+    #[schema(value_type = Option<crate::store::BBoxDoc>)]
+    pub bbox: Option<BBox>,
     /// Velocity: 2D pixels/frame, 3D metres/second (empty for a deleted track).
     pub velocity: Vec<f64>,
     /// 3D head position in the camera frame, metres (null for 2D tracks).
     pub head: Option<[f64; 3]>,
-    /// visible, predicted (2D), occluded or lost (3D), deleted.
-    pub state: String,
+    /// visible, predicted (2D), tentative, occluded or lost (3D), deleted.
+    pub state: TrackState,
 }
 
 impl TrackEvent {
     fn into_stage(self) -> StageEvent {
-        StageEvent {
-            kind: KIND_TRACK,
-            payload: payload(&self),
-        }
+        EventBody::Track(self)
     }
 }
-
-/// Track kind of the 2D stage.
-const KIND_2D: &str = "2d";
-/// State name of a deleted track.
-const DELETED: &str = "deleted";
 
 /// The events of one 2D frame, from the tracker's own events (confirmed tracks only).
 pub fn track_events_2d(seq: u64, out: &FrameResult) -> Vec<StageEvent> {
@@ -99,16 +69,16 @@ pub fn track_events_2d(seq: u64, out: &FrameResult) -> Vec<StageEvent> {
             let state = out.tracks.iter().find(|t| t.id == e.id);
             TrackEvent {
                 change: e.kind.into(),
-                kind: KIND_2D.into(),
+                kind: TrackKind::TwoD,
                 track_id: e.id.0,
                 seq,
-                bbox: state.map(|t| t.bbox.into()),
+                bbox: state.map(|t| t.bbox),
                 velocity: state.map_or_else(Vec::new, |t| vec![t.velocity.0, t.velocity.1]),
                 head: None,
                 state: match state {
-                    Some(t) if t.is_visible() => "visible".into(),
-                    Some(_) => "predicted".into(),
-                    None => DELETED.into(),
+                    Some(t) if t.is_visible() => TrackState::Visible,
+                    Some(_) => TrackState::Predicted,
+                    None => TrackState::Deleted,
                 },
             }
             .into_stage()
@@ -129,8 +99,8 @@ pub struct Observed {
     pub velocity: Vec<f64>,
     /// 3D head, camera frame.
     pub head: Option<[f64; 3]>,
-    /// The stage's state name.
-    pub state: String,
+    /// The stage's state of it.
+    pub state: TrackState,
 }
 
 /// Derives created/updated/lost/deleted from the confirmed tracks a stage reports frame by
@@ -138,7 +108,7 @@ pub struct Observed {
 /// visible = updated, the first invisible frame = lost, no longer reported = deleted.
 #[derive(Debug, Clone)]
 pub struct TrackChanges {
-    kind: &'static str,
+    kind: TrackKind,
     /// Visible in the last frame, per live track.
     last: HashMap<u64, bool>,
     /// Tracks reported in the current frame.
@@ -146,8 +116,8 @@ pub struct TrackChanges {
 }
 
 impl TrackChanges {
-    /// A tracker of changes for tracks of `kind` ("3d").
-    pub fn new(kind: &'static str) -> Self {
+    /// A tracker of changes for tracks of `kind`.
+    pub fn new(kind: TrackKind) -> Self {
         Self {
             kind,
             last: HashMap::new(),
@@ -167,10 +137,10 @@ impl TrackChanges {
         Some(
             TrackEvent {
                 change,
-                kind: self.kind.into(),
+                kind: self.kind,
                 track_id: t.track_id,
                 seq,
-                bbox: t.bbox.map(Into::into),
+                bbox: t.bbox,
                 velocity: t.velocity,
                 head: t.head,
                 state: t.state,
@@ -193,18 +163,41 @@ impl TrackChanges {
                 self.last.remove(&id);
                 TrackEvent {
                     change: TrackChange::Deleted,
-                    kind: self.kind.into(),
+                    kind: self.kind,
                     track_id: id,
                     seq,
                     bbox: None,
                     velocity: Vec::new(),
                     head: None,
-                    state: DELETED.into(),
+                    state: TrackState::Deleted,
                 }
                 .into_stage()
             })
             .collect()
     }
+}
+
+/// A "created" event of a 2D track (test stages).
+#[cfg(test)]
+pub(crate) fn test_track_event(seq: u64, track_id: u64) -> StageEvent {
+    EventBody::Track(TrackEvent {
+        change: TrackChange::Created,
+        kind: TrackKind::TwoD,
+        track_id,
+        seq,
+        bbox: None,
+        velocity: Vec::new(),
+        head: None,
+        state: TrackState::Visible,
+    })
+}
+
+/// A track event's JSON payload, as SSE serves it (tests).
+#[cfg(test)]
+fn payload_of(e: &StageEvent) -> serde_json::Value {
+    let v = serde_json::to_value(e).expect("json");
+    assert_eq!(v["kind"], "track", "{v}");
+    v["payload"].clone()
 }
 
 #[cfg(test)]
@@ -218,17 +211,21 @@ mod tests {
             bbox: visible.then(|| BBox::new(1.0, 2.0, 3.0, 4.0)),
             velocity: vec![0.1, 0.0, 0.0],
             head: Some([0.0, -1.0, 3.0]),
-            state: if visible { "visible" } else { "occluded" }.into(),
+            state: if visible {
+                TrackState::Visible
+            } else {
+                TrackState::Occluded
+            },
         }
     }
 
     fn changes(evs: &[StageEvent]) -> Vec<(u64, String)> {
         evs.iter()
             .map(|e| {
-                assert_eq!(e.kind, KIND_TRACK);
+                let p = payload_of(e);
                 (
-                    e.payload["track_id"].as_u64().expect("id"),
-                    e.payload["change"].as_str().expect("change").to_string(),
+                    p["track_id"].as_u64().expect("id"),
+                    p["change"].as_str().expect("change").to_string(),
                 )
             })
             .collect()
@@ -236,7 +233,7 @@ mod tests {
 
     #[test]
     fn derives_created_updated_lost_once_and_deleted() {
-        let mut c = TrackChanges::new("3d");
+        let mut c = TrackChanges::new(TrackKind::ThreeD);
         let mut frame = |seq: u64, tracks: Vec<Observed>| {
             let mut evs: Vec<StageEvent> = tracks
                 .into_iter()
@@ -256,13 +253,13 @@ mod tests {
 
     #[test]
     fn payload_names_the_track_frame_and_box() {
-        let mut c = TrackChanges::new("3d");
+        let mut c = TrackChanges::new(TrackKind::ThreeD);
         let e = c.observe(42, obs(3, true)).expect("created");
-        let p = &e.payload;
+        let p = &payload_of(&e);
         assert_eq!(p["kind"], "3d");
         assert_eq!(p["seq"], 42);
-        assert_eq!(p["bbox"]["left"], 1.0);
-        assert_eq!(p["bbox"]["height"], 4.0);
+        assert_eq!(p["bbox"]["x"], 1.0);
+        assert_eq!(p["bbox"]["h"], 4.0);
         assert_eq!(p["head"][2], 3.0);
         assert_eq!(p["state"], "visible");
     }
@@ -292,12 +289,12 @@ mod tests_2d {
                 .collect();
             let out = m.process(&blank, &dets).expect("process");
             for e in track_events_2d(seq, &out) {
-                let p = &e.payload;
+                let p = &payload_of(&e);
                 assert_eq!(p["seq"], seq);
                 assert_eq!(p["kind"], "2d");
                 let change = p["change"].as_str().expect("change").to_string();
                 if change != "deleted" {
-                    assert!(p["bbox"]["width"].as_f64().expect("box") > 0.0, "{p}");
+                    assert!(p["bbox"]["w"].as_f64().expect("box") > 0.0, "{p}");
                     assert_eq!(p["velocity"].as_array().expect("v").len(), 2);
                 }
                 seen.push((seq, change, p["state"].as_str().expect("s").into()));

@@ -5,9 +5,7 @@
 //! is done, the stages' inputs are closed and their late outputs stored with the last frame.
 
 use super::dispatch::Dispatcher;
-use super::events::{
-    payload, FrameEvent, StageEvent, StageFailedEvent, KIND_FRAME, KIND_STAGE_FAILED,
-};
+use super::events::{EventBody, FrameEvent, StageEvent, StageFailedEvent};
 use super::live::LiveSnapshot;
 use super::map_events::{publish_map, SOURCE_BACKEND};
 use super::runner::{StageFrame, StageInput};
@@ -314,7 +312,7 @@ impl Writer {
             }
             new_map |= !c.outputs().slam.map_update.is_empty();
             for e in evs {
-                self.shared.events.emit(id, e.kind, e.payload);
+                self.shared.events.emit(id, e);
             }
         }
         if new_map {
@@ -332,7 +330,7 @@ impl Writer {
             stage: stage.to_owned(),
             reason: reason.to_owned(),
         };
-        self.shared.events.emit(id, KIND_STAGE_FAILED, payload(&ev));
+        self.shared.events.emit(id, EventBody::StageFailed(ev));
     }
 
     /// Stores late outputs with the session's last stored frame, then publishes their events;
@@ -365,7 +363,7 @@ impl Writer {
                     "late stage results stored"
                 );
                 for e in late.events {
-                    self.shared.events.emit(id, e.kind, e.payload);
+                    self.shared.events.emit(id, e);
                 }
                 if !late.outputs.slam.map_update.is_empty() {
                     publish_map(&self.shared.events, store, id, SOURCE_BACKEND).await;
@@ -404,9 +402,7 @@ fn publish_frame(shared: &Shared, seq: u64, live: &LiveSnapshot) {
         people_seq: live.people_seq,
         pose_seq: live.pose_seq,
     };
-    shared
-        .events
-        .emit(&shared.info.id, KIND_FRAME, payload(&frame));
+    shared.events.emit(&shared.info.id, EventBody::Frame(frame));
 }
 
 fn fail_all(shared: &Shared, records: &[FrameRecord], e: &str) {

@@ -161,7 +161,7 @@ impl JobRunner {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::store::{JobRecord, NewSession};
+    use crate::store::{JobKind, JobRecord, NewSession};
     use std::sync::atomic::AtomicUsize;
 
     async fn store(dir: &tempfile::TempDir) -> Store {
@@ -194,7 +194,7 @@ mod tests {
         let job = JobRecord {
             id: uuid::Uuid::new_v4().to_string(),
             session_id: id.clone(),
-            kind: "rebuild_map".into(),
+            kind: JobKind::RebuildMap,
             status: JobStatus::Queued,
             result: None,
             error: None,

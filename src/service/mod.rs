@@ -13,7 +13,7 @@ pub mod search_map;
 pub use open::{OpenRequest, Opened};
 
 use crate::config::Config;
-use crate::pipeline::events::{payload, EventBus, SessionEvent, KIND_SESSION};
+use crate::pipeline::events::{EventBody, EventBus, SessionEvent};
 use crate::pipeline::{Pipeline, PipelineKind, SessionInfo};
 use crate::store::{SessionRecord, SessionStatus, Store};
 use crate::{Error, Result};
@@ -366,10 +366,10 @@ impl Sessions {
             .await?
             .ok_or_else(|| Error::Internal(format!("session {id} vanished while closing")))?;
         let ev = SessionEvent {
-            status: "closed".into(),
+            status: rec.status,
             frames_stored: rec.frames_stored,
         };
-        self.events.emit(id, KIND_SESSION, payload(&ev));
+        self.events.emit(id, EventBody::Session(ev));
         Ok(rec)
     }
 
@@ -384,11 +384,7 @@ impl Sessions {
 
 /// The pipeline view of a stored session.
 pub fn info_from_record(r: &SessionRecord) -> SessionInfo {
-    let mut pipelines: Vec<PipelineKind> = r
-        .pipelines
-        .iter()
-        .filter_map(|p| PipelineKind::parse(p))
-        .collect();
+    let mut pipelines: Vec<PipelineKind> = r.pipelines.clone();
     pipelines.sort();
     SessionInfo {
         id: r.id.clone(),

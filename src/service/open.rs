@@ -126,7 +126,7 @@ impl Sessions {
                 intrinsics: k,
                 depth_scale,
                 frame_rate: req.frame_rate,
-                pipelines: pipelines.iter().map(|p| p.as_str().to_string()).collect(),
+                pipelines: pipelines.clone(),
                 store_frames: req
                     .store_frames
                     .unwrap_or(self.config().ingest.store_frames),

@@ -2,12 +2,12 @@
 //! gs-geo's FindMerger, one map for the whole search. Finds are kept in the store and each
 //! change is published as a `find` event (new, updated, merged) right after it is stored.
 
-use crate::pipeline::events::{Event, EventBus, SightingEvent, KIND_FIND, KIND_SIGHTING};
+pub use crate::pipeline::events::FindEvent;
+use crate::pipeline::events::{EventBody, EventBus, FindChangeKind, SightingEvent};
 use crate::store::{FindRecord, SightingRef, Store};
 use chrono::{DateTime, TimeZone, Utc};
 use gs_core::GeoFix;
 use gs_geo::{EnuFrame, Find, FindChange, FindMerger, MergeConfig, Sighting};
-use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::{Arc, Mutex, MutexGuard};
 use tokio::sync::broadcast;
@@ -18,17 +18,6 @@ const MAX_SIGHTING_AGE_S: f64 = 60.0;
 const BATCH: usize = 256;
 /// How often held tracks are looked at when no sighting comes.
 const HOLD_TICK: std::time::Duration = std::time::Duration::from_millis(100);
-
-/// Payload of a "find" event.
-#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
-pub struct FindEvent {
-    /// "new", "updated" or "merged" (`merged_from` was found to be this find and is gone).
-    pub change: String,
-    /// The find as it is now.
-    pub find: FindRecord,
-    /// For "merged": the id that no longer exists.
-    pub merged_from: Option<u64>,
-}
 
 struct Inner {
     merger: FindMerger,
@@ -42,7 +31,7 @@ struct Inner {
 }
 
 /// A find change as published: session, change, find id, absorbed id.
-type Published = (String, String, u64, Option<u64>);
+type Published = (String, FindChangeKind, u64, Option<u64>);
 
 impl Inner {
     /// Records the merger's `changes` for publishing (under `session`, else the session of the
@@ -50,9 +39,9 @@ impl Inner {
     fn note(&mut self, changes: Vec<FindChange>, session: Option<&str>, out: &mut Vec<Published>) {
         for c in changes {
             let (change, id, from) = match c {
-                FindChange::New(id) => ("new", id, None),
-                FindChange::Updated(id) => ("updated", id, None),
-                FindChange::Merged { into, from } => ("merged", into, Some(from)),
+                FindChange::New(id) => (FindChangeKind::New, id, None),
+                FindChange::Updated(id) => (FindChangeKind::Updated, id, None),
+                FindChange::Merged { into, from } => (FindChangeKind::Merged, into, Some(from)),
             };
             if let Some(f) = from {
                 self.latest.remove(&f);
@@ -65,7 +54,7 @@ impl Inner {
                 self.latest.insert(id, r.clone());
             }
             let sess = session.map_or(newest.session_id, str::to_string);
-            out.push((sess, change.into(), id, from));
+            out.push((sess, change, id, from));
         }
     }
 }
@@ -76,7 +65,7 @@ pub struct SearchMap {
     store: Store,
     events: EventBus,
     /// Subscribed at construction, so no sighting published after it is missed.
-    rx: Mutex<Option<broadcast::Receiver<Event>>>,
+    rx: Mutex<Option<broadcast::Receiver<crate::pipeline::events::Event>>>,
 }
 
 fn seconds(t: DateTime<Utc>) -> f64 {
@@ -190,7 +179,10 @@ impl SearchMap {
                 let mut next = Some(first);
                 while let Some(r) = next {
                     match r {
-                        Ok(e) if e.kind == KIND_SIGHTING => batch.push(e),
+                        Ok(crate::pipeline::events::Event {
+                            session_id,
+                            body: EventBody::Sighting(s),
+                        }) => batch.push((session_id, s)),
                         Ok(_) => {}
                         Err(broadcast::error::RecvError::Lagged(n)) => {
                             tracing::warn!(missed = n, "search map fell behind the event bus");
@@ -212,23 +204,19 @@ impl SearchMap {
     }
 
     /// Merges sightings, stores the finds they changed, then publishes their `find` events.
-    async fn take(&self, batch: Vec<Event>) {
+    async fn take(&self, batch: Vec<(String, SightingEvent)>) {
         let now = seconds(Utc::now());
         let (events, changed, gone) = {
             let mut g = self.lock();
             let mut out: Vec<Published> = Vec::new();
-            for e in batch {
-                let Ok(s) = serde_json::from_value::<SightingEvent>(e.payload.clone()) else {
-                    tracing::warn!(session = %e.session_id, "a sighting event that does not parse");
-                    continue;
-                };
+            for (session_id, s) in batch {
                 let Ok(fix) = GeoFix::new(s.at.lat, s.at.lon, s.at.alt) else {
                     continue;
                 };
                 let frame = g.frame.get_or_insert_with(|| EnuFrame::new(fix));
                 let enu = frame.to_enu(&fix);
                 let r = SightingRef {
-                    session_id: e.session_id.clone(),
+                    session_id: session_id.clone(),
                     drone_id: s.drone_id.clone(),
                     track_id: s.track_id,
                     seq: s.seq,
@@ -244,7 +232,7 @@ impl SearchMap {
                 let sighting = sighting_of(&r, now - age, enu, s.at.sigma_m, s.confidence);
                 g.by_track.insert((r.session_id.clone(), r.track_id), r);
                 let changes = g.merger.add(sighting);
-                g.note(changes, Some(&e.session_id), &mut out);
+                g.note(changes, Some(&session_id), &mut out);
             }
             // Tracks held long enough that no new sighting joined: joined now.
             let due = g.merger.flush_due(now);
@@ -272,11 +260,7 @@ impl SearchMap {
                     find: (*find).clone(),
                     merged_from: from,
                 };
-                self.events.emit(
-                    &session_id,
-                    KIND_FIND,
-                    crate::pipeline::events::payload(&ev),
-                );
+                self.events.emit(&session_id, EventBody::Find(ev));
             }
         }
     }

@@ -15,8 +15,9 @@ pub struct SightingRef {
     pub track_id: u64,
     /// The frame.
     pub seq: u64,
-    /// The person's box in that frame's colour image (left, top, width, height), if known.
-    pub bbox: Option<[f64; 4]>,
+    /// The person's box in that frame's colour image, if known.
+    #[schema(value_type = Option<super::BBoxDoc>)]
+    pub bbox: Option<gs_core::BBox>,
 }
 
 /// One find as stored and served.

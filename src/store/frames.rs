@@ -36,7 +36,7 @@ impl Store {
                 .bind(i64::from(f.height))
                 .bind(f.has_depth)
                 .bind(f.outputs.pose.as_ref().map(super::to_json).transpose()?)
-                .bind(f.outputs.tracking_state.as_deref())
+                .bind(f.outputs.tracking_state.map(|t| t.as_str()))
                 .bind(f.gps.map(|g| g.lat))
                 .bind(f.gps.map(|g| g.lon))
                 .bind(f.gps.map(|g| g.alt))

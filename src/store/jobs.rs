@@ -1,47 +1,9 @@
 //! Background jobs over a session (re-optimise, rebuild map): the jobs table.
 
-use super::{from_json, on_pool, to_json, Store};
+use super::{from_json, on_pool, to_json, JobKind, JobStatus, Store};
 use chrono::{DateTime, Utc};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use utoipa::ToSchema;
-
-/// A job's life-cycle state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum JobStatus {
-    /// Accepted, not started.
-    Queued,
-    /// Running.
-    Running,
-    /// Finished; `result` holds what it made.
-    Done,
-    /// Failed; `error` says why.
-    Failed,
-}
-
-impl JobStatus {
-    /// The stored text.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            JobStatus::Queued => "queued",
-            JobStatus::Running => "running",
-            JobStatus::Done => "done",
-            JobStatus::Failed => "failed",
-        }
-    }
-
-    fn parse(s: &str) -> crate::Result<Self> {
-        [
-            JobStatus::Queued,
-            JobStatus::Running,
-            JobStatus::Done,
-            JobStatus::Failed,
-        ]
-        .into_iter()
-        .find(|k| k.as_str() == s)
-        .ok_or_else(|| crate::Error::Internal(format!("unknown job status {s:?} in the database")))
-    }
-}
 
 /// A background job over a session.
 #[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
@@ -50,8 +12,8 @@ pub struct JobRecord {
     pub id: String,
     /// The session it works on.
     pub session_id: String,
-    /// "reoptimize" or "rebuild_map".
-    pub kind: String,
+    /// What it does.
+    pub kind: JobKind,
     /// Life-cycle state.
     pub status: JobStatus,
     /// What a finished job made.
@@ -102,7 +64,7 @@ impl JobRow {
         Ok(JobRecord {
             id: self.id,
             session_id: self.session_id.unwrap_or_default(),
-            kind: self.kind,
+            kind: JobKind::parse(&self.kind)?,
             status,
             result,
             error,
@@ -123,7 +85,7 @@ impl Store {
             )
             .bind(&job.id)
             .bind(&job.session_id)
-            .bind(&job.kind)
+            .bind(job.kind.as_str())
             .bind(job.status.as_str())
             .bind(&payload)
             .bind(job.created_at)

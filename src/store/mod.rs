@@ -9,6 +9,7 @@ mod connect;
 mod finds;
 mod frames;
 mod jobs;
+mod kinds;
 mod late;
 mod outputs;
 mod rows;
@@ -21,7 +22,10 @@ mod tracks;
 mod types;
 
 pub use finds::{FindRecord, SightingRef};
-pub use jobs::{JobRecord, JobStatus};
+pub use jobs::JobRecord;
+pub use kinds::{
+    EdgeKind, JobKind, JobStatus, SessionStatus, TrackKind, TrackState, TrackStatus, TrackingState,
+};
 pub use slam::{KeyframeImages, MapSummary, TrajectoryRow};
 pub use slam_restarts::SlamRestart;
 pub use stages::{StageCommit, StageFailure, StageProgress};

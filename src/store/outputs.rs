@@ -4,7 +4,7 @@ use super::frames::seq_range;
 use super::rows::{DetectionRow, EdgeRow, KeyframeMetaRow, KeyframeRow, TrackRow, TrackStateRow};
 use super::{
     on_pool, to_i64, EdgeRecord, FrameQuery, KeyframeMeta, KeyframeRecord, Store, StoredDetection,
-    StoredTrackState, TrackUpsert,
+    StoredTrackState, TrackKind, TrackUpsert,
 };
 
 /// Inserts `$f.outputs` of the frame `$seq` (already converted to i64) inside the open
@@ -22,7 +22,7 @@ macro_rules! insert_outputs {
             )
             .bind(&f.session_id)
             .bind(seq)
-            .bind(&d.kind)
+            .bind(d.kind.as_str())
             .bind(&d.source)
             .bind(d.bbox.map(|b| b.x))
             .bind(d.bbox.map(|b| b.y))
@@ -48,9 +48,9 @@ macro_rules! insert_outputs {
                  last_seq = excluded.last_seq, length = excluded.length",
             )
             .bind(&f.session_id)
-            .bind(&t.kind)
+            .bind(t.kind.as_str())
             .bind($crate::store::to_i64(t.track_id, "track_id")?)
-            .bind(&t.status)
+            .bind(t.status.as_str())
             .bind($crate::store::to_i64(t.first_seq, "first_seq")?)
             .bind($crate::store::to_i64(t.last_seq, "last_seq")?)
             .bind($crate::store::to_i64(t.length, "length")?)
@@ -76,7 +76,7 @@ macro_rules! insert_outputs {
             )
             .bind(&f.session_id)
             .bind(state_seq)
-            .bind(&s.kind)
+            .bind(s.kind.as_str())
             .bind($crate::store::to_i64(s.track_id, "track_id")?)
             .bind(s.bbox.map(|b| b.x))
             .bind(s.bbox.map(|b| b.y))
@@ -90,7 +90,7 @@ macro_rules! insert_outputs {
                     .map($crate::store::to_json)
                     .transpose()?,
             )
-            .bind(&s.state)
+            .bind(s.state.as_str())
             .bind(s.predicted)
             .execute(&mut *$tx)
             .await?;
@@ -119,7 +119,7 @@ macro_rules! insert_outputs {
             .bind(seq)
             .bind($crate::store::to_i64(e.from_kf, "from_kf")?)
             .bind($crate::store::to_i64(e.to_kf, "to_kf")?)
-            .bind(&e.kind)
+            .bind(e.kind.as_str())
             .bind($crate::store::to_json(&e.relative)?)
             .bind($crate::store::to_json(&e.information)?)
             .execute(&mut *$tx)
@@ -172,7 +172,7 @@ impl Store {
     pub async fn list_track_states(
         &self,
         session_id: &str,
-        kind: &str,
+        kind: TrackKind,
         track_id: u64,
     ) -> crate::Result<Vec<StoredTrackState>> {
         let track_id = to_i64(track_id, "track_id")?;
@@ -183,7 +183,7 @@ impl Store {
                  WHERE session_id = $1 AND kind = $2 AND track_id = $3 ORDER BY seq",
             )
             .bind(session_id)
-            .bind(kind)
+            .bind(kind.as_str())
             .bind(track_id)
             .fetch_all(pool)
             .await?

@@ -1,6 +1,6 @@
 //! Raw rows as both backends return them, and their checked conversion to the records.
 
-use super::{from_json, to_u32, to_u64, types::*};
+use super::{from_json, to_u32, to_u64, types::*, SessionStatus};
 use chrono::{DateTime, Utc};
 
 /// The columns of `sessions` that `SessionRow` reads (a macro so `concat!` keeps SQL static).
@@ -109,7 +109,11 @@ impl FrameRow {
                 .as_deref()
                 .map(|p| from_json(p, "pose"))
                 .transpose()?,
-            tracking_state: self.tracking_state,
+            tracking_state: self
+                .tracking_state
+                .as_deref()
+                .map(super::TrackingState::parse)
+                .transpose()?,
             gps: match (self.gps_lat, self.gps_lon, self.gps_alt) {
                 (Some(lat), Some(lon), Some(alt)) => gs_core::GeoFix::new(lat, lon, alt).ok(),
                 _ => None,
@@ -157,7 +161,7 @@ impl DetectionRow {
                     .map(|p| from_json(p, "position"))
                     .transpose()?,
                 attrs: from_json(&self.attrs, "attrs")?,
-                kind: self.kind,
+                kind: TrackKind::parse(&self.kind)?,
                 source: self.source,
                 confidence: self.confidence,
             },
@@ -184,8 +188,8 @@ impl TrackRow {
             first_seq: to_u64(self.first_seq, "first_seq")?,
             last_seq: to_u64(self.last_seq, "last_seq")?,
             length: to_u64(self.length, "length")?,
-            kind: self.kind,
-            status: self.status,
+            kind: TrackKind::parse(&self.kind)?,
+            status: TrackStatus::parse(&self.status)?,
         })
     }
 }
@@ -219,8 +223,8 @@ impl TrackStateRow {
                 velocity: from_json(&self.velocity, "velocity")?,
                 head: point(self.head, "head")?,
                 head_map: point(self.head_map, "head_map")?,
-                kind: self.kind,
-                state: self.state,
+                kind: TrackKind::parse(&self.kind)?,
+                state: TrackState::parse(&self.state)?,
                 predicted: self.predicted,
                 backfill_seq: None,
             },
@@ -290,7 +294,7 @@ impl EdgeRow {
             to_kf: to_u64(self.to_kf, "to_kf")?,
             relative: from_json(&self.relative, "relative")?,
             information: from_json(&self.information, "information")?,
-            kind: self.kind,
+            kind: EdgeKind::parse(&self.kind)?,
         })
     }
 }

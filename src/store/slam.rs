@@ -94,7 +94,7 @@ pub struct TrajectoryRow {
     /// T_world_cam at tracking time, TUM order; None when lost.
     pub pose: Option<[f64; 7]>,
     /// Tracking state.
-    pub tracking_state: String,
+    pub tracking_state: super::TrackingState,
     /// Reference keyframe and T_kf_cam, when stored.
     pub reference: Option<(u64, [f64; 7])>,
 }
@@ -184,7 +184,7 @@ impl Store {
                         .as_deref()
                         .map(|p| from_json(p, "pose"))
                         .transpose()?,
-                    tracking_state: r.tracking_state,
+                    tracking_state: super::TrackingState::parse(&r.tracking_state)?,
                     reference,
                 })
             })

@@ -119,7 +119,7 @@ impl Store {
                 )
                 .bind(&c.stage)
                 .bind(pose)
-                .bind(f.outputs.tracking_state.as_deref())
+                .bind(f.outputs.tracking_state.map(|t| t.as_str()))
                 .bind(&f.session_id)
                 .bind(seq)
                 .execute(&mut *tx)

@@ -1,14 +1,14 @@
 //! Track queries for the operator API: every state of one kind in a session (tracks.csv).
 
 use super::rows::TrackStateRow;
-use super::{on_pool, Store, StoredTrackState};
+use super::{on_pool, Store, StoredTrackState, TrackKind};
 
 impl Store {
     /// Every stored state of the session's tracks of `kind`, by seq then track id.
     pub async fn list_session_track_states(
         &self,
         session_id: &str,
-        kind: &str,
+        kind: TrackKind,
     ) -> crate::Result<Vec<StoredTrackState>> {
         let rows: Vec<TrackStateRow> = on_pool!(self, |pool| {
             sqlx::query_as(
@@ -17,7 +17,7 @@ impl Store {
                  WHERE session_id = $1 AND kind = $2 ORDER BY seq, track_id",
             )
             .bind(session_id)
-            .bind(kind)
+            .bind(kind.as_str())
             .fetch_all(pool)
             .await?
         });

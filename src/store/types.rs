@@ -5,6 +5,10 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use utoipa::ToSchema;
 
+pub use super::kinds::{
+    EdgeKind, SessionStatus, TrackKind, TrackState, TrackStatus, TrackingState,
+};
+
 /// What a new session is opened with.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NewSession {
@@ -18,8 +22,8 @@ pub struct NewSession {
     pub depth_scale: f32,
     /// Nominal frame rate, frames per second.
     pub frame_rate: f32,
-    /// The pipelines that run: "mtdt2d", "mtdt3d", "slam".
-    pub pipelines: Vec<String>,
+    /// The pipelines that run, in run order.
+    pub pipelines: Vec<crate::pipeline::PipelineKind>,
     /// Whether colour and depth blobs of every frame are stored.
     pub store_frames: bool,
     /// The built-in 2D detector ("motion_hog", "classical", "upper_body",
@@ -35,41 +39,6 @@ pub struct NewSession {
     pub camera_pitch_deg: Option<f64>,
     /// When it was opened.
     pub started_at: DateTime<Utc>,
-}
-
-/// The life-cycle state of a session.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum SessionStatus {
-    /// Frames may be streamed.
-    Open,
-    /// Closed by the drone.
-    Closed,
-    /// The stream ended without a close (e.g. lost link or a server restart).
-    Interrupted,
-}
-
-impl SessionStatus {
-    /// The text stored in the database and shown over REST.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            SessionStatus::Open => "open",
-            SessionStatus::Closed => "closed",
-            SessionStatus::Interrupted => "interrupted",
-        }
-    }
-
-    /// Parses the stored text.
-    pub fn parse(s: &str) -> crate::Result<Self> {
-        match s {
-            "open" => Ok(SessionStatus::Open),
-            "closed" => Ok(SessionStatus::Closed),
-            "interrupted" => Ok(SessionStatus::Interrupted),
-            other => Err(crate::Error::Internal(format!(
-                "unknown session status {other:?} in the database"
-            ))),
-        }
-    }
 }
 
 /// Lens distortion as shown in the API (thesis order k1..k5).
@@ -126,8 +95,8 @@ pub struct SessionRecord {
     pub depth_scale: f32,
     /// Nominal frame rate, frames per second.
     pub frame_rate: f32,
-    /// The pipelines that run.
-    pub pipelines: Vec<String>,
+    /// The pipelines that run, in run order.
+    pub pipelines: Vec<crate::pipeline::PipelineKind>,
     /// Whether frame blobs are stored.
     pub store_frames: bool,
     /// The built-in 2D detector the session chose; null = the server's default.
@@ -259,8 +228,8 @@ pub struct StageOutputs {
     pub edges: Vec<EdgeRecord>,
     /// Camera pose T_world_cam, TUM order tx ty tz qx qy qz qw.
     pub pose: Option<[f64; 7]>,
-    /// The SLAM tracking state ("ok", "lost", ...).
-    pub tracking_state: Option<String>,
+    /// The SLAM tracking state.
+    pub tracking_state: Option<TrackingState>,
     /// SLAM outputs beyond the pose: the reference keyframe and a new map version.
     pub slam: SlamOutputs,
 }
@@ -308,8 +277,8 @@ pub struct KeyframePose {
 /// One detection of a frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct DetectionRecord {
-    /// "2d" or "3d".
-    pub kind: String,
+    /// 2D (image) or 3D (people in depth).
+    pub kind: TrackKind,
     /// The detector that produced it.
     pub source: String,
     /// Image box, pixels.
@@ -324,7 +293,8 @@ pub struct DetectionRecord {
     pub attrs: serde_json::Value,
 }
 
-/// An image box as shown in the API: left, top, width, height in pixels.
+/// An image box, the one shape of every response (REST, SSE, finds): `x` left, `y` top, `w`
+/// width, `h` height, in pixels.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct BBoxDoc {
     /// Left edge.
@@ -342,10 +312,10 @@ pub struct BBoxDoc {
 pub struct TrackUpsert {
     /// Track id, unique per session and kind.
     pub track_id: u64,
-    /// "2d" or "3d".
-    pub kind: String,
-    /// "tentative", "confirmed", "lost", "deleted" ...
-    pub status: String,
+    /// 2D or 3D.
+    pub kind: TrackKind,
+    /// Its life-cycle status.
+    pub status: TrackStatus,
     /// First frame it was seen in (kept from the first insert).
     pub first_seq: u64,
     /// Last frame it was seen in.
@@ -360,8 +330,8 @@ pub struct TrackUpsert {
 pub struct TrackStateRecord {
     /// Track id.
     pub track_id: u64,
-    /// "2d" or "3d".
-    pub kind: String,
+    /// 2D or 3D.
+    pub kind: TrackKind,
     /// Image box, pixels.
     #[schema(value_type = Option<BBoxDoc>)]
     pub bbox: Option<gs_core::BBox>,
@@ -371,8 +341,8 @@ pub struct TrackStateRecord {
     pub head: Option<[f64; 3]>,
     /// Head position, map frame, metres (when SLAM runs).
     pub head_map: Option<[f64; 3]>,
-    /// Tracker state text.
-    pub state: String,
+    /// The tracker's state of it in this frame.
+    pub state: TrackState,
     /// Whether the state is a prediction without a measurement.
     pub predicted: bool,
     /// The earlier frame this state belongs to, when a stage learns it only later (a track's
@@ -405,8 +375,8 @@ pub struct EdgeRecord {
     pub from_kf: u64,
     /// Target keyframe.
     pub to_kf: u64,
-    /// "odometry" or "loop".
-    pub kind: String,
+    /// Odometry or loop closure.
+    pub kind: EdgeKind,
     /// Relative pose from -> to, TUM order.
     pub relative: [f64; 7],
     /// 6x6 information matrix, row-major.
@@ -455,7 +425,7 @@ pub struct FrameMeta {
     /// Camera pose T_world_cam, TUM order, when SLAM ran.
     pub pose: Option<[f64; 7]>,
     /// SLAM tracking state.
-    pub tracking_state: Option<String>,
+    pub tracking_state: Option<TrackingState>,
     /// The GNSS fix it came with (WGS84 `lat`, `lon` degrees, `alt` metres above the
     /// ellipsoid), if any.
     #[schema(value_type = Option<Object>)]

@@ -2,11 +2,26 @@
 
 use crate::store_support::{new_session, serve};
 use futures::StreamExt;
-use groundstation::store::Store;
+use groundstation::pipeline::events::{EventBody, FrameEvent};
+use groundstation::pipeline::track_events::{TrackChange, TrackEvent};
+use groundstation::store::{Store, TrackKind, TrackState};
 use std::time::Duration;
 
 /// Generous bound on waiting for the server side of the subscription (not a timing target).
 const WAIT: Duration = Duration::from_secs(20);
+
+/// A "frame" event of frame `seq`.
+fn frame_event(seq: u64) -> EventBody {
+    EventBody::Frame(FrameEvent {
+        seq,
+        tracks: 0,
+        people: 0,
+        keyframe: false,
+        tracks_seq: 0,
+        people_seq: 0,
+        pose_seq: 0,
+    })
+}
 
 async fn events_are_filtered_by_session(store: Store) {
     store
@@ -40,17 +55,21 @@ async fn events_are_filtered_by_session(store: Store) {
     .await
     .expect("subscribed");
 
-    state
-        .events
-        .emit("other", "frame", serde_json::json!({"seq": 99}));
+    state.events.emit("other", frame_event(99));
     state.events.emit(
         "mine",
-        "track",
-        serde_json::json!({"track_id": 3, "seq": 1}),
+        EventBody::Track(TrackEvent {
+            change: TrackChange::Created,
+            kind: TrackKind::TwoD,
+            track_id: 3,
+            seq: 1,
+            bbox: Some(gs_core::BBox::new(1.0, 2.0, 3.0, 4.0)),
+            velocity: vec![0.0, 0.0],
+            head: None,
+            state: TrackState::Visible,
+        }),
     );
-    state
-        .events
-        .emit("mine", "frame", serde_json::json!({"seq": 2}));
+    state.events.emit("mine", frame_event(2));
 
     let mut body = String::new();
     let mut stream = r.bytes_stream();
@@ -64,6 +83,11 @@ async fn events_are_filtered_by_session(store: Store) {
     .expect("events arrive");
     assert!(body.contains("event: track"), "{body}");
     assert!(body.contains("\"track_id\":3"), "{body}");
+    // The one box shape of every response.
+    assert!(
+        body.contains("\"bbox\":{\"x\":1.0,\"y\":2.0,\"w\":3.0,\"h\":4.0}"),
+        "{body}"
+    );
     assert!(body.contains("event: frame"), "{body}");
     assert!(
         !body.contains("\"seq\":99"),
@@ -203,7 +227,7 @@ async fn live_tracks_reach_sse_subscribers_while_frames_stream() {
         assert!(created.iter().all(|p| p["seq"] == 9 && p["kind"] == "2d"));
         let truth = drone_boxes(9);
         for p in &created {
-            let left = p["bbox"]["left"].as_f64().expect("left");
+            let left = p["bbox"]["x"].as_f64().expect("left");
             assert!(
                 truth.iter().any(|b| (f64::from(b.left) - left).abs() < 8.0),
                 "created box {p} matches a drone box"

@@ -73,7 +73,7 @@ async fn record_session(store: &Store) {
             intrinsics: sim.config().intrinsics.clone(),
             depth_scale: sim.config().depth_scale,
             frame_rate: 30.0,
-            pipelines: vec!["slam".into()],
+            pipelines: vec![PipelineKind::Slam],
             store_frames: false,
             detector_2d: None,
             wait_for_perception: false,

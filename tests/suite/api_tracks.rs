@@ -7,6 +7,7 @@ use groundstation::pipeline::stages::mtdt2d::{external_detections, Mtdt2dStage};
 use groundstation::pipeline::{PipelineKind, SessionInfo, Stage, StageContext};
 use groundstation::proto::BoxDetection;
 use groundstation::store::{Store, TrackStateRecord, TrackUpsert};
+use groundstation::store::{TrackKind, TrackState, TrackStatus};
 use gs_core::{ColorImage, RgbdFrame};
 use reqwest::StatusCode;
 use serde_json::Value;
@@ -81,20 +82,20 @@ async fn record_session(store: &Store) {
             // A 3D track too, to check the 3D state fields are served.
             rec.outputs.tracks.push(TrackUpsert {
                 track_id: 7,
-                kind: "3d".into(),
-                status: "confirmed".into(),
+                kind: TrackKind::ThreeD,
+                status: TrackStatus::Confirmed,
                 first_seq: seq,
                 last_seq: seq,
                 length: 1,
             });
             rec.outputs.track_states.push(TrackStateRecord {
                 track_id: 7,
-                kind: "3d".into(),
+                kind: TrackKind::ThreeD,
                 bbox: None,
                 velocity: vec![0.1, 0.0, 0.0],
                 head: Some([0.5, -0.2, 3.0]),
                 head_map: Some([1.5, 0.2, 2.0]),
-                state: "visible".into(),
+                state: TrackState::Visible,
                 predicted: false,
                 backfill_seq: None,
             });

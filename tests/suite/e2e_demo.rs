@@ -4,7 +4,7 @@
 //! per-stage counts; a second, colour-only drone flies the aerial field beside it and its people
 //! are on the SAR map too; the output ends with the URLs to look at.
 
-use groundstation::store::Store;
+use groundstation::store::{Store, TrackKind};
 use std::process::Command;
 
 /// The whole demo flight at its VGA (the 2D stage's people appear in its second half).
@@ -83,8 +83,11 @@ async fn demo_shows_a_map_keyframes_and_people() {
     assert!(keyframes.len() >= 3, "{} keyframes", keyframes.len());
 
     let tracks = store.list_tracks(&s.id).await.expect("tracks");
-    let people_3d = tracks.iter().filter(|t| t.kind == "3d").count();
-    let people_2d = tracks.iter().filter(|t| t.kind == "2d").count();
+    let people_3d = tracks
+        .iter()
+        .filter(|t| t.kind == TrackKind::ThreeD)
+        .count();
+    let people_2d = tracks.iter().filter(|t| t.kind == TrackKind::TwoD).count();
     assert!(people_3d >= 2, "3D people: {tracks:?}");
     assert!(people_2d >= 1, "2D people: {tracks:?}");
     // Track fields agree: length is the span from the first to the last detection.

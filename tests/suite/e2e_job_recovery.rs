@@ -5,8 +5,9 @@
 use crate::e2e_support;
 
 use chrono::{Duration, Utc};
+use groundstation::pipeline::PipelineKind;
 use groundstation::service::job_recovery::INTERRUPTED_REASON;
-use groundstation::store::{JobRecord, JobStatus, NewSession, Store};
+use groundstation::store::{JobKind, JobRecord, JobStatus, NewSession, Store};
 
 /// How long ago the dead process last touched its jobs (far beyond the staleness window).
 const DEAD_FOR_MIN: i64 = 10;
@@ -16,7 +17,7 @@ fn job(id: &str, session: &str, status: JobStatus, age: Duration) -> JobRecord {
     JobRecord {
         id: id.into(),
         session_id: session.into(),
-        kind: "reoptimize".into(),
+        kind: JobKind::Reoptimize,
         status,
         result: None,
         error: None,
@@ -37,7 +38,7 @@ async fn jobs_of_a_dead_process_are_failed_at_start_up() {
                 intrinsics: gs_core::Intrinsics::kinect(),
                 depth_scale: 5000.0,
                 frame_rate: 30.0,
-                pipelines: vec!["slam".into()],
+                pipelines: vec![PipelineKind::Slam],
                 store_frames: false,
                 detector_2d: None,
                 wait_for_perception: false,

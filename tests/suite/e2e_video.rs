@@ -213,7 +213,7 @@ async fn replay_clip(db: &str, clip: &Path, (w, h): (u32, u32), gt: &[MotRow]) {
         .map(|(_, e)| {
             let p = &e["payload"];
             assert_eq!(p["kind"], "2d");
-            assert!(p["bbox"]["width"].as_f64().expect("box") > 0.0, "{p}");
+            assert!(p["bbox"]["w"].as_f64().expect("box") > 0.0, "{p}");
             (
                 p["track_id"].as_i64().expect("id"),
                 p["seq"].as_i64().expect("seq"),

@@ -1,7 +1,7 @@
 //! Frames on both backends: batched idempotent commits, duplicates, ranges, blobs.
 
 use crate::store_support::{frame, new_session};
-use groundstation::store::{CommitOutcome, FrameQuery, Store};
+use groundstation::store::{CommitOutcome, FrameQuery, Store, TrackingState};
 
 const ALL: FrameQuery = FrameQuery {
     from_seq: None,
@@ -117,7 +117,7 @@ async fn ranges_limits_and_blobs(store: Store) {
         data: vec![1, 2, 3],
     });
     batch[5].outputs.pose = Some([1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0]);
-    batch[5].outputs.tracking_state = Some("ok".into());
+    batch[5].outputs.tracking_state = Some(TrackingState::Ok);
     store.commit_frames(&batch).await.expect("commit");
     let q = |from, to, limit| FrameQuery {
         from_seq: from,
@@ -180,7 +180,7 @@ async fn ranges_limits_and_blobs(store: Store) {
     assert!(!f[0].has_color_blob && !f[0].has_depth_blob);
     assert!(f[1].has_color_blob && f[1].has_depth_blob);
     assert_eq!(f[1].pose, Some([1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0]));
-    assert_eq!(f[1].tracking_state.as_deref(), Some("ok"));
+    assert_eq!(f[1].tracking_state, Some(TrackingState::Ok));
     assert_eq!(f[1].timestamp_ns, batch[5].timestamp_ns);
     assert_eq!(f[1].received_at, batch[5].received_at);
     assert_eq!((f[1].width, f[1].height, f[1].has_depth), (640, 480, true));

@@ -2,15 +2,16 @@
 
 use crate::store_support::{frame, new_session};
 use groundstation::store::{
-    DetectionRecord, EdgeRecord, FrameQuery, KeyframeFeatures, KeyframeRecord, SlamOutputs,
-    StageOutputs, Store, TrackStateRecord, TrackUpsert,
+    DetectionRecord, EdgeKind, EdgeRecord, FrameQuery, KeyframeFeatures, KeyframeRecord,
+    SlamOutputs, StageOutputs, Store, TrackKind, TrackState, TrackStateRecord, TrackStatus,
+    TrackUpsert, TrackingState,
 };
 
 fn outputs(seq: u64) -> StageOutputs {
     StageOutputs {
         detections: vec![
             DetectionRecord {
-                kind: "2d".into(),
+                kind: TrackKind::TwoD,
                 source: "mog2".into(),
                 bbox: Some(gs_core::BBox::new(10.5, 20.25, 30.0, 60.0)),
                 position: None,
@@ -18,7 +19,7 @@ fn outputs(seq: u64) -> StageOutputs {
                 attrs: serde_json::json!({"area": 1800, "cues": ["motion"]}),
             },
             DetectionRecord {
-                kind: "3d".into(),
+                kind: TrackKind::ThreeD,
                 source: "people3d".into(),
                 bbox: None,
                 position: Some([0.5, -1.25, 3.0]),
@@ -28,11 +29,11 @@ fn outputs(seq: u64) -> StageOutputs {
         ],
         tracks: vec![TrackUpsert {
             track_id: 7,
-            kind: "2d".into(),
+            kind: TrackKind::TwoD,
             status: if seq < 3 {
-                "tentative".into()
+                TrackStatus::Tentative
             } else {
-                "confirmed".into()
+                TrackStatus::Confirmed
             },
             first_seq: seq,
             last_seq: seq,
@@ -40,7 +41,7 @@ fn outputs(seq: u64) -> StageOutputs {
         }],
         track_states: vec![TrackStateRecord {
             track_id: 7,
-            kind: "2d".into(),
+            kind: TrackKind::TwoD,
             bbox: Some(gs_core::BBox::new(1.0, 2.0, 3.0, 4.0 + seq as f64)),
             velocity: vec![0.5, -0.25],
             head: Some([0.1, 0.2, 2.5]),
@@ -49,7 +50,7 @@ fn outputs(seq: u64) -> StageOutputs {
             } else {
                 None
             },
-            state: "tracked".into(),
+            state: TrackState::Visible,
             predicted: seq == 3,
             backfill_seq: None,
         }],
@@ -72,7 +73,7 @@ fn outputs(seq: u64) -> StageOutputs {
             vec![EdgeRecord {
                 from_kf: 10,
                 to_kf: 30,
-                kind: "odometry".into(),
+                kind: EdgeKind::Odometry,
                 relative: [1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0],
                 information: (0..36).map(f64::from).collect(),
             }]
@@ -80,7 +81,7 @@ fn outputs(seq: u64) -> StageOutputs {
             Vec::new()
         },
         pose: Some([seq as f64, 1.0, 2.0, 0.0, 0.0, 0.0, 1.0]),
-        tracking_state: Some("ok".into()),
+        tracking_state: Some(TrackingState::Ok),
         ..Default::default()
     }
 }
@@ -133,8 +134,8 @@ async fn outputs_round_trip(store: Store) {
         tracks,
         vec![TrackUpsert {
             track_id: 7,
-            kind: "2d".into(),
-            status: "confirmed".into(),
+            kind: TrackKind::TwoD,
+            status: TrackStatus::Confirmed,
             first_seq: 1,
             last_seq: 3,
             length: 3
@@ -142,13 +143,16 @@ async fn outputs_round_trip(store: Store) {
         "upserted: first_seq kept, the rest from the latest frame"
     );
 
-    let states = store.list_track_states("s", "2d", 7).await.expect("states");
+    let states = store
+        .list_track_states("s", TrackKind::TwoD, 7)
+        .await
+        .expect("states");
     assert_eq!(states.iter().map(|s| s.seq).collect::<Vec<_>>(), [1, 2, 3]);
     for s in &states {
         assert_eq!(s.state, outputs(s.seq).track_states[0]);
     }
     assert!(store
-        .list_track_states("s", "3d", 7)
+        .list_track_states("s", TrackKind::ThreeD, 7)
         .await
         .expect("states")
         .is_empty());
@@ -179,15 +183,20 @@ async fn outputs_round_trip(store: Store) {
 on_both!(outputs_round_trip);
 
 /// A 2D state of track 9 in `state` (`backfill_seq` set: it belongs to that earlier frame).
-fn state_9(state: &str, predicted: bool, x: f64, backfill_seq: Option<u64>) -> TrackStateRecord {
+fn state_9(
+    state: TrackState,
+    predicted: bool,
+    x: f64,
+    backfill_seq: Option<u64>,
+) -> TrackStateRecord {
     TrackStateRecord {
         track_id: 9,
-        kind: "2d".into(),
+        kind: TrackKind::TwoD,
         bbox: Some(gs_core::BBox::new(x, 5.0, 20.0, 50.0)),
         velocity: vec![1.0, 0.0],
         head: None,
         head_map: None,
-        state: state.into(),
+        state,
         predicted,
         backfill_seq,
     }
@@ -203,17 +212,20 @@ async fn backfilled_states_land_on_their_frames(store: Store) {
     let mut f1 = frame("b", 1);
     f1.outputs.detections = outputs(1).detections;
     let mut f2 = frame("b", 2);
-    f2.outputs.track_states = vec![state_9("predicted", true, 2.0, None)];
+    f2.outputs.track_states = vec![state_9(TrackState::Predicted, true, 2.0, None)];
     store.commit_frames(&[f1, f2]).await.expect("commit 1-2");
     let mut f3 = frame("b", 3);
     f3.outputs.track_states = vec![
-        state_9("tentative", false, 1.0, Some(1)),
-        state_9("bridged", true, 2.5, Some(2)),
-        state_9("visible", false, 3.0, None),
+        state_9(TrackState::Tentative, false, 1.0, Some(1)),
+        state_9(TrackState::Bridged, true, 2.5, Some(2)),
+        state_9(TrackState::Visible, false, 3.0, None),
     ];
     store.commit_frames(&[f3]).await.expect("commit 3");
 
-    let states = store.list_track_states("b", "2d", 9).await.expect("states");
+    let states = store
+        .list_track_states("b", TrackKind::TwoD, 9)
+        .await
+        .expect("states");
     let got: Vec<(u64, &str, f64)> = states
         .iter()
         .map(|s| {

@@ -19,7 +19,10 @@ async fn create_get_and_counters(store: Store) {
     assert_eq!(created.frame_rate, 30.0);
     assert_eq!(
         created.pipelines,
-        vec!["mtdt2d".to_string(), "slam".to_string()]
+        vec![
+            groundstation::pipeline::PipelineKind::Mtdt2d,
+            groundstation::pipeline::PipelineKind::Slam
+        ]
     );
     assert!(created.store_frames);
     assert_eq!(created.frames_received + created.frames_stored, 0);

@@ -2,8 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
-/// An axis-aligned box: left, top, width, height in pixels.
+/// An axis-aligned box: left, top, width, height in pixels (JSON `{x, y, w, h}`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(from = "BBoxForm")]
 pub struct BBox {
     /// Left edge.
     pub x: f64,
@@ -13,6 +14,23 @@ pub struct BBox {
     pub w: f64,
     /// Height.
     pub h: f64,
+}
+
+/// The JSON forms a box is read from: `{x, y, w, h}` (the one it is written in) and `[x, y,
+/// w, h]` (kept readable for records stored before boxes had one shape).
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum BBoxForm {
+    Fields { x: f64, y: f64, w: f64, h: f64 },
+    Array([f64; 4]),
+}
+
+impl From<BBoxForm> for BBox {
+    fn from(f: BBoxForm) -> Self {
+        match f {
+            BBoxForm::Fields { x, y, w, h } | BBoxForm::Array([x, y, w, h]) => Self { x, y, w, h },
+        }
+    }
 }
 
 impl BBox {
@@ -71,6 +89,20 @@ pub struct Detection2D {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_box_is_written_as_fields_and_read_from_fields_or_an_array() {
+        let b = BBox::new(1.0, 2.0, 3.0, 4.0);
+        let json = serde_json::to_value(b).expect("json");
+        assert_eq!(
+            json,
+            serde_json::json!({"x": 1.0, "y": 2.0, "w": 3.0, "h": 4.0})
+        );
+        assert_eq!(serde_json::from_value::<BBox>(json).expect("fields"), b);
+        let old = serde_json::json!([1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(serde_json::from_value::<BBox>(old).expect("array"), b);
+        assert!(serde_json::from_value::<BBox>(serde_json::json!([1.0, 2.0])).is_err());
+    }
 
     #[test]
     fn iou_of_identical_and_disjoint_boxes() {

@@ -9,18 +9,20 @@ use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
 use crate::pipeline::track_events::track_events_2d;
 use crate::pipeline::PipelineKind;
 use crate::proto;
-use crate::store::{DetectionRecord, TrackStateRecord, TrackUpsert};
+use crate::store::{
+    DetectionRecord, TrackKind, TrackState, TrackStateRecord, TrackStatus, TrackUpsert,
+};
 use backfill::{Backfill, BackfillKind, BackfillLog};
 use gs_core::{BBox, Detection2D, RgbdFrame};
 use gs_mtdt::report::DEFAULT_MAX_BRIDGED_GAP;
-use gs_mtdt::tracker2d::TrackState;
+use gs_mtdt::tracker2d::TrackState as Tracked2d;
 use gs_mtdt::{DetectorKind, Mtdt2d, Mtdt2dConfig, TrackEventKind};
 use serde_json::json;
 use std::collections::HashMap;
 
 const STAGE: &str = "mtdt2d";
 /// Track and detection kind stored for this stage.
-const KIND: &str = "2d";
+const KIND: TrackKind = TrackKind::TwoD;
 /// Source label of detections the drone sent with the frame.
 pub const EXTERNAL_SOURCE: &str = "external";
 
@@ -114,23 +116,23 @@ impl Mtdt2dStage {
 /// The record of an earlier frame's state (stored with that frame's seq).
 fn backfill_record(b: &Backfill) -> TrackStateRecord {
     let (state, predicted) = match b.kind {
-        BackfillKind::Tentative => ("tentative", false),
-        BackfillKind::Bridged => ("bridged", true),
+        BackfillKind::Tentative => (TrackState::Tentative, false),
+        BackfillKind::Bridged => (TrackState::Bridged, true),
     };
     TrackStateRecord {
         track_id: b.state.id.0,
-        kind: KIND.into(),
+        kind: KIND,
         bbox: Some(b.state.bbox),
         velocity: vec![b.state.velocity.0, b.state.velocity.1],
         head: None,
         head_map: None,
-        state: state.into(),
+        state,
         predicted,
         backfill_seq: Some(b.seq),
     }
 }
 
-fn live_track(t: &TrackState) -> proto::Track2D {
+fn live_track(t: &Tracked2d) -> proto::Track2D {
     proto::Track2D {
         id: t.id.0,
         left: t.bbox.x as f32,
@@ -163,7 +165,7 @@ impl Stage for Mtdt2dStage {
         ctx.events.extend(track_events_2d(frame.seq, &out));
         for d in &out.detections {
             ctx.outputs.detections.push(DetectionRecord {
-                kind: KIND.into(),
+                kind: KIND,
                 source: d.source.clone(),
                 bbox: Some(d.bbox),
                 position: None,
@@ -191,23 +193,31 @@ impl Stage for Mtdt2dStage {
                 span.last_seen = seq;
             }
             span.length = span.last_seen.saturating_sub(span.first_seq) + 1;
-            let state = if seen { "visible" } else { "predicted" };
+            let state = if seen {
+                TrackState::Visible
+            } else {
+                TrackState::Predicted
+            };
             ctx.outputs.tracks.push(TrackUpsert {
                 track_id: t.id.0,
-                kind: KIND.into(),
-                status: if seen { "confirmed" } else { "lost" }.into(),
+                kind: KIND,
+                status: if seen {
+                    TrackStatus::Confirmed
+                } else {
+                    TrackStatus::Lost
+                },
                 first_seq: span.first_seq,
                 last_seq: span.last_seen,
                 length: span.length,
             });
             ctx.outputs.track_states.push(TrackStateRecord {
                 track_id: t.id.0,
-                kind: KIND.into(),
+                kind: KIND,
                 bbox: Some(t.bbox),
                 velocity: vec![t.velocity.0, t.velocity.1],
                 head: None,
                 head_map: None,
-                state: state.into(),
+                state,
                 predicted: !seen,
                 backfill_seq: None,
             });
@@ -220,7 +230,7 @@ impl Stage for Mtdt2dStage {
                         track_id: t.id.0,
                         seq,
                         at,
-                        bbox: Some(b),
+                        bbox: Some(t.bbox),
                         confidence: t.score,
                         age_s: 0.0,
                     };
@@ -238,8 +248,8 @@ impl Stage for Mtdt2dStage {
             if let Some(span) = self.spans.get(&e.id.0) {
                 ctx.outputs.tracks.push(TrackUpsert {
                     track_id: e.id.0,
-                    kind: KIND.into(),
-                    status: "deleted".into(),
+                    kind: KIND,
+                    status: TrackStatus::Deleted,
                     first_seq: span.first_seq,
                     last_seq: span.last_seen,
                     length: span.length,
@@ -326,7 +336,7 @@ mod tests {
                 .outputs
                 .detections
                 .iter()
-                .all(|d| d.kind == "2d" && d.source == EXTERNAL_SOURCE));
+                .all(|d| d.kind == TrackKind::TwoD && d.source == EXTERNAL_SOURCE));
             if first_live.is_none() && !ctx.live.tracks.is_empty() {
                 first_live = Some(seq);
             }
@@ -351,8 +361,8 @@ mod tests {
         let ids: Vec<u64> = last.live.tracks.iter().map(|t| t.id).collect();
         assert_ne!(ids[0], ids[1]);
         for u in &last.outputs.tracks {
-            assert_eq!(u.kind, "2d");
-            assert_eq!(u.status, "confirmed");
+            assert_eq!(u.kind, TrackKind::TwoD);
+            assert_eq!(u.status, TrackStatus::Confirmed);
             assert_eq!(u.last_seq, 30);
             // The track's frames before its confirmation are part of it.
             assert_eq!(u.first_seq, 1);
@@ -364,7 +374,14 @@ mod tests {
                 let s = stored.get(&(*id, seq)).expect("a state in every frame");
                 let late = seq < confirmed_at;
                 assert_eq!(s.backfill_seq.is_some(), late, "{s:?}");
-                assert_eq!(s.state, if late { "tentative" } else { "visible" });
+                assert_eq!(
+                    s.state,
+                    if late {
+                        TrackState::Tentative
+                    } else {
+                        TrackState::Visible
+                    }
+                );
                 assert!(!s.predicted);
                 let b = s.bbox.expect("box");
                 let truth = external_detections(&boxes(seq));
@@ -408,8 +425,12 @@ mod tests {
             .filter(|s| s.predicted)
             .collect();
         assert_eq!(predicted.len(), 1, "{:?}", ctx.outputs.track_states);
-        assert_eq!(predicted[0].state, "predicted");
-        assert!(ctx.outputs.tracks.iter().any(|u| u.status == "lost"));
+        assert_eq!(predicted[0].state, TrackState::Predicted);
+        assert!(ctx
+            .outputs
+            .tracks
+            .iter()
+            .any(|u| u.status == TrackStatus::Lost));
         let mut deleted = false;
         for seq in 22..60 {
             let mut ctx = StageContext::new(session.clone());
@@ -419,7 +440,7 @@ mod tests {
                 .outputs
                 .tracks
                 .iter()
-                .any(|u| u.status == "deleted" && u.last_seq == 20);
+                .any(|u| u.status == TrackStatus::Deleted && u.last_seq == 20);
         }
         assert!(
             deleted,

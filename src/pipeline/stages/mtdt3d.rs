@@ -10,7 +10,7 @@ use crate::pipeline::stage::{SessionInfo, Stage, StageContext, StageError};
 use crate::pipeline::track_events::{Observed, TrackChanges};
 use crate::pipeline::PipelineKind;
 use crate::proto;
-use crate::store::{DetectionRecord, TrackStateRecord, TrackUpsert};
+use crate::store::{self, DetectionRecord, TrackKind, TrackState, TrackStateRecord, TrackUpsert};
 use gs_core::{Intrinsics, RgbdFrame};
 use gs_geo::AlignConfig;
 use gs_mtdt::people3d::{People3d, People3dConfig, TrackStatus, Visibility};
@@ -35,7 +35,16 @@ struct Span {
 
 /// A state the chain saw but did not confirm as a person this frame (new, or at a place
 /// where a non-person stood): stored and served marked so, never as a live person.
-const TENTATIVE: &str = "tentative";
+const TENTATIVE: TrackState = TrackState::Tentative;
+
+/// The stored state of a 3D track's visibility.
+fn visibility_state(v: Visibility) -> TrackState {
+    match v {
+        Visibility::Visible => TrackState::Visible,
+        Visibility::Occluded => TrackState::Occluded,
+        Visibility::Lost => TrackState::Lost,
+    }
+}
 
 /// The 3D people stage of one session.
 pub struct Mtdt3dStage {
@@ -77,7 +86,7 @@ impl Mtdt3dStage {
             chain: People3d::new(cfg).map_err(err)?,
             intrinsics: session.intrinsics.clone(),
             spans: HashMap::new(),
-            changes: TrackChanges::new("3d"),
+            changes: TrackChanges::new(TrackKind::ThreeD),
             geo: SightingJoin::new(
                 GeoLocator::new(
                     session
@@ -165,7 +174,7 @@ impl Stage for Mtdt3dStage {
                 .map(|(k, v)| (k.to_string(), json!(v)))
                 .collect();
             ctx.outputs.detections.push(DetectionRecord {
-                kind: "3d".into(),
+                kind: TrackKind::ThreeD,
                 source: "people3d".into(),
                 bbox: Some(p.bbox),
                 position: Some(arr(&p.head)),
@@ -199,32 +208,32 @@ impl Stage for Mtdt3dStage {
                 .copied()
                 .or_else(|| world.map(|w| (w * Point3::from(t.head)).coords));
             let status = match t.visibility {
-                Visibility::Lost => "lost",
-                _ if span.confirmed => "confirmed",
-                _ => TENTATIVE,
+                Visibility::Lost => store::TrackStatus::Lost,
+                _ if span.confirmed => store::TrackStatus::Confirmed,
+                _ => store::TrackStatus::Tentative,
             };
             // Per frame: a seen state the chain did not confirm is tentative.
             let state = if seen && !t.confirmed {
                 TENTATIVE
             } else {
-                t.visibility.as_str()
+                visibility_state(t.visibility)
             };
             ctx.outputs.tracks.push(TrackUpsert {
                 track_id: t.id.0,
-                kind: "3d".into(),
-                status: status.into(),
+                kind: TrackKind::ThreeD,
+                status,
                 first_seq: span.first_seq,
                 last_seq: span.last_seen,
                 length: span.length,
             });
             ctx.outputs.track_states.push(TrackStateRecord {
                 track_id: t.id.0,
-                kind: "3d".into(),
+                kind: TrackKind::ThreeD,
                 bbox: t.detection.map(|d| out.people[d].bbox),
                 velocity: arr(&t.velocity).to_vec(),
                 head: Some(arr(&t.head)),
                 head_map: head_map.as_ref().map(arr),
-                state: state.into(),
+                state,
                 predicted: !seen,
                 backfill_seq: None,
             });
@@ -234,7 +243,7 @@ impl Stage for Mtdt3dStage {
                 bbox: t.detection.map(|d| out.people[d].bbox),
                 velocity: arr(&t.velocity).to_vec(),
                 head: Some(arr(&t.head)),
-                state: state.into(),
+                state,
             };
             ctx.events.extend(self.changes.observe(frame.seq, o));
             // The live people are the confirmed ones (a tentative track is not yet a person).
@@ -244,7 +253,7 @@ impl Stage for Mtdt3dStage {
                 candidates.push(Candidate {
                     track_id: t.id.0,
                     head_cam: t.head,
-                    bbox: Some([b.x, b.y, b.w, b.h]),
+                    bbox: Some(b),
                     confidence: out.people[d].confidence,
                 });
             }
@@ -344,7 +353,11 @@ mod tests {
             let f = sim.render(i).expect("render");
             let mut ctx = StageContext::new(session.clone());
             stage.process(&f.frame, &mut ctx).expect("process");
-            assert!(ctx.outputs.detections.iter().all(|d| d.kind == "3d"));
+            assert!(ctx
+                .outputs
+                .detections
+                .iter()
+                .all(|d| d.kind == TrackKind::ThreeD));
             last = ctx;
         }
         let truth = sim.render(69).expect("render").people;
@@ -360,7 +373,7 @@ mod tests {
         let st = &last.outputs.track_states;
         assert!(st
             .iter()
-            .all(|s| s.kind == "3d" && s.head.is_some() && s.velocity.len() == 3));
+            .all(|s| s.kind == TrackKind::ThreeD && s.head.is_some() && s.velocity.len() == 3));
         assert!(
             st.iter().all(|s| s.head_map.is_none()),
             "no SLAM pose, no map frame"

@@ -29,8 +29,8 @@ pub struct Candidate {
     pub track_id: u64,
     /// Head, camera frame, metres.
     pub head_cam: Vector3<f64>,
-    /// Box in the colour image (left, top, width, height).
-    pub bbox: Option<[f64; 4]>,
+    /// Box in the colour image.
+    pub bbox: Option<gs_core::BBox>,
     /// Detector confidence.
     pub confidence: f64,
 }

@@ -10,7 +10,9 @@
 //! out of tracking (`slam_people`).
 
 use super::slam_codec::{color_jpeg, depth_png, encode_features};
-pub use super::slam_convert::{edge_kind_name, finite, pose_moved, tracking_names, tum};
+pub use super::slam_convert::{
+    edge_kind_name, edge_kind_of, finite, pose_moved, tracking_names, tum,
+};
 use super::slam_convert::{edge_record, proto_pose};
 use super::slam_people::people_in;
 use crate::metrics::{LOST_BACKEND_STOPPED, LOST_CLOSE_TIMEOUT};
@@ -243,7 +245,7 @@ impl SlamStage {
             out.state = TrackingState::Lost;
         }
         let (state, ack_state) = tracking_names(out.state);
-        ctx.outputs.tracking_state = Some(state.into());
+        ctx.outputs.tracking_state = Some(state);
         ctx.live.tracking = ack_state;
         ctx.outputs.pose = out.pose.as_ref().map(tum);
         ctx.live.pose = out.pose.as_ref().map(proto_pose);

@@ -2,7 +2,7 @@
 //! states, edges, poses in TUM order (renormalised), and the tolerances of storing a pose.
 
 use crate::proto;
-use crate::store::EdgeRecord;
+use crate::store::{EdgeKind as StoredEdge, EdgeRecord, TrackingState as StoredTracking};
 use gs_core::pose::pose_to_tum;
 use gs_core::Pose;
 use gs_slam::pose_graph::{Edge, EdgeKind};
@@ -13,21 +13,35 @@ const POSE_EPS_M: f64 = 1e-4;
 /// See [`POSE_EPS_M`], radians.
 const POSE_EPS_RAD: f64 = 1e-4;
 
-/// The stored text and the ack value of a tracking state.
-pub fn tracking_names(s: TrackingState) -> (&'static str, proto::TrackingState) {
+/// The stored value and the ack value of a tracking state.
+pub fn tracking_names(s: TrackingState) -> (StoredTracking, proto::TrackingState) {
     match s {
-        TrackingState::Initialised => ("initializing", proto::TrackingState::TrackingInitializing),
-        TrackingState::Tracking => ("ok", proto::TrackingState::TrackingOk),
-        TrackingState::Relocalised => ("relocalized", proto::TrackingState::TrackingRelocalized),
-        TrackingState::Lost => ("lost", proto::TrackingState::TrackingLost),
+        TrackingState::Initialised => (
+            StoredTracking::Initializing,
+            proto::TrackingState::TrackingInitializing,
+        ),
+        TrackingState::Tracking => (StoredTracking::Ok, proto::TrackingState::TrackingOk),
+        TrackingState::Relocalised => (
+            StoredTracking::Relocalized,
+            proto::TrackingState::TrackingRelocalized,
+        ),
+        TrackingState::Lost => (StoredTracking::Lost, proto::TrackingState::TrackingLost),
     }
 }
 
-/// The stored text of an edge kind.
-pub fn edge_kind_name(k: EdgeKind) -> &'static str {
+/// The stored value of an edge kind.
+pub fn edge_kind_name(k: EdgeKind) -> StoredEdge {
     match k {
-        EdgeKind::Odometry => "odometry",
-        EdgeKind::Loop => "loop",
+        EdgeKind::Odometry => StoredEdge::Odometry,
+        EdgeKind::Loop => StoredEdge::Loop,
+    }
+}
+
+/// gs-slam's edge kind of a stored one.
+pub fn edge_kind_of(k: StoredEdge) -> EdgeKind {
+    match k {
+        StoredEdge::Odometry => EdgeKind::Odometry,
+        StoredEdge::Loop => EdgeKind::Loop,
     }
 }
 
@@ -38,7 +52,7 @@ pub(super) fn edge_record(e: &Edge, ids: &[(Pose, u64)]) -> Option<EdgeRecord> {
     Some(EdgeRecord {
         from_kf: ids.get(e.from)?.1,
         to_kf: ids.get(e.to)?.1,
-        kind: edge_kind_name(e.kind).into(),
+        kind: edge_kind_name(e.kind),
         relative: tum(&e.measurement),
         // nalgebra is column-major; the information matrix is symmetric, but store rows anyway.
         information: e.information.transpose().iter().copied().collect(),

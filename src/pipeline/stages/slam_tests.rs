@@ -4,6 +4,7 @@
 use super::*;
 use crate::pipeline::stages::slam_codec::{decode_color, decode_depth, decode_features};
 use crate::pipeline::PipelineKind;
+use crate::store::EdgeKind;
 use gs_sim::{SimConfig, Simulator};
 use std::sync::Arc;
 use std::time::Duration;
@@ -53,7 +54,7 @@ fn tracks_the_simulator_and_stores_keyframes_edges_and_map_versions() {
         assert!(err < MAX_ERROR_M, "frame {i}: {err:.3} m from the truth");
         let want = if i == 0 { "initializing" } else { "ok" };
         assert_eq!(
-            ctx.outputs.tracking_state.as_deref(),
+            ctx.outputs.tracking_state.map(|t| t.as_str()),
             Some(want),
             "frame {i}"
         );
@@ -98,7 +99,7 @@ fn tracks_the_simulator_and_stores_keyframes_edges_and_map_versions() {
         assert!(
             edges
                 .iter()
-                .any(|e| e.to_kf == to && e.from_kf < to && e.kind == "odometry"),
+                .any(|e| e.to_kf == to && e.from_kf < to && e.kind == EdgeKind::Odometry),
             "no odometry edge into keyframe {to}: {edges:?}"
         );
     }

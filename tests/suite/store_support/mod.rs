@@ -44,7 +44,10 @@ pub fn new_session(id: &str, drone: &str, start: i64) -> NewSession {
         intrinsics: gs_core::Intrinsics::kinect(),
         depth_scale: 5000.0,
         frame_rate: 30.0,
-        pipelines: vec!["mtdt2d".into(), "slam".into()],
+        pipelines: vec![
+            groundstation::pipeline::PipelineKind::Mtdt2d,
+            groundstation::pipeline::PipelineKind::Slam,
+        ],
         store_frames: true,
         detector_2d: None,
         wait_for_perception: false,
