@@ -52,7 +52,7 @@ pub struct LoadBench {
     #[arg(long, default_value_t = 450)]
     pub lap_frames: usize,
     /// The sessions' 2D detector (as `replay --detector-2d`); the server's default otherwise.
-    #[arg(long, value_parser = ["motion_hog", "classical", "upper_body", "learned"])]
+    #[arg(long, value_parser = ["motion_hog", "classical", "upper_body", "learned", "auto"])]
     pub detector_2d: Option<String>,
     /// Image scale of the simulated camera (1 = VGA).
     #[arg(long, default_value_t = 1.0)]

@@ -7,12 +7,18 @@ use gs_mtdt::{DetectorKind, Mtdt2d, Mtdt2dConfig, MtdtError};
 use std::path::PathBuf;
 
 /// Name and detector of every choice a drone can make (stored names = gs-mtdt's serde names).
-const CHOICES: [(&str, DetectorKind); 4] = [
+const CHOICES: [(&str, DetectorKind); 5] = [
     ("motion_hog", DetectorKind::MotionHog),
     ("classical", DetectorKind::Classical),
     ("upper_body", DetectorKind::UpperBody),
     ("learned", DetectorKind::Learned),
+    ("auto", DetectorKind::Auto),
 ];
+
+/// The detector of a session that chose none: motion + HOG while the camera is still, the
+/// learned detector while it moves (a drone's camera rarely is still; motion + HOG alone finds
+/// no one from a moving one).
+pub const DEFAULT_DETECTOR: DetectorKind = DetectorKind::Auto;
 
 /// Environment variable naming the folder of the learned models.
 pub const MODELS_DIR_ENV: &str = "GS_MODELS_DIR";
@@ -28,6 +34,7 @@ pub fn name_from_proto(v: i32) -> Result<Option<&'static str>, String> {
         Ok(proto::PersonDetector::Classical) => DetectorKind::Classical,
         Ok(proto::PersonDetector::UpperBody) => DetectorKind::UpperBody,
         Ok(proto::PersonDetector::Learned) => DetectorKind::Learned,
+        Ok(proto::PersonDetector::Auto) => DetectorKind::Auto,
         Err(_) => {
             return Err(format!(
                 "detector_2d {v} is not a known PersonDetector value"
@@ -49,24 +56,29 @@ pub fn models_dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(DEFAULT_MODELS_DIR))
 }
 
-/// The 2D stage configuration of a session's choice (`None` = the default).
+/// The 2D stage configuration of a session's choice (`None` = [`DEFAULT_DETECTOR`]).
 pub fn config_for(choice: Option<DetectorKind>) -> Mtdt2dConfig {
-    match choice {
-        Some(DetectorKind::Classical) => Mtdt2dConfig::classical(),
-        Some(DetectorKind::UpperBody) => Mtdt2dConfig::upper_body(),
-        Some(DetectorKind::Learned) => Mtdt2dConfig {
-            learned: LearnedConfig {
-                model: models_dir().join(MODEL_FILE),
-                ..LearnedConfig::default()
-            },
+    let learned = LearnedConfig {
+        model: models_dir().join(MODEL_FILE),
+        ..LearnedConfig::default()
+    };
+    match choice.unwrap_or(DEFAULT_DETECTOR) {
+        DetectorKind::Classical => Mtdt2dConfig::classical(),
+        DetectorKind::UpperBody => Mtdt2dConfig::upper_body(),
+        DetectorKind::Learned => Mtdt2dConfig {
+            learned,
             ..Mtdt2dConfig::learned()
         },
-        _ => Mtdt2dConfig::default(),
+        DetectorKind::Auto => Mtdt2dConfig {
+            learned,
+            ..Mtdt2dConfig::auto()
+        },
+        DetectorKind::MotionHog | DetectorKind::External => Mtdt2dConfig::default(),
     }
 }
 
-/// The 2D pipeline of `cfg`; a learned detector whose model is missing or corrupt falls back
-/// to the default (motion + HOG) with a warning naming the file and the fetch command.
+/// The 2D pipeline of `cfg`; a learned (or auto) detector whose model is missing or corrupt
+/// falls back to motion + HOG with a warning naming the file and the fetch command.
 pub fn build(cfg: Mtdt2dConfig) -> Result<(Mtdt2d, Mtdt2dConfig), MtdtError> {
     match Mtdt2d::new(cfg.clone()) {
         Ok(m) => Ok((m, cfg)),
@@ -91,6 +103,7 @@ mod tests {
             (proto::PersonDetector::Classical, DetectorKind::Classical),
             (proto::PersonDetector::UpperBody, DetectorKind::UpperBody),
             (proto::PersonDetector::Learned, DetectorKind::Learned),
+            (proto::PersonDetector::Auto, DetectorKind::Auto),
         ] {
             let name = name_from_proto(v as i32).expect("known").expect("named");
             assert_eq!(from_name(name), Some(kind));
@@ -98,7 +111,7 @@ mod tests {
         }
         assert!(name_from_proto(99).unwrap_err().contains("99"));
         assert_eq!(from_name("bogus"), None);
-        assert_eq!(config_for(None).detector, DetectorKind::MotionHog);
+        assert_eq!(config_for(None).detector, DetectorKind::Auto);
     }
 
     #[test]

@@ -26,8 +26,8 @@ pub struct NewSession {
     pub pipelines: Vec<crate::pipeline::PipelineKind>,
     /// Whether colour and depth blobs of every frame are stored.
     pub store_frames: bool,
-    /// The built-in 2D detector ("motion_hog", "classical", "upper_body",
-    /// "learned"); None = default.
+    /// The built-in 2D detector ("auto", "motion_hog", "classical", "upper_body",
+    /// "learned"); None = the server's default (auto).
     pub detector_2d: Option<String>,
     /// A replay: acks wait until every stage took the frame (none is skipped).
     pub wait_for_perception: bool,

@@ -1,5 +1,5 @@
 //! Measures the 2D pipeline on PETS09-S2L1: `cargo run --release -p gs-mtdt --example pets_mot
-//! -- [motion_hog|classical|external|upper_body|learned] [max_frames]`. Prints one JSON line per run.
+//! -- [motion_hog|classical|external|upper_body|learned|auto] [max_frames]`. Prints one JSON line per run.
 
 #[path = "../tests/support/pets.rs"]
 #[allow(dead_code)]
@@ -19,6 +19,7 @@ fn main() {
         "external" => DetectorKind::External,
         "upper_body" => DetectorKind::UpperBody,
         "learned" => DetectorKind::Learned,
+        "auto" => DetectorKind::Auto,
         _ => DetectorKind::MotionHog,
     };
     // MTDT_CFG: a (partial) Mtdt2dConfig as JSON, for ablations; it names its own detector.

@@ -35,6 +35,10 @@ fn main() {
     let sim = Simulator::new(sim_cfg).expect("simulator");
     let cfg = match kind {
         "motion_hog" => Mtdt2dConfig::default(),
+        "auto" => Mtdt2dConfig {
+            learned_every: every,
+            ..Mtdt2dConfig::auto()
+        },
         _ => Mtdt2dConfig {
             learned_every: every,
             ..Mtdt2dConfig::learned()

@@ -4,6 +4,7 @@
 
 pub mod appearance;
 pub mod assign;
+pub mod camera_motion;
 pub mod camshift;
 pub mod cascade;
 pub mod error;

@@ -1,6 +1,7 @@
 //! The 2D pipeline object: a frame in, detections and tracks out, with a selectable detector.
 
 use crate::appearance::{AppearanceConfig, AppearanceExtractor};
+use crate::camera_motion::{CameraMotion, CameraMotionConfig};
 use crate::cascade::SOURCE as CASCADE_SOURCE;
 use crate::flow::{BoxFlow, FlowConfig, SOURCE as FLOW_SOURCE};
 use crate::hog::{HogConfig, HogPeople};
@@ -42,6 +43,10 @@ pub enum DetectorKind {
     /// A learned person detector (SSDLite-MobileNetV2) on the whole frame; no background
     /// model, so it works from a moving camera.
     Learned,
+    /// Motion + HOG while the camera is still (a hovering drone, a mast camera), the learned
+    /// detector while it moves (`camera_motion` decides; the background model starts afresh
+    /// each time the camera comes to rest).
+    Auto,
 }
 
 /// Configuration of the 2D pipeline.
@@ -80,6 +85,8 @@ pub struct Mtdt2dConfig {
     pub learned_every: u32,
     /// Optical flow between learned detections.
     pub flow: FlowConfig,
+    /// When the camera counts as still (the `Auto` detector).
+    pub camera_motion: CameraMotionConfig,
 }
 
 impl Default for Mtdt2dConfig {
@@ -106,6 +113,7 @@ impl Default for Mtdt2dConfig {
             // PETS09; k = 2 gave 19, k = 4 29 and k = 6 lost 0.07 MOTA; see BENCHMARKS.md).
             learned_every: LEARNED_EVERY,
             flow: FlowConfig::default(),
+            camera_motion: CameraMotionConfig::default(),
         }
     }
 }
@@ -131,6 +139,14 @@ impl Mtdt2dConfig {
     pub fn learned() -> Self {
         Self {
             detector: DetectorKind::Learned,
+            ..Self::default()
+        }
+    }
+
+    /// Motion + HOG while the camera is still, the learned detector while it moves.
+    pub fn auto() -> Self {
+        Self {
+            detector: DetectorKind::Auto,
             ..Self::default()
         }
     }
@@ -179,6 +195,12 @@ pub struct Mtdt2d {
     frame: u64,
     /// Last frame each track overlapped a motion blob.
     motion_seen: HashMap<TrackId, u64>,
+    /// Whether the camera moves (the `Auto` detector).
+    camera: Option<CameraMotion>,
+    /// The `Auto` detector's mode in the last frame: still (motion + HOG) or moving.
+    still: bool,
+    /// Frames the learned detector or its flow took since it last (re)started.
+    learned_frames: u64,
 }
 
 impl Mtdt2d {
@@ -189,19 +211,21 @@ impl Mtdt2d {
             _ => Some(MotionDetector::new(cfg.motion.clone())?),
         };
         let hog = match cfg.detector {
-            DetectorKind::MotionHog => Some(HogPeople::new(cfg.hog.clone())?),
+            DetectorKind::MotionHog | DetectorKind::Auto => Some(HogPeople::new(cfg.hog.clone())?),
             _ => None,
         };
+        let uses_learned = matches!(cfg.detector, DetectorKind::Learned | DetectorKind::Auto);
         let upper = match cfg.detector {
             DetectorKind::UpperBody => Some(UpperBodyDetector::new(cfg.upper_body.clone())?),
             _ => None,
         };
-        let learned = match cfg.detector {
-            DetectorKind::Learned => Some(LearnedPeople::new(cfg.learned.clone())?),
-            _ => None,
+        let learned = match uses_learned {
+            true => Some(LearnedPeople::new(cfg.learned.clone())?),
+            false => None,
         };
-        let flow = (cfg.detector == DetectorKind::Learned && cfg.learned_every > 1)
-            .then(|| BoxFlow::new(cfg.flow.clone()));
+        let flow = (uses_learned && cfg.learned_every > 1).then(|| BoxFlow::new(cfg.flow.clone()));
+        let camera = (cfg.detector == DetectorKind::Auto)
+            .then(|| CameraMotion::new(cfg.camera_motion.clone()));
         let appearance = cfg
             .appearance
             .enabled
@@ -222,6 +246,9 @@ impl Mtdt2d {
             last_visible: Vec::new(),
             frame: 0,
             motion_seen: HashMap::new(),
+            camera,
+            still: false,
+            learned_frames: 0,
         })
     }
 
@@ -263,21 +290,15 @@ impl Mtdt2d {
                     })
                     .collect()
             }
-            DetectorKind::MotionHog => {
-                blobs = self.motion_blobs(bgr)?;
-                let mut seeds: Vec<BBox> = blobs.iter().map(|b| b.bbox).collect();
-                if self.cfg.hog_around_tracks {
-                    seeds.extend(self.motion_supported_tracks(&blobs));
-                }
-                match &mut self.hog {
-                    Some(h) => {
-                        let rois = h.rois(&seeds, (bgr.cols(), bgr.rows()));
-                        h.detect(bgr, &rois)?
-                    }
-                    None => Vec::new(),
+            DetectorKind::MotionHog => self.motion_hog(bgr, &mut blobs)?,
+            DetectorKind::Learned => self.learned_or_flow(bgr)?,
+            DetectorKind::Auto => {
+                if self.camera_still(bgr)? {
+                    self.motion_hog(bgr, &mut blobs)?
+                } else {
+                    self.learned_or_flow(bgr)?
                 }
             }
-            DetectorKind::Learned => self.learned_or_flow(bgr)?,
             DetectorKind::UpperBody => {
                 blobs = self.motion_blobs(bgr)?;
                 let motion: Vec<BBox> = blobs.iter().map(|b| b.bbox).collect();
@@ -314,10 +335,46 @@ impl Mtdt2d {
         })
     }
 
+    /// HOG person evidence inside motion blobs (and around tracks motion explained).
+    fn motion_hog(&mut self, bgr: &Mat, blobs: &mut Vec<Blob>) -> Result<Vec<Detection2D>> {
+        *blobs = self.motion_blobs(bgr)?;
+        let mut seeds: Vec<BBox> = blobs.iter().map(|b| b.bbox).collect();
+        if self.cfg.hog_around_tracks {
+            seeds.extend(self.motion_supported_tracks(blobs));
+        }
+        match &mut self.hog {
+            Some(h) => {
+                let rois = h.rois(&seeds, (bgr.cols(), bgr.rows()));
+                h.detect(bgr, &rois)
+            }
+            None => Ok(Vec::new()),
+        }
+    }
+
+    /// Whether the `Auto` detector treats this frame as from a still camera. Coming to rest
+    /// starts a fresh background model (the old one learnt a moving scene); starting to move
+    /// restarts the learned detector's cadence (its flow has not followed the still frames).
+    fn camera_still(&mut self, bgr: &Mat) -> Result<bool> {
+        let still = match &mut self.camera {
+            Some(c) => c.update(bgr)?,
+            None => false,
+        };
+        if still && !self.still {
+            self.motion = Some(MotionDetector::new(self.cfg.motion.clone())?);
+            self.motion_seen.clear();
+        }
+        if !still && self.still {
+            self.learned_frames = 0;
+        }
+        self.still = still;
+        Ok(still)
+    }
+
     /// The learned detector on every `learned_every`-th frame, flow-propagated boxes between.
     fn learned_or_flow(&mut self, bgr: &Mat) -> Result<Vec<Detection2D>> {
         let k = u64::from(self.cfg.learned_every.max(1));
-        let detect_now = (self.frame - 1).is_multiple_of(k);
+        let detect_now = self.learned_frames.is_multiple_of(k);
+        self.learned_frames += 1;
         let follow: &[BBox] = if detect_now { &[] } else { &self.last_visible };
         let moved = match &mut self.flow {
             Some(f) => f.advance(bgr, follow)?,

@@ -10,8 +10,8 @@ mod support;
 use gs_core::BBox;
 use gs_eval::readers::read_mot;
 use gs_mtdt::learned::{LearnedConfig, LearnedPeople, FETCH_COMMAND, MODEL_FILE};
-use gs_mtdt::{flow, learned, DetectorKind, Mtdt2d, Mtdt2dConfig, MtdtError};
-use opencv::core::{Mat, Scalar, CV_8UC3};
+use gs_mtdt::{flow, hog, learned, DetectorKind, Mtdt2d, Mtdt2dConfig, MtdtError};
+use opencv::core::{Mat, Rect, Scalar, CV_8UC3};
 use opencv::prelude::*;
 use opencv::videoio::{VideoCapture, CAP_ANY};
 use std::path::PathBuf;
@@ -201,4 +201,53 @@ fn between_detector_frames_the_tracks_are_followed_by_flow() {
         .filter(|f| detected.iter().any(|d| d.bbox.iou(&f.bbox) >= 0.5))
         .count();
     assert!(close * 2 >= followed.len(), "{followed:?} vs {detected:?}");
+}
+
+#[test]
+fn auto_uses_motion_and_hog_while_the_camera_is_still_and_the_learned_detector_while_it_pans() {
+    let Some(dir) = pets::pets_dir() else { return };
+    let cfg = Mtdt2dConfig {
+        learned: config(),
+        ..Mtdt2dConfig::auto()
+    };
+    let window = cfg.camera_motion.window;
+    let mut m = Mtdt2d::new(cfg).expect("pipeline");
+    let mut cap = VideoCapture::from_file(dir.join("vtest.avi").to_str().expect("utf-8"), CAP_ANY)
+        .expect("open");
+    let (still_frames, pan_px) = (30, 4);
+    let mut frame = Mat::default();
+    let mut sources: Vec<Vec<String>> = Vec::new();
+    for i in 0..60 {
+        assert!(cap.read(&mut frame).expect("read"));
+        // A 640x480 view of the mast camera: still, then panning right.
+        let x = if i < still_frames {
+            0
+        } else {
+            pan_px * (i - still_frames)
+        };
+        let view = Mat::roi(&frame, Rect::new(x, 0, 640, 480))
+            .expect("view")
+            .try_clone()
+            .expect("copy");
+        let out = m.process_bgr(&view, &[]).expect("process");
+        sources.push(out.detections.into_iter().map(|d| d.source).collect());
+    }
+    let learned_or_flow = |v: &[Vec<String>]| {
+        v.iter()
+            .flatten()
+            .all(|s| s == learned::SOURCE || s == flow::SOURCE)
+            && v.iter().any(|d| !d.is_empty())
+    };
+    let s = still_frames as usize;
+    // Until a window of frames showed the camera at rest: the learned detector.
+    assert!(learned_or_flow(&sources[..window]), "{sources:?}");
+    // At rest: motion + HOG (the frame after the window, a fresh background model).
+    let rest = &sources[window + 2..s];
+    assert!(
+        rest.iter().flatten().all(|d| d == hog::SOURCE),
+        "{sources:?}"
+    );
+    assert!(rest.iter().any(|d| !d.is_empty()), "{sources:?}");
+    // Panning from the first moved frame (x = 0 in frame `s` still) on: the learned detector.
+    assert!(learned_or_flow(&sources[s + 1..]), "{sources:?}");
 }

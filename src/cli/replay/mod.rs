@@ -59,9 +59,9 @@ pub struct ReplayArgs {
     /// Ask the server to store every frame's images.
     #[arg(long)]
     pub store_frames: bool,
-    /// The session's built-in 2D detector: motion_hog (default), classical, upper_body or
-    /// learned.
-    #[arg(long, value_parser = ["motion_hog", "classical", "upper_body", "learned"])]
+    /// The session's built-in 2D detector: auto (the server's default: motion_hog while the
+    /// camera is still, learned while it moves), motion_hog, classical, upper_body or learned.
+    #[arg(long, value_parser = ["motion_hog", "classical", "upper_body", "learned", "auto"])]
     pub detector_2d: Option<String>,
     /// Leave the session open at the end (another replay may resume it).
     #[arg(long)]
