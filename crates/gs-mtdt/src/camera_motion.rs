@@ -5,6 +5,7 @@
 //! `Auto` detector uses it only while this says so.
 
 use crate::flow::{BoxFlow, FlowConfig};
+use crate::tracker2d::ImageMotion;
 use crate::Result;
 use gs_core::BBox;
 use opencv::core::{Mat, Size};
@@ -51,6 +52,8 @@ pub struct CameraMotion {
     /// The last `window` frames' shifts (full-resolution pixels).
     shifts: VecDeque<(f64, f64, f64)>,
     still: bool,
+    /// The last frame's motion of the image (full resolution), when measured.
+    last: Option<ImageMotion>,
 }
 
 impl CameraMotion {
@@ -65,6 +68,7 @@ impl CameraMotion {
             flow,
             shifts: VecDeque::new(),
             still: false,
+            last: None,
         }
     }
 
@@ -88,19 +92,29 @@ impl CameraMotion {
         )?;
         let whole = BBox::new(0.0, 0.0, f64::from(width), f64::from(height));
         let to_full = f64::from(w) / f64::from(width);
-        // The frame's corners' median shift, and half the change of their spread (zoom).
-        let shift = self
+        let moved = self
             .flow
             .advance(&small, &[whole])?
             .first()
             .copied()
-            .flatten()
-            .map(|b| {
-                let grow = ((b.w - whole.w) / 2.0)
-                    .abs()
-                    .max(((b.h - whole.h) / 2.0).abs());
-                (b.x * to_full, b.y * to_full, grow * to_full)
+            .flatten();
+        self.last = moved
+            .map(|b| ImageMotion {
+                centre: (f64::from(w) / 2.0, f64::from(h) / 2.0),
+                dx: (b.x + b.w / 2.0 - whole.w / 2.0) * to_full,
+                dy: (b.y + b.h / 2.0 - whole.h / 2.0) * to_full,
+                scale: b.w / whole.w,
+            })
+            .filter(|m| {
+                m.dx.is_finite() && m.dy.is_finite() && m.scale.is_finite() && m.scale > 0.0
             });
+        // The frame's corners' median shift, and half the change of their spread (zoom).
+        let shift = moved.map(|b| {
+            let grow = ((b.w - whole.w) / 2.0)
+                .abs()
+                .max(((b.h - whole.h) / 2.0).abs());
+            (b.x * to_full, b.y * to_full, grow * to_full)
+        });
         let Some(s) = shift.filter(|s| s.0.is_finite() && s.1.is_finite() && s.2.is_finite())
         else {
             // No corners to follow: nothing says the camera is at rest.
@@ -125,6 +139,11 @@ impl CameraMotion {
             self.still = true;
         }
         Ok(self.still)
+    }
+
+    /// How the image moved since the last frame (None: not measured).
+    pub fn last_motion(&self) -> Option<ImageMotion> {
+        self.last
     }
 
     /// The camera moves: the window starts again.

@@ -96,6 +96,14 @@ impl<const D: usize> ConstantVelocityKalman<D> {
         d
     }
 
+    /// Moves the position estimate to `position` (the scene moved under the filter, e.g. the
+    /// camera turned); velocity and covariance stay.
+    pub fn move_to(&mut self, position: &SVector<f64, D>) {
+        for i in 0..D {
+            self.state[i][0] = position[i];
+        }
+    }
+
     /// Current position estimate.
     pub fn position(&self) -> SVector<f64, D> {
         SVector::from_fn(|i, _| self.state[i][0])

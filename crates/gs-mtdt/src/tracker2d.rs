@@ -179,6 +179,31 @@ fn centre(b: &BBox) -> Vector2<f64> {
     Vector2::new(x, y)
 }
 
+/// How the image moved between two frames: about the image centre, scaled by `scale` and then
+/// shifted by `dx`, `dy` (pixels).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImageMotion {
+    /// The image centre, pixels.
+    pub centre: (f64, f64),
+    /// Shift, pixels.
+    pub dx: f64,
+    /// See `dx`.
+    pub dy: f64,
+    /// Scale about the centre (1 = none).
+    pub scale: f64,
+}
+
+impl ImageMotion {
+    /// Where the point seen at (`x`, `y`) in the last frame is in this one.
+    pub fn apply(&self, x: f64, y: f64) -> (f64, f64) {
+        let (cx, cy) = self.centre;
+        (
+            cx + (x - cx) * self.scale + self.dx,
+            cy + (y - cy) * self.scale + self.dy,
+        )
+    }
+}
+
 /// The 2D tracker.
 #[derive(Debug, Clone)]
 pub struct Tracker2d {
@@ -204,6 +229,16 @@ impl Tracker2d {
     /// The configuration in use.
     pub fn config(&self) -> &TrackerConfig {
         &self.cfg
+    }
+
+    /// Moves every live track with the image: the camera moved by `m` since the last frame, so
+    /// a person standing still is predicted where the scene now shows them.
+    pub fn compensate(&mut self, m: &ImageMotion) {
+        for t in &mut self.tracks {
+            let (x, y) = m.apply(t.kf.position()[0], t.kf.position()[1]);
+            t.kf.move_to(&Vector2::new(x, y));
+            t.size = (t.size.0 * m.scale, t.size.1 * m.scale);
+        }
     }
 
     /// Boxes the live tracks are predicted at in the next frame (without advancing them).

@@ -101,3 +101,36 @@ fn keeps_ids_through_a_short_occlusion() {
     assert_eq!(ids_b.len(), 1, "{ids_b:?}");
     assert_ne!(ids_a[0], ids_b[0]);
 }
+
+#[test]
+fn a_still_person_keeps_their_id_through_a_fast_pan_when_the_tracks_follow_the_image() {
+    use gs_mtdt::tracker2d::ImageMotion;
+    // A person standing at x = 100 while the camera pans: the image moves 150 px a frame, more
+    // than the association gate allows a constant-velocity prediction that learnt no motion.
+    let pan = ImageMotion {
+        centre: (320.0, 240.0),
+        dx: 150.0,
+        dy: 0.0,
+        scale: 1.0,
+    };
+    let run = |compensate: bool| {
+        let mut tr = Tracker2d::new(TrackerConfig::default());
+        for _ in 0..10 {
+            tr.update(&[det(100.0, 50.0)]);
+        }
+        let first = tr.update(&[det(100.0, 50.0)]).0[0].id;
+        let mut ids = Vec::new();
+        for k in 1..=5 {
+            if compensate {
+                tr.compensate(&pan);
+            }
+            let (states, _) = tr.update(&[det(100.0 + 150.0 * k as f64, 50.0)]);
+            ids.extend(states.iter().filter(|s| s.is_visible()).map(|s| s.id));
+        }
+        (first, ids)
+    };
+    let (first, ids) = run(true);
+    assert_eq!(ids, vec![first; 5], "compensated: one id all along");
+    let (first, ids) = run(false);
+    assert!(ids.iter().any(|id| *id != first), "uncompensated: {ids:?}");
+}
