@@ -108,15 +108,12 @@ impl CameraMotion {
             .filter(|m| {
                 m.dx.is_finite() && m.dy.is_finite() && m.scale.is_finite() && m.scale > 0.0
             });
-        // The frame's corners' median shift, and half the change of their spread (zoom).
-        let shift = moved.map(|b| {
-            let grow = ((b.w - whole.w) / 2.0)
-                .abs()
-                .max(((b.h - whole.h) / 2.0).abs());
-            (b.x * to_full, b.y * to_full, grow * to_full)
-        });
-        let Some(s) = shift.filter(|s| s.0.is_finite() && s.1.is_finite() && s.2.is_finite())
-        else {
+        // The shift of the frame's centre, and how far its edge moved with the zoom.
+        let half = f64::from(w.max(h)) / 2.0;
+        let shift = self
+            .last
+            .map(|m| (m.dx, m.dy, (m.scale - 1.0).abs() * half));
+        let Some(s) = shift else {
             // No corners to follow: nothing says the camera is at rest.
             self.moving();
             return Ok(false);

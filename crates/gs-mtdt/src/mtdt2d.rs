@@ -225,10 +225,9 @@ impl Mtdt2d {
             DetectorKind::UpperBody => Some(UpperBodyDetector::new(cfg.upper_body.clone())?),
             _ => None,
         };
-        let learned = match uses_learned {
-            true => Some(LearnedPeople::new(cfg.learned.clone())?),
-            false => None,
-        };
+        let learned = uses_learned
+            .then(|| LearnedPeople::new(cfg.learned.clone()))
+            .transpose()?;
         let flow = (uses_learned && cfg.learned_every > 1).then(|| BoxFlow::new(cfg.flow.clone()));
         let camera = (cfg.detector == DetectorKind::Auto)
             .then(|| CameraMotion::new(cfg.camera_motion.clone()));

@@ -11,7 +11,7 @@
 
 use super::slam_codec::{color_jpeg, depth_png, encode_features};
 pub use super::slam_convert::{
-    edge_kind_name, edge_kind_of, finite, pose_moved, tracking_names, tum,
+    edge_kind_of, finite, pose_moved, stored_edge_kind, tracking_states, tum,
 };
 use super::slam_convert::{edge_record, proto_pose};
 use super::slam_people::people_in;
@@ -244,7 +244,7 @@ impl SlamStage {
             out.reference = None;
             out.state = TrackingState::Lost;
         }
-        let (state, ack_state) = tracking_names(out.state);
+        let (state, ack_state) = tracking_states(out.state);
         ctx.outputs.tracking_state = Some(state);
         ctx.live.tracking = ack_state;
         ctx.outputs.pose = out.pose.as_ref().map(tum);

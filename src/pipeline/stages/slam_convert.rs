@@ -13,8 +13,8 @@ const POSE_EPS_M: f64 = 1e-4;
 /// See [`POSE_EPS_M`], radians.
 const POSE_EPS_RAD: f64 = 1e-4;
 
-/// The stored value and the ack value of a tracking state.
-pub fn tracking_names(s: TrackingState) -> (StoredTracking, proto::TrackingState) {
+/// The stored and the acked tracking state of gs-slam's.
+pub fn tracking_states(s: TrackingState) -> (StoredTracking, proto::TrackingState) {
     match s {
         TrackingState::Initialised => (
             StoredTracking::Initializing,
@@ -29,8 +29,8 @@ pub fn tracking_names(s: TrackingState) -> (StoredTracking, proto::TrackingState
     }
 }
 
-/// The stored value of an edge kind.
-pub fn edge_kind_name(k: EdgeKind) -> StoredEdge {
+/// The stored edge kind of gs-slam's.
+pub fn stored_edge_kind(k: EdgeKind) -> StoredEdge {
     match k {
         EdgeKind::Odometry => StoredEdge::Odometry,
         EdgeKind::Loop => StoredEdge::Loop,
@@ -52,7 +52,7 @@ pub(super) fn edge_record(e: &Edge, ids: &[(Pose, u64)]) -> Option<EdgeRecord> {
     Some(EdgeRecord {
         from_kf: ids.get(e.from)?.1,
         to_kf: ids.get(e.to)?.1,
-        kind: edge_kind_name(e.kind),
+        kind: stored_edge_kind(e.kind),
         relative: tum(&e.measurement),
         // nalgebra is column-major; the information matrix is symmetric, but store rows anyway.
         information: e.information.transpose().iter().copied().collect(),
