@@ -342,7 +342,10 @@ pub struct BackendConfig {
 impl Default for BackendConfig {
     fn default() -> Self {
         Self {
-            odometry_edges: 4,
+            // Edges to 3 / 4 / 5 / 6 previous keyframes: cabinet ATE 0.044 / 0.024 / 0.017 /
+            // 0.018 m, the never-tuned slam_holdout 0.156 (at 4) / 0.047 / 0.044 m, the loop
+            // flight 0.0033 m throughout; 5 for one alignment a keyframe less than 6.
+            odometry_edges: 5,
             loop_min_separation: 10,
             loop_search_radius: 0.6,
             loop_max_angle_deg: 40.0,
