@@ -61,6 +61,9 @@ pub struct LiveSnapshot {
     pub pose_seq: u64,
 }
 
+/// A SLAM pose with the seq of its frame.
+pub type SeqPose = (u64, proto::Pose);
+
 /// What SLAM made of one frame, for a stage that joins its results with SLAM's by seq.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SlamResult {
@@ -135,6 +138,17 @@ impl LiveBoard {
         }
     }
 
+    /// The tracked SLAM poses around frame `seq`: the newest at or before it and the oldest
+    /// after it, with their seqs (what a frame SLAM skipped is interpolated from).
+    pub fn tracked_around(&self, seq: u64) -> (Option<SeqPose>, Option<SeqPose>) {
+        let g = self.lock();
+        let tracked = || g.poses.iter().filter_map(|(s, p)| p.map(|p| (*s, p)));
+        (
+            tracked().rev().find(|(s, _)| *s <= seq),
+            tracked().find(|(s, _)| *s > seq),
+        )
+    }
+
     /// The SLAM pose of frame `seq`, when SLAM has processed that frame and tracked it.
     pub fn pose_of(&self, seq: u64) -> Option<proto::Pose> {
         self.lock()
@@ -198,6 +212,12 @@ mod tests {
         assert_eq!(b.slam_result(1), SlamResult::Never);
         assert_eq!(b.slam_result(3), SlamResult::Never);
         assert_eq!(b.slam_result(5), SlamResult::Pending);
+        // Around the skipped 3: tracked 2 before it; 4 was lost, nothing tracked after.
+        assert_eq!(b.tracked_around(3), (Some((2, pose(1.0))), None));
+        l.pose = Some(pose(6.0));
+        b.update(6, LiveParts::POSE, &l);
+        assert_eq!(b.tracked_around(3).1, Some((6, pose(6.0))));
+        assert_eq!(b.tracked_around(1), (None, Some((2, pose(1.0)))));
     }
 
     #[test]

@@ -189,13 +189,14 @@ fn run(env: &RunnerEnv, name: &'static str, source: Source, queue: &DropOldestQu
         // The join with SLAM by seq: there when SLAM already tracked this frame, else not.
         ctx.live.pose = env.board.pose_of(seq);
         ctx.slam = Some(Arc::clone(&env.board));
+        ctx.live_seq = Some(seq);
         let t = Instant::now();
         let res = catch_unwind(AssertUnwindSafe(|| stage.process(&sf.frame, &mut ctx)));
         match res {
             Ok(Ok(())) => {
                 crate::metrics::stage_latency(name, t.elapsed().as_secs_f64());
-                if parts != LiveParts::NONE {
-                    env.board.update(seq, parts, &ctx.live);
+                if let (true, Some(live_seq)) = (parts != LiveParts::NONE, ctx.live_seq) {
+                    env.board.update(live_seq, parts, &ctx.live);
                 }
                 let r = StageResult {
                     stage: name,

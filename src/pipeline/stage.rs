@@ -69,6 +69,10 @@ pub struct StageContext {
     pub outputs: StageOutputs,
     /// Sent in the ack.
     pub live: LiveResults,
+    /// The frame `live` belongs to: set by the runner to the frame processed; a stage whose
+    /// live results of this call belong to an earlier frame says which, `None` when it has
+    /// none new (the acks keep showing the newest it had).
+    pub live_seq: Option<u64>,
     /// Boxes the drone detected itself (proto `Frame.detections`), for the 2D tracker.
     pub external: Vec<gs_core::Detection2D>,
     /// Live events (track changes); published on the event bus after the frame commits.
@@ -84,6 +88,7 @@ impl StageContext {
             session,
             outputs: StageOutputs::default(),
             live: LiveResults::default(),
+            live_seq: None,
             external: Vec::new(),
             events: Vec::new(),
             slam: None,

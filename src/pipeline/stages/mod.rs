@@ -6,6 +6,7 @@
 
 pub mod geo_locate;
 pub mod ground_locate;
+pub mod map_frame;
 pub mod mtdt2d;
 pub mod mtdt3d;
 pub mod sighting_join;

@@ -3,6 +3,7 @@
 //! with the frame and sent live in the acks.
 
 use super::geo_locate::GeoLocator;
+use super::map_frame::{Around, MapFrameJoin, PoseSource, Ready};
 use super::sighting_join::{Candidate, LocalPose, SightingJoin};
 use crate::pipeline::events::SightingEvent;
 use crate::pipeline::live::SlamResult;
@@ -13,7 +14,9 @@ use crate::proto;
 use crate::store::{self, DetectionRecord, TrackKind, TrackState, TrackStateRecord, TrackUpsert};
 use gs_core::{Intrinsics, RgbdFrame};
 use gs_geo::AlignConfig;
-use gs_mtdt::people3d::{People3d, People3dConfig, TrackStatus, Visibility};
+use gs_mtdt::people3d::{
+    FrameDetections, People3d, People3dConfig, TrackState3d, TrackStatus, Visibility,
+};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde_json::json;
 use std::collections::HashMap;
@@ -62,6 +65,8 @@ pub struct Mtdt3dStage {
     last_seq: u64,
     /// The newest pose hint (sessions without SLAM): the frame people are tracked in.
     odometry: Option<Isometry3<f64>>,
+    /// With SLAM: frames detected, waiting for SLAM's pose to be tracked in its map.
+    map_frame: MapFrameJoin<Held>,
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -98,7 +103,192 @@ impl Mtdt3dStage {
             uses_slam: session.pipelines.contains(&PipelineKind::Slam),
             last_seq: 0,
             odometry: None,
+            map_frame: MapFrameJoin::default(),
         })
+    }
+}
+
+/// What a frame waiting for SLAM's pose keeps: its people, fix and time.
+#[derive(Debug)]
+struct Held {
+    timestamp_ns: i64,
+    gps: Option<gs_core::GeoFix>,
+    det: FrameDetections,
+}
+
+/// The frame a set of tracks belongs to and the frame they were tracked in.
+struct FrameAt {
+    seq: u64,
+    timestamp_ns: i64,
+    gps: Option<gs_core::GeoFix>,
+    /// T_world_cam the tracker predicts in (`None`: the camera frame).
+    world: Option<Isometry3<f64>>,
+    /// How the sightings find the frame's pose.
+    local: LocalPose,
+}
+
+/// Stores the frame's 3D detections (camera frame) with the frame.
+fn push_detections(ctx: &mut StageContext, det: &FrameDetections) {
+    for p in &det.people {
+        let cues: serde_json::Map<String, serde_json::Value> = p
+            .cues
+            .named()
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), json!(v)))
+            .collect();
+        ctx.outputs.detections.push(DetectionRecord {
+            kind: TrackKind::ThreeD,
+            source: "people3d".into(),
+            bbox: Some(p.bbox),
+            position: Some(arr(&p.head)),
+            confidence: p.confidence,
+            attrs: json!({
+                "centroid": arr(&p.centroid),
+                "height": p.height,
+                "cues": cues,
+            }),
+        });
+    }
+}
+
+impl Mtdt3dStage {
+    /// Tracks the frames SLAM has given a pose, in the map frame; `now` is the frame being
+    /// processed (states of other frames are stored against their own).
+    fn track_ready(&mut self, ready: Vec<Ready<Held>>, now: u64, ctx: &mut StageContext) {
+        ctx.live_seq = None;
+        for r in ready {
+            let tracks = self.chain.track(&r.item.det, Some(&r.pose));
+            let at = FrameAt {
+                seq: r.seq,
+                timestamp_ns: r.item.timestamp_ns,
+                gps: r.item.gps,
+                world: Some(r.pose),
+                // A pose SLAM gave is the frame's; otherwise the sightings ask SLAM again
+                // (they leave a skipped frame's people out once aligned).
+                local: match r.source {
+                    PoseSource::Slam => LocalPose::Known(Some(r.pose)),
+                    PoseSource::Interpolated | PoseSource::Held => LocalPose::Slam,
+                },
+            };
+            self.emit(&at, now, &r.item.det, tracks, ctx);
+            ctx.live_seq = Some(r.seq);
+        }
+    }
+
+    /// Stores, sends live and queues for placing on Earth the validated tracks of frame
+    /// `at.seq` (processed while frame `now` is).
+    fn emit(
+        &mut self,
+        at: &FrameAt,
+        now: u64,
+        det: &FrameDetections,
+        mut tracks: Vec<TrackState3d>,
+        ctx: &mut StageContext,
+    ) {
+        // Heads and velocities in the camera frame as always; `head_map` in the local map.
+        let mut heads_map = HashMap::new();
+        if let Some(w) = &at.world {
+            let cam = w.inverse();
+            for t in &mut tracks {
+                heads_map.insert(t.id.0, t.head);
+                t.head = (cam * Point3::from(t.head)).coords;
+                t.velocity = cam.rotation * t.velocity;
+            }
+        }
+        let backfill_seq = (at.seq != now).then_some(at.seq);
+        let mut candidates = Vec::new();
+        ctx.live.people.clear();
+        for t in tracks {
+            if t.status != TrackStatus::Validated {
+                continue;
+            }
+            let seen = t.detection.is_some();
+            let span = self.spans.entry(t.id.0).or_insert(Span {
+                first_seq: at.seq,
+                last_seen: at.seq,
+                length: 0,
+                confirmed: false,
+            });
+            span.confirmed |= t.confirmed;
+            if seen {
+                span.last_seen = at.seq;
+            }
+            // The frames from the first to the last detection (as the 2D stage counts).
+            span.length = span.last_seen.saturating_sub(span.first_seq) + 1;
+            let head_map = heads_map.get(&t.id.0).copied();
+            let status = match t.visibility {
+                Visibility::Lost => store::TrackStatus::Lost,
+                _ if span.confirmed => store::TrackStatus::Confirmed,
+                _ => store::TrackStatus::Tentative,
+            };
+            // Per frame: a seen state the chain did not confirm is tentative.
+            let state = if seen && !t.confirmed {
+                TENTATIVE
+            } else {
+                visibility_state(t.visibility)
+            };
+            let bbox = t.detection.map(|d| det.people[d].bbox);
+            ctx.outputs.tracks.push(TrackUpsert {
+                track_id: t.id.0,
+                kind: TrackKind::ThreeD,
+                status,
+                first_seq: span.first_seq,
+                last_seq: span.last_seen,
+                length: span.length,
+            });
+            ctx.outputs.track_states.push(TrackStateRecord {
+                track_id: t.id.0,
+                kind: TrackKind::ThreeD,
+                bbox,
+                velocity: arr(&t.velocity).to_vec(),
+                head: Some(arr(&t.head)),
+                head_map: head_map.as_ref().map(arr),
+                state,
+                predicted: !seen,
+                backfill_seq,
+            });
+            let o = Observed {
+                track_id: t.id.0,
+                visible: seen,
+                bbox,
+                velocity: arr(&t.velocity).to_vec(),
+                head: Some(arr(&t.head)),
+                state,
+            };
+            ctx.events.extend(self.changes.observe(at.seq, o));
+            // The live people are the confirmed ones (a tentative track is not yet a person).
+            let person = t.visibility != Visibility::Lost && span.confirmed && state != TENTATIVE;
+            if let (true, Some(d)) = (person, t.detection) {
+                candidates.push(Candidate {
+                    track_id: t.id.0,
+                    head_cam: t.head,
+                    bbox,
+                    confidence: det.people[d].confidence,
+                });
+            }
+            if person {
+                ctx.live.people.push(proto::Person3D {
+                    id: t.id.0,
+                    x: t.head.x,
+                    y: t.head.y,
+                    z: t.head.z,
+                    vx: t.velocity.x,
+                    vy: t.velocity.y,
+                    vz: t.velocity.z,
+                    state: t.visibility.as_str().into(),
+                    head_map: head_map.map(|h| proto::Pose {
+                        tx: h.x,
+                        ty: h.y,
+                        tz: h.z,
+                        qw: 1.0,
+                        ..Default::default()
+                    }),
+                });
+            }
+        }
+        ctx.events.extend(self.changes.finish(at.seq));
+        self.geo
+            .push(at.seq, at.timestamp_ns, at.gps, at.local, candidates);
     }
 }
 
@@ -129,157 +319,57 @@ impl Stage for Mtdt3dStage {
         let Some(depth) = frame.depth.as_ref() else {
             return Ok(());
         };
-        // Without SLAM, the drone's odometry (pose hints) is the tracking frame: a person
-        // standing still stays still while the drone flies and turns, so a track lost behind
-        // the turn is not given to whoever appears where it was in the image. A frame without
-        // a hint keeps the last one (the drone is taken to hold still). SLAM's pose of a frame
-        // comes after the 3D stage is done with it, so with SLAM tracking stays in the camera.
-        if !self.uses_slam {
-            self.odometry = frame.pose_hint.or(self.odometry);
-        }
-        let odometry = self.odometry;
-        let (out, mut tracks) = match &odometry {
-            Some(w) => self
-                .chain
-                .process_in_world(depth, Some(&frame.color), &self.intrinsics, w),
-            None => self
-                .chain
-                .process(depth, Some(&frame.color), &self.intrinsics),
-        }
-        .map_err(err)?;
-        // Heads and velocities in the camera frame as always; `head_map` in the local map.
-        let mut heads_map = HashMap::new();
-        if let Some(w) = &odometry {
-            let cam = w.inverse();
-            for t in &mut tracks {
-                heads_map.insert(t.id.0, t.head);
-                t.head = (cam * Point3::from(t.head)).coords;
-                t.velocity = cam.rotation * t.velocity;
-            }
-        }
-        let world = ctx.live.pose.as_ref().map(pose_of);
-        let local = match (self.uses_slam, world) {
-            (false, _) => LocalPose::Known(frame.pose_hint),
-            // SLAM already tracked this frame.
-            (true, Some(w)) => LocalPose::Known(Some(w)),
-            (true, None) => LocalPose::Slam,
-        };
-        let mut candidates = Vec::new();
         self.last_seq = self.last_seq.max(frame.seq);
-        for p in &out.people {
-            let cues: serde_json::Map<String, serde_json::Value> = p
-                .cues
-                .named()
-                .into_iter()
-                .map(|(k, v)| (k.to_string(), json!(v)))
-                .collect();
-            ctx.outputs.detections.push(DetectionRecord {
-                kind: TrackKind::ThreeD,
-                source: "people3d".into(),
-                bbox: Some(p.bbox),
-                position: Some(arr(&p.head)),
-                confidence: p.confidence,
-                attrs: json!({
-                    "centroid": arr(&p.centroid),
-                    "height": p.height,
-                    "cues": cues,
-                }),
-            });
+        if self.uses_slam {
+            // People are detected now; the frame is tracked in SLAM's map once SLAM has made
+            // something of it (map_frame), so a person standing still stays still.
+            let det = self
+                .chain
+                .detector
+                .detect(depth, Some(&frame.color), &self.intrinsics)
+                .map_err(err)?;
+            push_detections(ctx, &det);
+            self.map_frame.push(
+                frame.seq,
+                Held {
+                    timestamp_ns: frame.timestamp_ns,
+                    gps: frame.gps,
+                    det,
+                },
+            );
+            // The runner's join: SLAM may have tracked this very frame already.
+            let current = ctx.live.pose;
+            let slam = |s: u64| match current {
+                Some(p) if s == frame.seq => SlamResult::Tracked(p),
+                _ => slam_result(ctx, s),
+            };
+            let ready = self
+                .map_frame
+                .ready(frame.seq, slam, |s| slam_around(ctx, s), false);
+            self.track_ready(ready, frame.seq, ctx);
+        } else {
+            // Without SLAM, the drone's odometry (pose hints) is the tracking frame: a person
+            // standing still stays still while the drone flies and turns, so a track lost
+            // behind the turn is not given to whoever appears where it was in the image. A
+            // frame without a hint keeps the last one (the drone is taken to hold still).
+            self.odometry = frame.pose_hint.or(self.odometry);
+            let odometry = self.odometry;
+            let det = self
+                .chain
+                .detector
+                .detect(depth, Some(&frame.color), &self.intrinsics)
+                .map_err(err)?;
+            let tracks = self.chain.track(&det, odometry.as_ref());
+            push_detections(ctx, &det);
+            let at = FrameAt {
+                seq: frame.seq,
+                timestamp_ns: frame.timestamp_ns,
+                gps: frame.gps,
+                world: odometry,
+                local: LocalPose::Known(frame.pose_hint),
+            };
+            self.emit(&at, frame.seq, &det, tracks, ctx);
         }
-        for t in tracks {
-            if t.status != TrackStatus::Validated {
-                continue;
-            }
-            let seen = t.detection.is_some();
-            let span = self.spans.entry(t.id.0).or_insert(Span {
-                first_seq: frame.seq,
-                last_seen: frame.seq,
-                length: 0,
-                confirmed: false,
-            });
-            span.confirmed |= t.confirmed;
-            if seen {
-                span.last_seen = frame.seq;
-            }
-            // The frames from the first to the last detection (as the 2D stage counts).
-            span.length = span.last_seen.saturating_sub(span.first_seq) + 1;
-            let head_map = heads_map
-                .get(&t.id.0)
-                .copied()
-                .or_else(|| world.map(|w| (w * Point3::from(t.head)).coords));
-            let status = match t.visibility {
-                Visibility::Lost => store::TrackStatus::Lost,
-                _ if span.confirmed => store::TrackStatus::Confirmed,
-                _ => store::TrackStatus::Tentative,
-            };
-            // Per frame: a seen state the chain did not confirm is tentative.
-            let state = if seen && !t.confirmed {
-                TENTATIVE
-            } else {
-                visibility_state(t.visibility)
-            };
-            ctx.outputs.tracks.push(TrackUpsert {
-                track_id: t.id.0,
-                kind: TrackKind::ThreeD,
-                status,
-                first_seq: span.first_seq,
-                last_seq: span.last_seen,
-                length: span.length,
-            });
-            ctx.outputs.track_states.push(TrackStateRecord {
-                track_id: t.id.0,
-                kind: TrackKind::ThreeD,
-                bbox: t.detection.map(|d| out.people[d].bbox),
-                velocity: arr(&t.velocity).to_vec(),
-                head: Some(arr(&t.head)),
-                head_map: head_map.as_ref().map(arr),
-                state,
-                predicted: !seen,
-                backfill_seq: None,
-            });
-            let o = Observed {
-                track_id: t.id.0,
-                visible: seen,
-                bbox: t.detection.map(|d| out.people[d].bbox),
-                velocity: arr(&t.velocity).to_vec(),
-                head: Some(arr(&t.head)),
-                state,
-            };
-            ctx.events.extend(self.changes.observe(frame.seq, o));
-            // The live people are the confirmed ones (a tentative track is not yet a person).
-            let person = t.visibility != Visibility::Lost && span.confirmed && state != TENTATIVE;
-            if let (true, Some(d)) = (person, t.detection) {
-                let b = out.people[d].bbox;
-                candidates.push(Candidate {
-                    track_id: t.id.0,
-                    head_cam: t.head,
-                    bbox: Some(b),
-                    confidence: out.people[d].confidence,
-                });
-            }
-            if person {
-                ctx.live.people.push(proto::Person3D {
-                    id: t.id.0,
-                    x: t.head.x,
-                    y: t.head.y,
-                    z: t.head.z,
-                    vx: t.velocity.x,
-                    vy: t.velocity.y,
-                    vz: t.velocity.z,
-                    state: t.visibility.as_str().into(),
-                    head_map: head_map.map(|h| proto::Pose {
-                        tx: h.x,
-                        ty: h.y,
-                        tz: h.z,
-                        qw: 1.0,
-                        ..Default::default()
-                    }),
-                });
-            }
-        }
-        ctx.events.extend(self.changes.finish(frame.seq));
-        self.geo
-            .push(frame.seq, frame.timestamp_ns, frame.gps, local, candidates);
         let placed = self.geo.drain(frame.seq, |s| slam_result(ctx, s), false);
         ctx.events
             .extend(placed.iter().map(SightingEvent::to_stage_event));
@@ -294,6 +384,21 @@ impl Stage for Mtdt3dStage {
         // SLAM finishes its last frames on its own thread: wait for their poses (bounded),
         // then place what still waits as without a pose.
         let deadline = std::time::Instant::now() + wait;
+        loop {
+            let flush = std::time::Instant::now() >= deadline;
+            let ready = self.map_frame.ready(
+                self.last_seq,
+                |s| slam_result(ctx, s),
+                |s| slam_around(ctx, s),
+                flush,
+            );
+            // Stored with the session's last frame: each state says its own frame.
+            self.track_ready(ready, u64::MAX, ctx);
+            if self.map_frame.pending() == 0 || flush {
+                break;
+            }
+            std::thread::sleep(FINISH_POLL);
+        }
         loop {
             let placed = self
                 .geo
@@ -310,6 +415,18 @@ impl Stage for Mtdt3dStage {
             .extend(placed.iter().map(SightingEvent::to_stage_event));
         Ok(())
     }
+}
+
+/// The tracked SLAM poses around frame `seq` (none outside a running session).
+fn slam_around(ctx: &StageContext, seq: u64) -> Around {
+    let Some(board) = ctx.slam.as_ref() else {
+        return (None, None);
+    };
+    let (a, b) = board.tracked_around(seq);
+    (
+        a.map(|(s, p)| (s, pose_of(&p))),
+        b.map(|(s, p)| (s, pose_of(&p))),
+    )
 }
 
 /// What SLAM made of frame `seq` (nothing to wait for outside a running session).
@@ -467,44 +584,72 @@ mod tests {
         }
     }
 
-    /// Issue 13's moving drone: with odometry (pose hints) the stage tracks in that frame, so
-    /// a person standing still while the camera arcs around keeps one id and one place.
-    #[test]
-    fn a_person_standing_still_keeps_one_id_and_place_while_the_drone_flies() {
+    /// Issue 13's moving drone: a person standing still while the camera arcs around keeps
+    /// one id and one place when the stage tracks in the drone's world, which is its
+    /// odometry (pose hints) without SLAM and SLAM's poses, arriving `slam_lag` frames after
+    /// the 3D stage saw the frame, with it.
+    fn still_person_keeps_one_id(slam_lag: Option<u64>) {
         let sim = Simulator::new(SimConfig::validation_arc()).expect("sim");
-        let session = session_of(&sim, vec![PipelineKind::Mtdt3d]);
+        let pipelines = match slam_lag {
+            Some(_) => vec![PipelineKind::Slam, PipelineKind::Mtdt3d],
+            None => vec![PipelineKind::Mtdt3d],
+        };
+        let session = session_of(&sim, pipelines);
+        let board = Arc::new(crate::pipeline::live::LiveBoard::default());
         // Person 3 of validation_arc stands still at (0.8, 1.4).
         const STILL: u64 = 3;
         let mut stage = Mtdt3dStage::new(&session).expect("stage");
         let mut ids = std::collections::BTreeMap::<u64, usize>::new();
         let mut places = Vec::new();
-        for i in (0..sim.len()).step_by(2) {
+        let (mut late, mut states) = (0, 0);
+        let frames: Vec<_> = (0..sim.len()).step_by(2).collect();
+        let mut poses = std::collections::HashMap::new();
+        for (n, &i) in frames.iter().enumerate() {
             let mut f = sim.render(i).expect("render");
-            f.frame.pose_hint = Some(f.pose);
-            let Some(truth) = f
+            f.frame.seq = i as u64 + 1;
+            poses.insert(f.frame.seq, f.pose);
+            let mut ctx = StageContext::new(session.clone());
+            match slam_lag {
+                None => f.frame.pose_hint = Some(f.pose),
+                Some(lag) => {
+                    // SLAM's pose of the frame `lag` frames back arrives now.
+                    if let Some(&j) = n.checked_sub(lag as usize).and_then(|k| frames.get(k)) {
+                        let live = crate::pipeline::stage::LiveResults {
+                            pose: Some(proto_pose(&poses[&(j as u64 + 1)])),
+                            ..Default::default()
+                        };
+                        board.update(j as u64 + 1, crate::pipeline::live::LiveParts::POSE, &live);
+                    }
+                    ctx.slam = Some(board.clone());
+                }
+            }
+            let truth = f
                 .people
                 .iter()
                 .find(|p| p.id == STILL && p.visibility > 0.5)
-            else {
-                stage
-                    .process(&f.frame, &mut StageContext::new(session.clone()))
-                    .expect("process");
-                continue;
-            };
-            let at = Vector3::from(truth.head_world);
-            let mut ctx = StageContext::new(session.clone());
+                .map(|t| Vector3::from(t.head_world));
             stage.process(&f.frame, &mut ctx).expect("process");
             for s in ctx.outputs.track_states.iter().filter(|s| !s.predicted) {
-                let map = Vector3::from(s.head_map.expect("head_map from odometry"));
+                let seq = s.backfill_seq.unwrap_or(f.frame.seq);
+                late += usize::from(s.backfill_seq.is_some());
+                states += 1;
+                let map = Vector3::from(s.head_map.expect("head_map"));
                 let head = Vector3::from(s.head.expect("head"));
-                // head stays in the camera frame, head_map is its place in the odometry world.
-                let want = (f.pose * Point3::from(head)).coords;
+                // head stays in the camera frame, head_map is its place in the world, each
+                // with the pose of the state's own frame.
+                let want = (poses[&seq] * Point3::from(head)).coords;
                 assert!((map - want).norm() < 1e-6, "{map:?} vs {want:?}");
-                if (map - at).xy().norm() < 0.3 {
-                    *ids.entry(s.track_id).or_default() += 1;
-                    places.push(map);
+                if let Some(at) = truth {
+                    if (map - at).xy().norm() < 0.3 {
+                        *ids.entry(s.track_id).or_default() += 1;
+                        places.push(map);
+                    }
                 }
             }
+        }
+        if let Some(lag) = slam_lag {
+            // Every state came `lag` frames after its frame, stored against its own frame.
+            assert!(lag == 0 || late == states, "{late} of {states} states late");
         }
         let seen: usize = ids.values().sum();
         assert!(seen >= 40, "the still person was tracked on {seen} frames");
@@ -519,5 +664,17 @@ mod tests {
             .map(|p| (p - mean).xy().norm())
             .fold(0.0, f64::max);
         assert!(spread < 0.2, "the still person's head_map moved {spread} m");
+    }
+
+    #[test]
+    fn a_person_standing_still_keeps_one_id_and_place_while_the_drone_flies() {
+        still_person_keeps_one_id(None);
+    }
+
+    /// With SLAM the frame waits for SLAM's pose (here 3 frames late) and is tracked in the
+    /// map frame, its states stored against their own frame.
+    #[test]
+    fn with_slam_people_are_tracked_in_the_map_once_slams_pose_of_their_frame_comes() {
+        still_person_keeps_one_id(Some(3));
     }
 }

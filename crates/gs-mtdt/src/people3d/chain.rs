@@ -59,6 +59,14 @@ impl People3d {
         pose: Option<&Pose>,
     ) -> Result<(FrameDetections, Vec<TrackState3d>)> {
         let det = self.detector.detect(depth, color, intrinsics)?;
+        let tracks = self.track(&det, pose);
+        Ok((det, tracks))
+    }
+
+    /// The tracking half of [`People3d::process_in_world`] (`Some` pose) or
+    /// [`People3d::process`] (`None`), for a caller that detects now and tracks once the
+    /// frame's camera pose is known (the service's 3D stage waits so for SLAM's pose).
+    pub fn track(&mut self, det: &FrameDetections, pose: Option<&Pose>) -> Vec<TrackState3d> {
         let to_track = |p: &nalgebra::Vector3<f64>| match pose {
             Some(w) => (w * Point3::from(*p)).coords,
             None => *p,
@@ -76,7 +84,6 @@ impl People3d {
             })
             .collect();
         let non_people: Vec<_> = det.non_people.iter().map(to_track).collect();
-        let tracks = self.tracker.update_with_non_people(&meas, &non_people);
-        Ok((det, tracks))
+        self.tracker.update_with_non_people(&meas, &non_people)
     }
 }
