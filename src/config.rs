@@ -189,9 +189,11 @@ pub struct PipelineConfig {
     /// How long a closing session waits for its stages' late results (the SLAM backend's last
     /// keyframes), milliseconds; what is still in flight after it is logged and lost.
     pub finish_wait_ms: u64,
-    /// Nice level of the 2D stage's thread (Linux): its detector takes the newest frame and
-    /// may skip, while SLAM tracking wants every frame; under contention it yields to them.
-    /// (SLAM's backend runs at gs-slam's `threading.backend_nice`, the same level by default.)
+    /// Nice level of the 2D and 3D stages' threads (Linux): they take the newest frame and
+    /// may skip, while SLAM tracking wants every frame; under contention they yield to it.
+    /// (SLAM's backend runs at gs-slam's `threading.backend_nice`, the same level by default:
+    /// with the 3D stage at 0 the backend starved, the frontend waited on its full keyframe
+    /// queue and two drones' SLAM fell from 99 % to 38-55 % of their frames.)
     pub detector_nice: i32,
 }
 

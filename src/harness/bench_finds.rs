@@ -67,6 +67,11 @@ pub struct FindsBench {
     /// Database (default: a fresh SQLite file in a temporary folder).
     #[arg(long)]
     pub database_url: Option<String>,
+    /// Fly as drones do, at the scene's frame rate with acks that do not wait for perception
+    /// (stages skip what they cannot keep up with), instead of as fast as every stage takes
+    /// every frame.
+    #[arg(long)]
+    pub live: bool,
 }
 
 /// When each find first appeared, and the (session, seq) of the frame that made it.
@@ -309,8 +314,8 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
                 depth_scale: base.depth_scale,
                 frame_rate: base.fps as f32,
                 pipelines: pipelines.clone(),
-                // Flown as fast as the service takes it: every stage sees every frame.
-                wait_for_perception: Some(true),
+                // Replayed: as fast as the service takes it, every stage sees every frame.
+                wait_for_perception: Some(!a.live),
                 gps_sigma_m: Some(a.gps_sigma_m),
                 ..Default::default()
             };
@@ -321,6 +326,11 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
             );
             pb.set_message(f.drone_id.clone());
             let (url, frames) = (url.clone(), f.frames.clone());
+            let pacing = if a.live {
+                Pacing::Fps(base.fps)
+            } else {
+                Pacing::Fast
+            };
             runs.push(tokio::spawn(async move {
                 let n = frames.len() as u64;
                 let make = |i: u64| -> anyhow::Result<proto::Frame> {
@@ -329,7 +339,7 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
                         .cloned()
                         .ok_or_else(|| anyhow::anyhow!("no frame {i}"))
                 };
-                let r = drone::fly(&url, open, n, make, Pacing::Fast, &pb).await;
+                let r = drone::fly(&url, open, n, make, pacing, &pb).await;
                 pb.finish_and_clear();
                 let (session, _) = r?;
                 drone::close(&url, &session).await?;
@@ -359,6 +369,15 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
             }
         }
         let born = born.lock().unwrap_or_else(|p| p.into_inner()).clone();
+        // What each stage of each drone processed and skipped (live flights skip).
+        let mut stages = serde_json::Map::new();
+        for s in &sessions {
+            let r = serde_json::to_value(store.get_session(s).await?)?;
+            stages.insert(
+                s.clone(),
+                json!({"frames_processed": r["frames_processed"], "frames_skipped": r["frames_skipped"]}),
+            );
+        }
         server.shutdown().await;
         let truth_of: HashMap<&str, &Flight> = sessions
             .iter()
@@ -366,9 +385,11 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
             .zip(flights.iter())
             .collect();
         let at_ground = colour_only(&a.scene);
-        anyhow::Ok(score(
+        let mut report = score(
             &finds, &people_of, &truth_of, &born, &received, &sessions, at_ground,
-        ))
+        );
+        report["stages"] = serde_json::Value::Object(stages);
+        anyhow::Ok(report)
     })?;
     println!("{}", serde_json::to_string(&report)?);
     Ok(())

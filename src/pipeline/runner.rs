@@ -121,7 +121,7 @@ pub(super) fn spawn(
     let id = env.info.id.get(..8).unwrap_or(&env.info.id).to_owned();
     let thread = std::thread::Builder::new()
         .name(format!("gs-{name}-{id}"))
-        .spawn(move || run(&env, name, source, &q))
+        .spawn(move || run(&env, name, source, &q, policy == Policy::NewestWins))
         .map_err(crate::Error::Io)?;
     let input = StageInput {
         name,
@@ -173,12 +173,21 @@ fn turn_off(
     });
 }
 
-fn run(env: &RunnerEnv, name: &'static str, source: Source, queue: &DropOldestQueue<StageFrame>) {
+/// Runs a stage's thread; one that `yields` (takes the newest frame, may skip) runs at the
+/// lower `detector_nice` priority so that under contention SLAM, for which a skipped frame
+/// costs a harder alignment, keeps the CPU it needs.
+fn run(
+    env: &RunnerEnv,
+    name: &'static str,
+    source: Source,
+    queue: &DropOldestQueue<StageFrame>,
+    yields: bool,
+) {
     let mut stage = match build(&env.info, source, env.stage_options) {
         Ok(s) => s,
         Err(reason) => return turn_off(env, name, queue, reason),
     };
-    if name == PipelineKind::Mtdt2d.as_str() && !gs_core::thread_nice(env.detector_nice) {
+    if yields && !gs_core::thread_nice(env.detector_nice) {
         tracing::debug!(stage = name, "could not lower the thread's priority");
     }
     let parts = stage.live_parts();
