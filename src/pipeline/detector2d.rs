@@ -114,18 +114,26 @@ mod tests {
         assert_eq!(config_for(None).detector, DetectorKind::Auto);
     }
 
+    /// `learned` and `auto` (the default) with the model missing or corrupt: motion + HOG.
     #[test]
-    fn a_learned_choice_without_its_model_falls_back_to_motion_hog() {
+    fn a_learned_or_auto_choice_without_a_usable_model_falls_back_to_motion_hog() {
         let dir = tempfile::tempdir().expect("tempdir");
-        let cfg = Mtdt2dConfig {
-            learned: LearnedConfig {
-                model: dir.path().join(MODEL_FILE),
-                ..LearnedConfig::default()
-            },
-            ..Mtdt2dConfig::learned()
-        };
-        let (m, used) = build(cfg).expect("falls back");
-        assert_eq!(used.detector, DetectorKind::MotionHog);
-        assert_eq!(m.config().detector, DetectorKind::MotionHog);
+        let missing = dir.path().join(MODEL_FILE);
+        let corrupt = dir.path().join("corrupt.pb");
+        std::fs::write(&corrupt, b"not a TensorFlow graph").expect("write");
+        for model in [missing, corrupt] {
+            for base in [Mtdt2dConfig::learned(), Mtdt2dConfig::auto()] {
+                let cfg = Mtdt2dConfig {
+                    learned: LearnedConfig {
+                        model: model.clone(),
+                        ..LearnedConfig::default()
+                    },
+                    ..base
+                };
+                let (m, used) = build(cfg).expect("falls back");
+                assert_eq!(used.detector, DetectorKind::MotionHog, "{model:?}");
+                assert_eq!(m.config().detector, DetectorKind::MotionHog);
+            }
+        }
     }
 }
