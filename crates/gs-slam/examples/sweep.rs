@@ -2,7 +2,8 @@
 //! and without loop closure (with each loop edge's error against the simulator's truth) and the
 //! frontend's CPU ms per frame at 640x480, for the default config patched by the JSON in
 //! `SLAM_CFG` (e.g. `SLAM_CFG='{"dense":{"convergence":1e-4}}'`); `WHAT=cab,loop,bench` picks
-//! the parts (`pingpong` adds flights that revisit their path: keyframes per pass, ATE;
+//! the parts (`field` the open-air yard of `bench finds`, `FIELD_STEP=k` every k-th frame;
+//! `pingpong` adds flights that revisit their path: keyframes per pass, ATE;
 //! `holdout` the scene nobody tunes on).
 //! `cargo run --release -p gs-slam --example sweep`.
 use gs_core::{ColorImage, DepthImage, Intrinsics, RgbdFrame};
@@ -225,6 +226,54 @@ fn main() {
                 gt.len() - est.len()
             );
         }
+    }
+    if what.contains("field") {
+        // bench finds' open-air yard (drone A's lap, 30 fps): what tracking costs outdoors,
+        // where much of the view is far ground or nothing, frame by frame and per keyframe.
+        let sim = Simulator::new(SimConfig::field_search()).unwrap();
+        let n: usize = std::env::var("FIELD_FRAMES").map_or(sim.len(), |v| v.parse().unwrap());
+        let step: usize = std::env::var("FIELD_STEP").map_or(1, |v| v.parse().unwrap());
+        let mut slam = Slam::new(&cfg, &sim.config().intrinsics).unwrap();
+        let (mut gt, mut states, mut ft, mut bt, mut worst) =
+            (Vec::new(), String::new(), 0.0, 0.0, 0.0f64);
+        let frames: Vec<usize> = (0..n.min(sim.len())).step_by(step.max(1)).collect();
+        for &i in &frames {
+            let f = sim.render(i).unwrap().frame;
+            gt.push(StampedPose {
+                timestamp: f.timestamp_ns as f64 * 1e-9,
+                pose: sim.pose(i),
+            });
+            let c0 = cpu();
+            let out = slam.track(&f).unwrap();
+            let dt = cpu() - c0;
+            ft += dt;
+            worst = worst.max(dt);
+            states.push(match (&out.state, out.new_keyframe.is_some()) {
+                (TrackingState::Lost, _) => 'L',
+                (TrackingState::Relocalised, _) => 'R',
+                (_, true) => 'K',
+                _ => '.',
+            });
+            if let Some(kf) = out.new_keyframe.clone() {
+                let c1 = cpu();
+                slam.map_keyframe(kf).unwrap();
+                bt += cpu() - c1;
+            }
+        }
+        println!("  states {states}");
+        let kfs = slam.backend().keyframes().len();
+        let ate = evaluate_trajectory(&gt, &traj(&slam), &TrajectoryConfig::default())
+            .map(|m| m.ate_rmse)
+            .unwrap_or(f64::NAN);
+        println!(
+            "FIELD step {step} frames {} ate {ate:.4} lost {} kfs {kfs} front_ms {:.1} \
+             worst_ms {:.0} backend_ms_per_kf {:.0}",
+            frames.len(),
+            states.matches('L').count(),
+            ft * 1e3 / frames.len().max(1) as f64,
+            worst * 1e3,
+            bt * 1e3 / kfs.max(1) as f64
+        );
     }
     if what.contains("demo") {
         // The demo flight (`groundstation demo`): a sideways glide past three walking people.
