@@ -82,6 +82,8 @@ struct Inner {
     now: LiveSnapshot,
     /// (seq, pose) of the newest SLAM results, oldest first; `None` = tracked but lost.
     poses: VecDeque<(u64, Option<proto::Pose>)>,
+    /// The session's SLAM stage was turned off: nothing more will come.
+    slam_off: bool,
 }
 
 /// Shared by the stage runners (writers) and the store writer (reader, for the acks).
@@ -134,6 +136,8 @@ impl LiveBoard {
             Some((_, Some(p))) => SlamResult::Tracked(*p),
             Some((_, None)) => SlamResult::Lost,
             None if g.poses.back().is_some_and(|(newest, _)| *newest > seq) => SlamResult::Never,
+            // SLAM is gone: as good as lost (people placed at the drone, the pose held).
+            None if g.slam_off => SlamResult::Lost,
             None => SlamResult::Pending,
         }
     }
@@ -147,6 +151,12 @@ impl LiveBoard {
             tracked().rev().find(|(s, _)| *s <= seq),
             tracked().find(|(s, _)| *s > seq),
         )
+    }
+
+    /// The session's SLAM stage was turned off: frames it has not processed count as lost
+    /// (what waits for their poses stops waiting).
+    pub fn slam_stopped(&self) {
+        self.lock().slam_off = true;
     }
 
     /// The SLAM pose of frame `seq`, when SLAM has processed that frame and tracked it.
@@ -218,6 +228,10 @@ mod tests {
         b.update(6, LiveParts::POSE, &l);
         assert_eq!(b.tracked_around(3).1, Some((6, pose(6.0))));
         assert_eq!(b.tracked_around(1), (None, Some((2, pose(1.0)))));
+        // A SLAM stage turned off: what it has not processed counts as lost.
+        b.slam_stopped();
+        assert_eq!(b.slam_result(7), SlamResult::Lost);
+        assert_eq!(b.slam_result(2), SlamResult::Tracked(pose(1.0)));
     }
 
     #[test]

@@ -164,6 +164,10 @@ fn turn_off(
 ) {
     tracing::error!(session = %env.info.id, stage = name, "stage turned off: {reason}");
     crate::metrics::stage_failed(name);
+    if name == PipelineKind::Slam.as_str() {
+        // The 3D stage and the sightings stop waiting for SLAM's poses.
+        env.board.slam_stopped();
+    }
     queue.close();
     while queue.pop().is_some() {}
     // A closed writer means the session is gone; nothing is left to tell.

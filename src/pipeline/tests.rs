@@ -517,3 +517,96 @@ async fn resends_are_duplicates_and_sessions_do_not_wait_for_each_other() {
         .expect("some");
     assert_eq!((rec.frames_stored, rec.frames_duplicate), (3, 1));
 }
+
+/// A SLAM stand-in (named "slam", with the pose part) that panics on its first frame.
+struct SlamPanics;
+
+impl Stage for SlamPanics {
+    fn name(&self) -> &'static str {
+        PipelineKind::Slam.as_str()
+    }
+    fn live_parts(&self) -> live::LiveParts {
+        live::LiveParts::POSE
+    }
+    fn process(&mut self, f: &gs_core::RgbdFrame, _: &mut StageContext) -> Result<(), StageError> {
+        panic!("SLAM broke on frame {}", f.seq);
+    }
+}
+
+/// Records what SLAM made of each frame it sees, as the 3D stage asks it.
+struct AsksSlam(Arc<StdMutex<Vec<(u64, live::SlamResult)>>>);
+
+impl Stage for AsksSlam {
+    fn name(&self) -> &'static str {
+        "asks"
+    }
+    fn process(
+        &mut self,
+        f: &gs_core::RgbdFrame,
+        ctx: &mut StageContext,
+    ) -> Result<(), StageError> {
+        let r = ctx
+            .slam
+            .as_ref()
+            .map_or(live::SlamResult::Never, |b| b.slam_result(f.seq));
+        self.0
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push((f.seq, r));
+        ctx.events
+            .push(crate::pipeline::track_events::test_track_event(f.seq, 1));
+        Ok(())
+    }
+}
+
+/// A SLAM stage that is turned off ends the wait of whoever waits for its poses: frames after
+/// it count as lost, not as pending (the 3D stage would hold each one 30 frames).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_slam_stage_turned_off_leaves_no_one_waiting_for_its_poses() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = sqlite(&dir).await;
+    let info = session(&store).await;
+    let bus = EventBus::default();
+    let mut rx = bus.subscribe();
+    let seen = Arc::new(StdMutex::new(Vec::new()));
+    let p = Pipeline::start_with(
+        info.clone(),
+        store.clone(),
+        IngestConfig::default(),
+        &PipelineConfig::default(),
+        bus.clone(),
+        Some(vec![Box::new(SlamPanics), Box::new(AsksSlam(seen.clone()))]),
+    )
+    .await
+    .expect("start");
+    let mut turned_off = false;
+    for seq in 1..=4 {
+        let a = p
+            .submit(synth::rgbd_frame(&info.id, seq, W, H))
+            .await
+            .await
+            .expect("ack");
+        assert_eq!(a.status, AckStatus::AckStored as i32, "{}", a.reason);
+        // Frame 1 turns SLAM off: wait for that and for the asking stage's event of the frame.
+        let mut asked = false;
+        while !(asked && turned_off) {
+            match next_event(&mut rx).await.body {
+                events::EventBody::StageFailed(f) => {
+                    assert_eq!(f.stage, "slam");
+                    turned_off = true;
+                }
+                events::EventBody::Track(t) if t.seq == seq => asked = true,
+                _ => {}
+            }
+        }
+        assert!(turned_off, "SLAM was turned off by frame {seq}");
+    }
+    p.shutdown().await;
+    let seen = seen.lock().unwrap_or_else(|p| p.into_inner()).clone();
+    let after: Vec<_> = seen.iter().filter(|(s, _)| *s >= 2).collect();
+    assert!(!after.is_empty(), "{seen:?}");
+    assert!(
+        after.iter().all(|(_, r)| *r == live::SlamResult::Lost),
+        "{seen:?}"
+    );
+}
