@@ -64,6 +64,30 @@ async fn start(store: &Store, info: &SessionInfo, stages: Vec<Box<dyn Stage>>) -
     .expect("start")
 }
 
+/// As [`start`] with the default configuration, and a subscription to the session's events.
+async fn start_watched(
+    store: &Store,
+    info: &SessionInfo,
+    stages: Vec<Box<dyn Stage>>,
+) -> (
+    Arc<Pipeline>,
+    tokio::sync::broadcast::Receiver<events::Event>,
+) {
+    let bus = EventBus::default();
+    let rx = bus.subscribe();
+    let p = Pipeline::start_with(
+        info.clone(),
+        store.clone(),
+        IngestConfig::default(),
+        &PipelineConfig::default(),
+        bus,
+        Some(stages),
+    )
+    .await
+    .expect("start");
+    (p, rx)
+}
+
 async fn frames(store: &Store, id: &str) -> Vec<FrameMeta> {
     let q = FrameQuery {
         from_seq: None,
@@ -346,18 +370,8 @@ async fn a_panicking_stage_is_turned_off_and_the_session_goes_on() {
     let dir = tempfile::tempdir().expect("tmp");
     let store = sqlite(&dir).await;
     let info = session(&store).await;
-    let bus = EventBus::default();
-    let mut rx = bus.subscribe();
-    let p = Pipeline::start_with(
-        info.clone(),
-        store.clone(),
-        IngestConfig::default(),
-        &PipelineConfig::default(),
-        bus.clone(),
-        Some(vec![Box::new(PanicsOn(3)), Box::new(Emits)]),
-    )
-    .await
-    .expect("start");
+    let (p, mut rx) =
+        start_watched(&store, &info, vec![Box::new(PanicsOn(3)), Box::new(Emits)]).await;
     const N: u64 = 8;
     let mut failed = Vec::new();
     for seq in 1..=N {
@@ -437,18 +451,7 @@ async fn live_results_in_an_ack_name_the_frame_they_belong_to() {
     let dir = tempfile::tempdir().expect("tmp");
     let store = sqlite(&dir).await;
     let info = session(&store).await;
-    let bus = EventBus::default();
-    let mut rx = bus.subscribe();
-    let p = Pipeline::start_with(
-        info.clone(),
-        store.clone(),
-        IngestConfig::default(),
-        &PipelineConfig::default(),
-        bus.clone(),
-        Some(vec![Box::new(Poses)]),
-    )
-    .await
-    .expect("start");
+    let (p, mut rx) = start_watched(&store, &info, vec![Box::new(Poses)]).await;
     let first = p
         .submit(synth::rgbd_frame(&info.id, 1, W, H))
         .await
@@ -566,19 +569,13 @@ async fn a_slam_stage_turned_off_leaves_no_one_waiting_for_its_poses() {
     let dir = tempfile::tempdir().expect("tmp");
     let store = sqlite(&dir).await;
     let info = session(&store).await;
-    let bus = EventBus::default();
-    let mut rx = bus.subscribe();
     let seen = Arc::new(StdMutex::new(Vec::new()));
-    let p = Pipeline::start_with(
-        info.clone(),
-        store.clone(),
-        IngestConfig::default(),
-        &PipelineConfig::default(),
-        bus.clone(),
-        Some(vec![Box::new(SlamPanics), Box::new(AsksSlam(seen.clone()))]),
+    let (p, mut rx) = start_watched(
+        &store,
+        &info,
+        vec![Box::new(SlamPanics), Box::new(AsksSlam(seen.clone()))],
     )
-    .await
-    .expect("start");
+    .await;
     let mut turned_off = false;
     for seq in 1..=4 {
         let a = p
