@@ -339,14 +339,16 @@ pub struct TrackStateRecord {
     pub velocity: Vec<f64>,
     /// Head position, camera frame, metres.
     pub head: Option<[f64; 3]>,
-    /// Head position, map frame, metres (when SLAM runs).
+    /// Head position, map frame, metres: SLAM's map when the session runs SLAM (the track
+    /// is followed there), else the drone's odometry world when it sends pose hints.
     pub head_map: Option<[f64; 3]>,
     /// The tracker's state of it in this frame.
     pub state: TrackState,
     /// Whether the state is a prediction without a measurement.
     pub predicted: bool,
     /// The earlier frame this state belongs to, when a stage learns it only later (a track's
-    /// states before its confirmation, a gap closed by re-detection); None: the frame itself.
+    /// states before its confirmation, a gap closed by re-detection, a 3D frame tracked once
+    /// SLAM's pose of it came); None: the frame itself.
     /// Internal to the commit: the stored state's `seq` says the frame.
     #[serde(skip)]
     pub backfill_seq: Option<u64>,
