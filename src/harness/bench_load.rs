@@ -481,6 +481,8 @@ async fn summarise(
         "server_cpu_cores": cpu,
         "server_cpu_s": samples.last().map_or(0.0, |s| s.cpu_s),
         "rss_mb_at_10s": rss_at(10.0),
+        // The 4-drone target's growth is from minute 1 on.
+        "rss_mb_at_60s": rss_at(60.0),
         "rss_mb_end": samples.last().map_or(0.0, |s| s.rss_mb),
         "rss_mb_max": rss_max,
         "samples": samples.iter().map(|s| json!([s.t, s.cpu_s, s.rss_mb])).collect::<Vec<_>>(),

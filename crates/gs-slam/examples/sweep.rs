@@ -4,7 +4,8 @@
 //! `SLAM_CFG` (e.g. `SLAM_CFG='{"dense":{"convergence":1e-4}}'`); `WHAT=cab,loop,bench` picks
 //! the parts (`field` the open-air yard of `bench finds`, `FIELD_STEP=k` every k-th frame;
 //! `pingpong` adds flights that revisit their path: keyframes per pass, ATE;
-//! `holdout` the scene nobody tunes on).
+//! `holdout` the scene nobody tunes on; `thin` bench load's flight with the gaps a frontend
+//! that fell behind sees, `THIN_GAPS=1` every frame).
 //! `cargo run --release -p gs-slam --example sweep`.
 use gs_core::{ColorImage, DepthImage, Intrinsics, RgbdFrame};
 use gs_eval::readers::{read_rgbd_folder, StampedPose};
@@ -29,6 +30,15 @@ fn cpu() -> f64 {
         .ok()
         .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
         .map_or(0.0, |ns| ns as f64 * 1e-9)
+}
+/// One frame's outcome as a letter: Lost, Relocalised, a new Keyframe, or tracked.
+fn state_char(out: &gs_slam::TrackOutput) -> char {
+    match (&out.state, out.new_keyframe.is_some()) {
+        (TrackingState::Lost, _) => 'L',
+        (TrackingState::Relocalised, _) => 'R',
+        (_, true) => 'K',
+        _ => '.',
+    }
 }
 /// The optimised trajectory as stamped poses.
 fn traj(slam: &Slam) -> Vec<StampedPose> {
@@ -248,12 +258,7 @@ fn main() {
             let dt = cpu() - c0;
             ft += dt;
             worst = worst.max(dt);
-            states.push(match (&out.state, out.new_keyframe.is_some()) {
-                (TrackingState::Lost, _) => 'L',
-                (TrackingState::Relocalised, _) => 'R',
-                (_, true) => 'K',
-                _ => '.',
-            });
+            states.push(state_char(&out));
             if let Some(kf) = out.new_keyframe.clone() {
                 let c1 = cpu();
                 slam.map_keyframe(kf).unwrap();
@@ -273,6 +278,69 @@ fn main() {
             ft * 1e3 / frames.len().max(1) as f64,
             worst * 1e3,
             bt * 1e3 / kfs.max(1) as f64
+        );
+    }
+    if what.contains("thin") {
+        // bench load's flight (the loop flight's first 150 frames forth and back, 15 fps) as a
+        // SLAM frontend that has fallen behind sees it: every frame, or gaps cycling through
+        // THIN_GAPS (default 3,9,5,12,7,4,10,6 = ~7 frames, 2 frames/s of 15).
+        let mut sc = SimConfig::loop_flight();
+        sc.frames = 450;
+        let sim = Simulator::new(sc).unwrap();
+        let gaps: Vec<usize> = std::env::var("THIN_GAPS")
+            .unwrap_or("3,9,5,12,7,4,10,6".into())
+            .split(',')
+            .map(|g| g.parse().unwrap())
+            .collect();
+        let sent: usize = std::env::var("THIN_FRAMES").map_or(900, |v| v.parse().unwrap());
+        let (distinct, fps) = (150usize, 15.0);
+        let at = |i: usize| {
+            let p = i % (2 * distinct - 2);
+            if p < distinct {
+                p
+            } else {
+                2 * distinct - 2 - p
+            }
+        };
+        let mut slam = Slam::new(&cfg, &sim.config().intrinsics).unwrap();
+        let (mut gt, mut states, mut times) = (Vec::new(), String::new(), Vec::new());
+        let (mut i, mut g) = (0usize, 0usize);
+        while i < sent {
+            let mut f = sim.render(at(i)).unwrap().frame;
+            f.seq = i as u64;
+            f.timestamp_ns = (i as f64 * 1e9 / fps) as i64;
+            gt.push(StampedPose {
+                timestamp: f.timestamp_ns as f64 * 1e-9,
+                pose: sim.pose(at(i)),
+            });
+            let c0 = cpu();
+            let out = slam.track(&f).unwrap();
+            times.push(cpu() - c0);
+            states.push(state_char(&out));
+            if let Some(kf) = out.new_keyframe.clone() {
+                slam.map_keyframe(kf).unwrap();
+            }
+            i += gaps[g % gaps.len()];
+            g += 1;
+        }
+        if std::env::var("VERBOSE").is_ok() {
+            println!("  states {states}");
+        }
+        let ate = evaluate_trajectory(&gt, &traj(&slam), &TrajectoryConfig::default())
+            .map(|m| m.ate_rmse)
+            .unwrap_or(f64::NAN);
+        let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
+        times.sort_by(f64::total_cmp);
+        let p90 = times.get(times.len() * 9 / 10).copied().unwrap_or(0.0);
+        println!(
+            "THIN gaps {gaps:?} frames {} ate {ate:.4} lost {} reloc {} kfs {} front_ms {:.1} \
+             p90_ms {:.1}",
+            states.len(),
+            states.matches('L').count(),
+            states.matches('R').count(),
+            states.matches('K').count(),
+            mean * 1e3,
+            p90 * 1e3
         );
     }
     if what.contains("demo") {

@@ -282,6 +282,12 @@ pub struct FrontendConfig {
     /// People's boxes from another stage older or newer than this many frames are not used
     /// (shifted by their velocity up to then).
     pub people_max_age_frames: u64,
+    /// The motion model extrapolates the last tracked step over at most this many times its
+    /// length (a frontend that fell behind sees gaps of 3 to 12 frames; beyond ten steps a
+    /// constant velocity is no better a guess than the last pose, which is tried too).
+    pub motion_max_scale: f64,
+    /// Steps whose lengths differ by at most this fraction count as one length (clock jitter).
+    pub motion_same_step: f64,
 }
 
 impl Default for FrontendConfig {
@@ -308,6 +314,8 @@ impl Default for FrontendConfig {
             people_margin: 0.1,
             // Half a second at 30 fps: a walker moves ~0.6 m, a box's width at 3 m.
             people_max_age_frames: 15,
+            motion_max_scale: 10.0,
+            motion_same_step: 0.1,
         }
     }
 }

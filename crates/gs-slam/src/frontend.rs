@@ -14,6 +14,7 @@ use crate::icp::renormalise;
 use crate::keyframes::{KeyFrame, KeyFrameSource, KeyFrames};
 use crate::loop_closure::shortlist;
 use crate::matching::match_descriptors;
+use crate::motion::{MotionModel, Stamp};
 use crate::places::PlaceIndex;
 use crate::pyramid::Pyramid;
 use crate::rigid::ransac;
@@ -74,10 +75,10 @@ pub struct Frontend {
     /// The backend's bags of words of the keyframes (relocalisation shortlist).
     places: PlaceIndex,
     last_pose: Option<Pose>,
-    velocity: Pose,
-    /// While lost: the last tracked pose and the frames since (the drone keeps flying, so
-    /// relocalisation also tries where the motion model says it went).
-    lost_since: Option<(Pose, u32)>,
+    motion: MotionModel,
+    /// While lost: the last tracked pose (the drone keeps flying, so relocalisation also
+    /// tries where the motion model says it went since).
+    lost_since: Option<Pose>,
     /// The backend's queue as of the next frame.
     pressure: KeyframePressure,
     /// The keyframe frames are tracked against: the newest, or an older one tracking came
@@ -109,7 +110,7 @@ impl Frontend {
             keyframes: KeyFrames::default(),
             places: PlaceIndex::default(),
             last_pose: None,
-            velocity: Pose::identity(),
+            motion: MotionModel::new(cfg.frontend.motion_max_scale, cfg.frontend.motion_same_step),
             lost_since: None,
             pressure: KeyframePressure::Idle,
             reference: None,
@@ -133,9 +134,11 @@ impl Frontend {
             .as_ref()
             .ok_or_else(|| SlamError::InvalidInput("frame without depth".into()))?;
         let pyr = Pyramid::new(&frame.color, depth, &self.intrinsics, &self.cfg.dense)?;
+        let now = Stamp::of(frame);
         if self.keyframes.is_empty() {
             let pose = frame.pose_hint.unwrap_or_else(Pose::identity);
             let kf = self.add_keyframe(frame, depth, pose, pyr, None)?;
+            self.motion.update(None, &pose, now);
             self.last_pose = Some(pose);
             return Ok(TrackOutput {
                 pose: Some(pose),
@@ -152,20 +155,16 @@ impl Frontend {
                 depth,
                 &pyr,
                 &mut features,
-                &[last * self.velocity, last],
+                &[self.motion.predict(&last, now), last],
             )?,
             None => None,
         };
         let (pose, fitness, state) = match tracked.map(|(p, r)| (renormalise(&p), r)) {
             Some((p, r)) => (p, r.inlier_ratio, TrackingState::Tracking),
-            None => match self.relocalise(frame, depth, &pyr, &mut features)? {
+            None => match self.relocalise(frame, depth, &pyr, &mut features, now)? {
                 Some((p, r)) => (renormalise(&p), r.inlier_ratio, TrackingState::Relocalised),
                 None => {
-                    self.lost_since = match (self.last_pose, self.lost_since) {
-                        (Some(p), _) => Some((p, 1)),
-                        (None, Some((p, n))) => Some((p, n + 1)),
-                        (None, None) => None,
-                    };
+                    self.lost_since = self.last_pose.or(self.lost_since);
                     self.last_pose = None;
                     return Ok(TrackOutput {
                         pose: None,
@@ -179,15 +178,12 @@ impl Frontend {
         };
         // How far tracking landed from the motion model's prediction.
         let surprise = self.last_pose.map_or(0.0, |last| {
-            ((last * self.velocity).inverse() * pose)
+            (self.motion.predict(&last, now).inverse() * pose)
                 .translation
                 .vector
                 .norm()
         });
-        self.velocity = match self.last_pose {
-            Some(last) => renormalise(&(last.inverse() * pose)),
-            None => Pose::identity(),
-        };
+        self.motion.update(self.last_pose.as_ref(), &pose, now);
         self.last_pose = Some(pose);
         self.lost_since = None;
         let last_kf = self
@@ -461,6 +457,7 @@ impl Frontend {
         depth: &DepthImage,
         pyr: &Pyramid,
         features: &mut Option<Features>,
+        now: Stamp,
     ) -> Result<Option<(Pose, DenseResult)>> {
         let recent: Vec<KeyFrame> = self
             .keyframes
@@ -469,9 +466,7 @@ impl Frontend {
             .rev()
             .cloned()
             .collect();
-        let extrapolated = self
-            .lost_since
-            .map(|(p, n)| (0..n).fold(p, |acc, _| renormalise(&(acc * self.velocity))));
+        let extrapolated = self.lost_since.map(|p| self.motion.predict(&p, now));
         for kf in &recent {
             let Some(target) = kf.dense.as_ref() else {
                 continue;

@@ -16,6 +16,7 @@ pub mod loop_closure;
 pub mod map;
 pub mod mask;
 pub mod matching;
+pub mod motion;
 pub mod octree;
 pub mod places;
 pub mod pose_graph;
