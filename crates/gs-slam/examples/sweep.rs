@@ -247,6 +247,7 @@ fn main() {
         let (mut gt, mut states, mut ft, mut bt, mut worst) =
             (Vec::new(), String::new(), 0.0, 0.0, 0.0f64);
         let frames: Vec<usize> = (0..n.min(sim.len())).step_by(step.max(1)).collect();
+        let mut parts = [0.0f64; 6];
         for &i in &frames {
             let f = sim.render(i).unwrap().frame;
             gt.push(StampedPose {
@@ -258,14 +259,39 @@ fn main() {
             let dt = cpu() - c0;
             ft += dt;
             worst = worst.max(dt);
+            if std::env::var("VERBOSE").is_ok() {
+                print!("{:.2}{} ", out.fitness, state_char(&out));
+            }
             states.push(state_char(&out));
             if let Some(kf) = out.new_keyframe.clone() {
                 let c1 = cpu();
-                slam.map_keyframe(kf).unwrap();
+                let up = slam.map_keyframe(kf).unwrap();
                 bt += cpu() - c1;
+                let t = &up.timing;
+                for (a, b) in parts.iter_mut().zip([
+                    t.features,
+                    t.odometry,
+                    t.loop_search,
+                    t.loop_verify,
+                    t.places,
+                    t.optimise,
+                ]) {
+                    *a += b;
+                }
             }
         }
         println!("  states {states}");
+        let per = |x: f64| x * 1e3 / slam.backend().keyframes().len().max(1) as f64;
+        println!(
+            "  backend ms a keyframe: features {:.0} odometry {:.0} loop search {:.0} verify {:.0} \
+             places {:.0} optimise {:.0}",
+            per(parts[0]),
+            per(parts[1]),
+            per(parts[2]),
+            per(parts[3]),
+            per(parts[4]),
+            per(parts[5])
+        );
         let kfs = slam.backend().keyframes().len();
         let ate = evaluate_trajectory(&gt, &traj(&slam), &TrajectoryConfig::default())
             .map(|m| m.ate_rmse)

@@ -88,6 +88,9 @@ pub struct Backend {
     extractor: Option<FeatureExtractor>,
     /// Bags of words of the keyframes (loop candidate shortlist).
     places: PlaceIndex,
+    /// Keyframes mapped in a hurry without features since the last one with them (`None`
+    /// before the first with them).
+    bare_run: Option<usize>,
 }
 
 impl Backend {
@@ -100,6 +103,7 @@ impl Backend {
             loops: 0,
             extractor: None,
             places: PlaceIndex::default(),
+            bare_run: None,
         }
     }
 
@@ -120,6 +124,15 @@ impl Backend {
 
     /// Adds a keyframe from the frontend: edges, loop search, optimisation.
     pub fn add_keyframe(&mut self, kf: KeyFrame) -> Result<BackendUpdate> {
+        self.add_keyframe_in(kf, false)
+    }
+
+    /// [`Backend::add_keyframe`]; `hurry` when more keyframes wait behind this one: a keyframe
+    /// whose features were deferred is then mapped without them (odometry edges only: no
+    /// place words, no loop search), except every `busy_features_every`-th, so loops can
+    /// still close. Extraction is most of a keyframe's cost (SIFT, 115 of 176 ms on the
+    /// open-air yard) and a backend that falls behind stalls the frontend.
+    pub fn add_keyframe_in(&mut self, kf: KeyFrame, hurry: bool) -> Result<BackendUpdate> {
         let mut kf = kf;
         // The frontend's pose is relative to its (possibly older) view of the map: re-anchor on
         // the optimised pose of the keyframe it was tracked against (the newest, or an older
@@ -133,7 +146,15 @@ impl Backend {
         let idx = self.keyframes.len();
         let mut update = BackendUpdate::default();
         let mut t = Instant::now();
-        if kf.pending.is_some() {
+        let every = self.cfg.threading.busy_features_every;
+        let bare = hurry && kf.pending.is_some() && self.bare_run.is_some_and(|n| n + 1 < every);
+        if bare {
+            // The images are dropped here and, through the update, in the frontend's copy.
+            kf.pending = None;
+            update.features = Some((kf.id, kf.features.clone()));
+            self.bare_run = self.bare_run.map(|n| n + 1);
+        } else if kf.pending.is_some() {
+            self.bare_run = Some(0);
             let ex = match self.extractor.as_mut() {
                 Some(ex) => ex,
                 None => self
@@ -217,10 +238,10 @@ impl Backend {
         }
         update.timing.odometry = lap(&mut t);
         let bag = match self.places.vocabulary() {
-            Some(v) => Some(Arc::new(v.quantise(&kf.features.descriptors)?)),
-            None => None,
+            Some(v) if !bare => Some(Arc::new(v.quantise(&kf.features.descriptors)?)),
+            _ => None,
         };
-        let cands = if self.cfg.backend.loop_closure {
+        let cands = if self.cfg.backend.loop_closure && !bare {
             candidates(
                 &kf,
                 bag.as_deref(),
@@ -255,6 +276,8 @@ impl Backend {
                 self.places.insert(id, b);
                 vec![id]
             }
+            // Nothing to index.
+            None if bare => Vec::new(),
             // Learns the vocabulary once enough keyframes have features, then indexes them all.
             None => self.places.update(&self.keyframes, &self.cfg.places)?,
         };

@@ -549,6 +549,14 @@ pub struct ThreadingConfig {
     /// the other stages must keep up with the camera.
     #[serde(default)]
     pub backend_nice: i32,
+    /// While keyframes wait (from `busy_from`), the backend maps a keyframe whose features
+    /// were deferred without them, except every this many-th (0 = always with features).
+    #[serde(default = "default_busy_features_every")]
+    pub busy_features_every: usize,
+}
+
+fn default_busy_features_every() -> usize {
+    4
 }
 
 impl Default for ThreadingConfig {
@@ -561,6 +569,9 @@ impl Default for ThreadingConfig {
             // The 2D detector's level (the pipeline's `detector_nice`): a full queue makes the
             // frontend wait for the backend, which must not starve behind the detector.
             backend_nice: 5,
+            // One keyframe in four keeps its features under load: loops can still close, and
+            // the other three cost a third as much.
+            busy_features_every: default_busy_features_every(),
         }
     }
 }

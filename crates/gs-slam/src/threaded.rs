@@ -15,7 +15,7 @@ use crate::system::FrameRecord;
 use crate::{Result, SlamError};
 use gs_core::{BBox, Intrinsics, Pose, RgbdFrame};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -70,6 +70,9 @@ pub struct ThreadedSlam {
     keyframes_tx: Option<SyncSender<KeyFrame>>,
     results_rx: Receiver<Mapped>,
     stop: Arc<AtomicBool>,
+    /// Keyframes handed over, as the backend's thread reads it (how many wait behind the one
+    /// it maps).
+    queued: Arc<AtomicU64>,
     worker: Option<JoinHandle<Option<Backend>>>,
     /// Keyframes handed to the backend / results taken back.
     sent: u64,
@@ -81,24 +84,35 @@ pub struct ThreadedSlam {
     frames: Option<Vec<FrameRecord>>,
 }
 
-fn run_backend(
-    mut backend: Backend,
+/// What the backend's thread is given.
+struct BackendThread {
     keyframes: Receiver<KeyFrame>,
     results: mpsc::Sender<Mapped>,
     stop: Arc<AtomicBool>,
-) -> Option<Backend> {
-    while let Ok(kf) = keyframes.recv() {
-        if stop.load(Ordering::Relaxed) {
+    queued: Arc<AtomicU64>,
+    /// Waiting keyframes (this one included) from which it hurries.
+    busy_from: u64,
+}
+
+fn run_backend(mut backend: Backend, t: BackendThread) -> Option<Backend> {
+    let mut taken = 0u64;
+    while let Ok(kf) = t.keyframes.recv() {
+        if t.stop.load(Ordering::Relaxed) {
             return None;
         }
+        taken += 1;
+        let waiting = t.queued.load(Ordering::Acquire).saturating_sub(taken) + 1;
+        // At least one behind it: in lockstep the queue only ever holds the keyframe being
+        // mapped, so a replayed run (eval, bench slam) never hurries.
+        let hurry = waiting >= t.busy_from.max(2);
         // A panic in one keyframe's mapping ends the backend (its state may be torn), never
         // the frontend's thread: the frontend sees the channel close.
-        let out = match catch_unwind(AssertUnwindSafe(|| backend.add_keyframe(kf))) {
+        let out = match catch_unwind(AssertUnwindSafe(|| backend.add_keyframe_in(kf, hurry))) {
             Ok(r) => r.map_err(|e| e.to_string()),
             Err(_) => return None,
         };
         // A send only fails when the frontend side is gone.
-        if results.send(out).is_err() {
+        if t.results.send(out).is_err() {
             return None;
         }
     }
@@ -119,14 +133,21 @@ impl ThreadedSlam {
         // Unbounded back, but at most `cap` results are ever outstanding.
         let (results_tx, results_rx) = mpsc::channel();
         let stop = Arc::new(AtomicBool::new(false));
+        let queued = Arc::new(AtomicU64::new(0));
         let backend = Backend::new(cfg);
-        let s = Arc::clone(&stop);
+        let thread = BackendThread {
+            keyframes: keyframes_rx,
+            results: results_tx,
+            stop: Arc::clone(&stop),
+            queued: Arc::clone(&queued),
+            busy_from: cfg.threading.busy_from as u64,
+        };
         let nice = cfg.threading.backend_nice;
         let worker = std::thread::Builder::new()
             .name(name)
             .spawn(move || {
                 gs_core::thread_nice(nice);
-                run_backend(backend, keyframes_rx, results_tx, s)
+                run_backend(backend, thread)
             })
             .map_err(|e| SlamError::InvalidInput(format!("backend thread: {e}")))?;
         Ok(Self {
@@ -136,6 +157,7 @@ impl ThreadedSlam {
             keyframes_tx: Some(keyframes_tx),
             results_rx,
             stop,
+            queued,
             worker: Some(worker),
             sent: 0,
             received: 0,
@@ -244,6 +266,8 @@ impl ThreadedSlam {
             self.sent += 1;
             return;
         }
+        // Counted before it can be taken, so the backend never sees fewer than wait.
+        self.queued.fetch_add(1, Ordering::Release);
         match tx.try_send(kf) {
             Ok(()) => self.sent += 1,
             Err(TrySendError::Full(kf)) => {

@@ -155,3 +155,37 @@ fn a_stopped_backend_loses_keyframes_not_frames() {
         "each keyframe counted lost once"
     );
 }
+
+#[test]
+fn a_backend_in_a_hurry_maps_three_keyframes_in_four_without_features() {
+    let (sim, frames, _) = flight();
+    let cfg = SlamConfig::default();
+    let mut fe = Frontend::new(&cfg, &sim.config().intrinsics).expect("fe");
+    let mut backend = crate::backend::Backend::new(&cfg);
+    let mut with_features = Vec::new();
+    for f in &frames {
+        let Some(kf) = fe.track(f).expect("track").new_keyframe else {
+            continue;
+        };
+        let deferred = kf.pending.is_some();
+        let up = backend.add_keyframe_in(kf, true).expect("mapped");
+        let (_, features) = up.features.clone().expect("the frontend hears either way");
+        with_features.push(!features.descriptors.is_empty());
+        assert!(deferred, "the frontend defers every keyframe's features");
+        let first = with_features.len() == 1;
+        assert!(first || !up.edges.is_empty(), "odometry edges all the same");
+        fe.apply_update(&up).expect("apply");
+    }
+    assert!(
+        with_features.len() >= 5,
+        "{} keyframes",
+        with_features.len()
+    );
+    let every = cfg.threading.busy_features_every;
+    for (i, has) in with_features.iter().enumerate() {
+        assert_eq!(*has, i % every == 0, "keyframe {i}: {with_features:?}");
+    }
+    // Bare keyframes keep no images in either copy: memory stays bounded on long flights.
+    assert!(backend.keyframes().iter().all(|k| k.pending.is_none()));
+    assert!(fe.keyframes().iter().all(|k| k.pending.is_none()));
+}
