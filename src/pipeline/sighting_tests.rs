@@ -25,9 +25,11 @@ const ALIGNED_BY: u64 = 45;
 /// A placed person this close (horizontally, metres) to a true one is right.
 const RIGHT_M: f64 = 0.5;
 
-/// SLAM that knows the true camera poses and is slow.
+/// SLAM that knows the true camera poses and is slow; with `skip_odd` it skips odd frames as
+/// a live SLAM that fell behind does (they never get a pose of their own).
 struct SlowTrueSlam {
     poses: HashMap<u64, Isometry3<f64>>,
+    skip_odd: bool,
 }
 
 impl Stage for SlowTrueSlam {
@@ -43,13 +45,24 @@ impl Stage for SlowTrueSlam {
         ctx: &mut StageContext,
     ) -> Result<(), StageError> {
         std::thread::sleep(SLAM_DELAY);
+        if self.skip_odd && f.seq % 2 == 1 {
+            ctx.live_seq = None;
+            return Ok(());
+        }
         ctx.live.pose = self.poses.get(&f.seq).map(proto_pose);
         Ok(())
     }
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn people_wait_for_slams_pose_of_their_frame_and_land_where_they_are() {
+/// The sightings of the first `FRAMES` of field_search with true SLAM poses, each frame's
+/// true heads, and the local frame at the scene's origin.
+type Flown = (
+    Vec<SightingEvent>,
+    HashMap<u64, Vec<Vector3<f64>>>,
+    EnuFrame,
+);
+
+async fn fly(skip_odd: bool) -> Flown {
     let origin = GeoFix::new(46.6, 7.9, 600.0).expect("fix");
     // A curved flight (the GPS alignment needs a track that is not a straight line).
     let mut cfg = SimConfig::field_search();
@@ -117,7 +130,7 @@ async fn people_wait_for_slams_pose_of_their_frame_and_land_where_they_are() {
         }
     });
     let stages: Vec<Box<dyn Stage>> = vec![
-        Box::new(SlowTrueSlam { poses }),
+        Box::new(SlowTrueSlam { poses, skip_odd }),
         Box::new(Mtdt3dStage::new(&info).expect("3d stage")),
     ];
     let p = Pipeline::start_with(
@@ -139,7 +152,32 @@ async fn people_wait_for_slams_pose_of_their_frame_and_land_where_they_are() {
     tokio::time::sleep(Duration::from_millis(300)).await;
     collector.abort();
     let got = seen.lock().expect("sink").clone();
-    let enu = EnuFrame::new(origin);
+    (got, truth, EnuFrame::new(origin))
+}
+
+/// How many of `sightings` are placed within `RIGHT_M` of a true head of their frame; each
+/// must have been placed with a pose.
+fn placed_right(
+    sightings: &[&SightingEvent],
+    truth: &HashMap<u64, Vec<Vector3<f64>>>,
+    enu: &EnuFrame,
+) -> usize {
+    let mut right = 0;
+    for s in sightings {
+        assert!(s.at.sigma_m < 1.0, "placed without a pose: {s:?}");
+        let at = enu.to_enu(&GeoFix::new(s.at.lat, s.at.lon, s.at.alt).expect("fix"));
+        let d = truth[&s.seq]
+            .iter()
+            .map(|t| (t.x - at.x).hypot(t.y - at.y))
+            .fold(f64::INFINITY, f64::min);
+        right += usize::from(d < RIGHT_M);
+    }
+    right
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn people_wait_for_slams_pose_of_their_frame_and_land_where_they_are() {
+    let (got, truth, enu) = fly(false).await;
     // Once the map is aligned to the GPS track (a few fixes), every sighting is placed
     // with SLAM's pose of its frame: precise and where a person is.
     let aligned: Vec<&SightingEvent> = got.iter().filter(|s| s.seq > ALIGNED_BY).collect();
@@ -149,19 +187,33 @@ async fn people_wait_for_slams_pose_of_their_frame_and_land_where_they_are() {
         aligned.len(),
         got.len()
     );
-    let mut right = 0;
-    for s in &aligned {
-        assert!(s.at.sigma_m < 1.0, "placed without a pose: {s:?}");
-        let at = enu.to_enu(&GeoFix::new(s.at.lat, s.at.lon, s.at.alt).expect("fix"));
-        let d = truth[&s.seq]
-            .iter()
-            .map(|t| (t.x - at.x).hypot(t.y - at.y))
-            .fold(f64::INFINITY, f64::min);
-        right += usize::from(d < RIGHT_M);
-    }
+    let right = placed_right(&aligned, &truth, &enu);
     assert!(
         right * 10 >= aligned.len() * 9,
         "{right} of {} sightings within {RIGHT_M} m of a person",
         aligned.len()
+    );
+}
+
+/// A live SLAM that falls behind skips frames: their people are placed with the pose between
+/// the tracked frames around them, not left out.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn people_of_frames_slam_skipped_are_placed_between_its_poses() {
+    let (got, truth, enu) = fly(true).await;
+    let skipped: Vec<&SightingEvent> = got
+        .iter()
+        .filter(|s| s.seq > ALIGNED_BY && s.seq % 2 == 1)
+        .collect();
+    assert!(
+        skipped.len() >= 8,
+        "{} sightings of skipped frames after frame {ALIGNED_BY} of {}",
+        skipped.len(),
+        got.len()
+    );
+    let right = placed_right(&skipped, &truth, &enu);
+    assert!(
+        right * 10 >= skipped.len() * 9,
+        "{right} of {} within {RIGHT_M} m of a person",
+        skipped.len()
     );
 }

@@ -18,9 +18,11 @@ pub const MAX_WAIT_FRAMES: u64 = 30;
 pub enum PoseSource {
     /// SLAM tracked this frame.
     Slam,
-    /// SLAM skipped it: between the tracked frames around it.
+    /// SLAM skipped it: between the tracked frames around it, at most `MAX_WAIT_FRAMES`
+    /// apart (good enough to place its people on the map).
     Interpolated,
-    /// SLAM lost it, or was too slow: the last pose used (the drone taken to hold still).
+    /// SLAM lost it, or was too slow, or skipped it with a tracked frame on one side only
+    /// or far apart: the last or nearest pose known (the drone taken to hold still).
     Held,
 }
 
@@ -87,7 +89,8 @@ impl<T> MapFrameJoin<T> {
                 SlamResult::Tracked(p) => (pose_of(&p), PoseSource::Slam),
                 SlamResult::Lost => (self.last, PoseSource::Held),
                 SlamResult::Never => match interpolate(seq, around(seq)) {
-                    Some(p) => (p, PoseSource::Interpolated),
+                    Some((p, true)) => (p, PoseSource::Interpolated),
+                    Some((p, false)) => (p, PoseSource::Held),
                     None => (self.last, PoseSource::Held),
                 },
                 SlamResult::Pending if flush || newest.saturating_sub(seq) >= MAX_WAIT_FRAMES => {
@@ -112,14 +115,16 @@ impl<T> MapFrameJoin<T> {
 }
 
 /// The pose at `seq` between the tracked poses around it (translation linear, rotation
-/// slerped by seq); the nearer one where only one is known.
-fn interpolate(seq: u64, (before, after): Around) -> Option<Isometry3<f64>> {
+/// slerped by seq), and whether it lies between two at most `MAX_WAIT_FRAMES` apart; the
+/// nearer one where only one is known.
+fn interpolate(seq: u64, (before, after): Around) -> Option<(Isometry3<f64>, bool)> {
     match (before, after) {
         (Some((a, pa)), Some((b, pb))) if b > a => {
             let t = (seq.saturating_sub(a)) as f64 / (b - a) as f64;
-            Some(pa.lerp_slerp(&pb, t.clamp(0.0, 1.0)))
+            let close = b - a <= MAX_WAIT_FRAMES;
+            Some((pa.lerp_slerp(&pb, t.clamp(0.0, 1.0)), close))
         }
-        (Some((_, p)), _) | (None, Some((_, p))) => Some(p),
+        (Some((_, p)), _) | (None, Some((_, p))) => Some((p, false)),
         (None, None) => None,
     }
 }
@@ -167,6 +172,25 @@ mod tests {
         let r = j.ready(9, |_| SlamResult::Never, around, false);
         assert_eq!(r[0].source, PoseSource::Interpolated);
         assert!((r[0].pose.translation.x - 5.0).abs() < 1e-9);
+        // Tracked poses far apart, or on one side only: the nearer one, held.
+        j.push(6, ());
+        let far = |_: u64| {
+            (
+                Some((4, at(4.0))),
+                Some((4 + MAX_WAIT_FRAMES + 1, at(40.0))),
+            )
+        };
+        let r = j.ready(9, |_| SlamResult::Never, far, false);
+        assert_eq!(r[0].source, PoseSource::Held);
+        j.push(7, ());
+        let r = j.ready(
+            9,
+            |_| SlamResult::Never,
+            |_| (Some((4, at(4.0))), None),
+            false,
+        );
+        assert_eq!(r[0].source, PoseSource::Held);
+        assert!((r[0].pose.translation.x - 4.0).abs() < 1e-9);
         j.push(10, ());
         assert!(j
             .ready(

@@ -163,11 +163,13 @@ impl Mtdt3dStage {
                 timestamp_ns: r.item.timestamp_ns,
                 gps: r.item.gps,
                 world: Some(r.pose),
-                // A pose SLAM gave is the frame's; otherwise the sightings ask SLAM again
-                // (they leave a skipped frame's people out once aligned).
+                // A pose SLAM gave, or one between two it gave close by, is the frame's: a
+                // live SLAM that falls behind skips frames, and their people are placed too.
+                // Otherwise the sightings ask SLAM again (they leave a skipped frame's people
+                // out once aligned rather than place them at the drone).
                 local: match r.source {
-                    PoseSource::Slam => LocalPose::Known(Some(r.pose)),
-                    PoseSource::Interpolated | PoseSource::Held => LocalPose::Slam,
+                    PoseSource::Slam | PoseSource::Interpolated => LocalPose::Known(Some(r.pose)),
+                    PoseSource::Held => LocalPose::Slam,
                 },
             };
             self.emit(&at, now, &r.item.det, tracks, ctx);
