@@ -156,6 +156,9 @@ pub struct DenseConfig {
     pub max_depth: f64,
     /// Neighbouring depths differing by more than this are a discontinuity, metres ...
     pub max_depth_jump: f64,
+    /// Added to the depth-jump bound per square metre of depth (sensor noise; 0 = none).
+    #[serde(default)]
+    pub depth_jump_noise: f64,
     /// ... unless a surface slanted up to this angle from facing the camera spans the
     /// difference (degrees; the jump then allowed grows with depth and pixel size).
     pub max_surface_slant_deg: f64,
@@ -203,6 +206,7 @@ impl Default for DenseConfig {
             min_depth: 0.3,
             max_depth: 4.0,
             max_depth_jump: 0.07,
+            depth_jump_noise: 0.0,
             // Below the sensor's own limit (~80 deg): at 80 the cabinet's real edges were bridged on
             // coarse levels (ATE 0.038 m); 70-80 all track the tilted-down validation scenes.
             max_surface_slant_deg: 75.0,

@@ -20,6 +20,9 @@ pub struct DepthJump {
     pub floor: f32,
     /// Jump allowed per metre of depth between neighbours one pixel apart.
     pub per_metre: f32,
+    /// Jump allowed on top for the sensor's noise, per square metre of depth (axial noise
+    /// grows with z^2: far ground's neighbours differ by noise alone).
+    pub noise_per_m2: f32,
 }
 
 impl DepthJump {
@@ -34,6 +37,7 @@ impl DepthJump {
         Self {
             floor: cfg.max_depth_jump as f32,
             per_metre,
+            noise_per_m2: cfg.depth_jump_noise as f32,
         }
     }
 
@@ -42,13 +46,14 @@ impl DepthJump {
         Self {
             floor,
             per_metre: 0.0,
+            noise_per_m2: 0.0,
         }
     }
 
     /// True when depths `lo <= hi` can be one surface.
     #[inline]
     pub fn allows(&self, lo: f32, hi: f32) -> bool {
-        hi - lo <= self.floor.max(self.per_metre * hi)
+        hi - lo <= self.floor.max(self.per_metre * hi) + self.noise_per_m2 * hi * hi
     }
 }
 
@@ -332,6 +337,22 @@ mod tests {
         assert!(!fine.allows(1.0, 1.2));
         // The fixed test ignores depth.
         assert!(!DepthJump::fixed(0.07).allows(z, z + floor_step));
+    }
+
+    #[test]
+    fn the_noise_term_widens_the_test_with_the_square_of_depth() {
+        let cfg = DenseConfig {
+            depth_jump_noise: 0.005,
+            ..DenseConfig::default()
+        };
+        let off = DepthJump::new(&DenseConfig::default(), 525.0);
+        let on = DepthJump::new(&cfg, 525.0);
+        // At 4 m: 0.08 m on top of the 0.07 m floor (and the slant's 0.03 m).
+        assert!(!off.allows(4.0, 4.12));
+        assert!(on.allows(4.0, 4.12));
+        assert!(!on.allows(4.0, 4.2));
+        // At 1 m it adds half a centimetre.
+        assert!(!on.allows(1.0, 1.08));
     }
 
     #[test]
