@@ -216,6 +216,7 @@ fn api_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(events::session_events))
         .routes(routes!(tracks::list_tracks))
         .routes(routes!(tracks::get_track))
+        .routes(routes!(tracks::list_skeletons))
         .routes(routes!(tracks::tracks_csv))
         .routes(routes!(slam::get_trajectory))
         .routes(routes!(slam::list_keyframes))

@@ -1,5 +1,5 @@
-//! Track endpoints: a session's confirmed tracks, one track with its states, and the 2D
-//! tracks as a MOTChallenge CSV.
+//! Track endpoints: a session's confirmed tracks, one track with its states, each person's
+//! latest skeleton and posture, and the 2D tracks as a MOTChallenge CSV.
 
 use super::query::{page_of, Paging};
 use super::{ApiQuery, ApiState, ErrorBody};
@@ -145,6 +145,39 @@ pub async fn get_track(
         track,
         states,
         page,
+    }))
+}
+
+/// Each person's latest skeleton.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct SkeletonList {
+    /// The session.
+    pub session_id: String,
+    /// Per track, its latest state with keypoints (and the posture they show), by kind then
+    /// track id; people never estimated (too small, no pose model) are absent.
+    pub skeletons: Vec<StoredTrackState>,
+}
+
+/// Each person's latest skeleton and posture.
+#[utoipa::path(
+    get,
+    path = "/api/v1/sessions/{id}/skeletons",
+    tag = "tracks",
+    params(("id" = String, Path, description = "Session id")),
+    responses(
+        (status = 200, description = "Latest skeleton per track", body = SkeletonList),
+        (status = 404, description = "Unknown session", body = ErrorBody),
+    )
+)]
+pub async fn list_skeletons(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+) -> crate::Result<Json<SkeletonList>> {
+    require_session(&state, &id).await?;
+    let skeletons = state.store.latest_skeletons(&id).await?;
+    Ok(Json(SkeletonList {
+        session_id: id,
+        skeletons,
     }))
 }
 

@@ -53,6 +53,10 @@ pub struct TrackEvent {
     pub head: Option<[f64; 3]>,
     /// visible, predicted (2D), tentative, occluded or lost (3D), deleted.
     pub state: TrackState,
+    /// The person's latest posture from their skeleton (2D tracks; absent until known).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<crate::store::PostureDoc>)]
+    pub posture: Option<gs_mtdt::posture::Posture>,
 }
 
 impl TrackEvent {
@@ -62,7 +66,11 @@ impl TrackEvent {
 }
 
 /// The events of one 2D frame, from the tracker's own events (confirmed tracks only).
-pub fn track_events_2d(seq: u64, out: &FrameResult) -> Vec<StageEvent> {
+pub fn track_events_2d(
+    seq: u64,
+    out: &FrameResult,
+    posture: impl Fn(u64) -> Option<gs_mtdt::posture::Posture>,
+) -> Vec<StageEvent> {
     out.events
         .iter()
         .map(|e| {
@@ -80,6 +88,7 @@ pub fn track_events_2d(seq: u64, out: &FrameResult) -> Vec<StageEvent> {
                     Some(_) => TrackState::Predicted,
                     None => TrackState::Deleted,
                 },
+                posture: posture(e.id.0),
             }
             .into_stage()
         })
@@ -144,6 +153,7 @@ impl TrackChanges {
                 velocity: t.velocity,
                 head: t.head,
                 state: t.state,
+                posture: None,
             }
             .into_stage(),
         )
@@ -170,6 +180,7 @@ impl TrackChanges {
                     velocity: Vec::new(),
                     head: None,
                     state: TrackState::Deleted,
+                    posture: None,
                 }
                 .into_stage()
             })
@@ -189,6 +200,7 @@ pub(crate) fn test_track_event(seq: u64, track_id: u64) -> StageEvent {
         velocity: Vec::new(),
         head: None,
         state: TrackState::Visible,
+        posture: None,
     })
 }
 
@@ -288,7 +300,7 @@ mod tests_2d {
                 .into_iter()
                 .collect();
             let out = m.process(&blank, &dets).expect("process");
-            for e in track_events_2d(seq, &out) {
+            for e in track_events_2d(seq, &out, |_| None) {
                 let p = &payload_of(&e);
                 assert_eq!(p["seq"], seq);
                 assert_eq!(p["kind"], "2d");

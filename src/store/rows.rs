@@ -129,6 +129,13 @@ impl FrameRow {
 }
 
 /// Rebuilds an optional box from its four nullable columns.
+/// A stored posture name (an unknown one is an error naming the column, not a panic).
+fn parse_posture(s: &str) -> crate::Result<gs_mtdt::posture::Posture> {
+    gs_mtdt::posture::Posture::parse(s).ok_or_else(|| {
+        crate::Error::Internal(format!("unknown posture {s:?} in track_states.posture"))
+    })
+}
+
 fn bbox(x: Option<f64>, y: Option<f64>, w: Option<f64>, h: Option<f64>) -> Option<gs_core::BBox> {
     Some(gs_core::BBox::new(x?, y?, w?, h?))
 }
@@ -209,6 +216,8 @@ pub(crate) struct TrackStateRow {
     head_map: Option<String>,
     state: String,
     predicted: bool,
+    keypoints: Option<String>,
+    posture: Option<String>,
 }
 
 impl TrackStateRow {
@@ -226,6 +235,12 @@ impl TrackStateRow {
                 kind: TrackKind::parse(&self.kind)?,
                 state: TrackState::parse(&self.state)?,
                 predicted: self.predicted,
+                keypoints: self
+                    .keypoints
+                    .as_deref()
+                    .map(|k| from_json(k, "keypoints"))
+                    .transpose()?,
+                posture: self.posture.as_deref().map(parse_posture).transpose()?,
                 backfill_seq: None,
             },
         })

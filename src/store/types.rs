@@ -307,6 +307,37 @@ pub struct BBoxDoc {
     pub h: f64,
 }
 
+/// One skeleton keypoint: OpenPose's 18 parts (nose, neck, right_shoulder, right_elbow,
+/// right_wrist, left_shoulder, left_elbow, left_wrist, right_hip, right_knee, right_ankle,
+/// left_hip, left_knee, left_ankle, right_eye, left_eye, right_ear, left_ear).
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct KeypointDoc {
+    /// Body part.
+    pub name: String,
+    /// Image position, pixels.
+    pub x: f64,
+    /// Image position, pixels.
+    pub y: f64,
+    /// Camera-frame position, metres (x right, y down, z forward), when the frame has depth.
+    pub xyz: Option<[f64; 3]>,
+    /// Heatmap peak, 0-1.
+    pub confidence: f64,
+}
+
+/// A person's posture.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PostureDoc {
+    /// Upright on their legs.
+    Standing,
+    /// Torso upright, thighs not.
+    Sitting,
+    /// Torso near horizontal.
+    Lying,
+    /// Too little of the body was found to tell.
+    Unknown,
+}
+
 /// A track summary (inserted, or updated when it exists).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 pub struct TrackUpsert {
@@ -346,6 +377,15 @@ pub struct TrackStateRecord {
     pub state: TrackState,
     /// Whether the state is a prediction without a measurement.
     pub predicted: bool,
+    /// The person's skeleton estimated on this frame (2D tracks; absent on frames it was not
+    /// estimated on: it is refreshed about once a second per person).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Vec<KeypointDoc>>)]
+    pub keypoints: Option<Vec<gs_mtdt::skeleton::Keypoint>>,
+    /// The person's posture from their latest skeleton (absent until one was estimated).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<PostureDoc>)]
+    pub posture: Option<gs_mtdt::posture::Posture>,
     /// The earlier frame this state belongs to, when a stage learns it only later (a track's
     /// states before its confirmation, a gap closed by re-detection, a 3D frame tracked once
     /// SLAM's pose of it came); None: the frame itself.

@@ -67,6 +67,7 @@ async fn events_are_filtered_by_session(store: Store) {
             velocity: vec![0.0, 0.0],
             head: None,
             state: TrackState::Visible,
+            posture: Some(gs_mtdt::posture::Posture::Sitting),
         }),
     );
     state.events.emit("mine", frame_event(2));
@@ -88,6 +89,7 @@ async fn events_are_filtered_by_session(store: Store) {
         body.contains("\"bbox\":{\"x\":1.0,\"y\":2.0,\"w\":3.0,\"h\":4.0}"),
         "{body}"
     );
+    assert!(body.contains("\"posture\":\"sitting\""), "{body}");
     assert!(body.contains("event: frame"), "{body}");
     assert!(
         !body.contains("\"seq\":99"),

@@ -97,6 +97,8 @@ async fn record_session(store: &Store) {
                 head_map: Some([1.5, 0.2, 2.0]),
                 state: TrackState::Visible,
                 predicted: false,
+                keypoints: None,
+                posture: None,
                 backfill_seq: None,
             });
         }

@@ -23,7 +23,39 @@ const VIRTUAL_TIME_BUDGET_MS: u32 = 8000;
 /// Wall-clock bound on the browser, so a hang fails the test instead of stalling CI (s).
 const CHROMIUM_TIMEOUT_S: u32 = 90;
 
-fn chromium() -> Option<String> {
+/// The DOM of `url` after the page's scripts ran, from headless Chromium (without live
+/// events: an open SSE stream would keep virtual time from running out, so pass `?live=0`).
+pub(crate) fn dump_dom(browser: &str, url: &str) -> String {
+    let profile = tempfile::tempdir().expect("profile dir");
+    let out = Command::new("timeout")
+        .arg(CHROMIUM_TIMEOUT_S.to_string())
+        .arg(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+        ])
+        .arg(format!("--user-data-dir={}", profile.path().display()))
+        .arg(format!("--virtual-time-budget={VIRTUAL_TIME_BUDGET_MS}"))
+        .arg("--dump-dom")
+        .arg(url)
+        .output()
+        .expect("run chromium");
+    assert!(
+        out.status.success(),
+        "chromium failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Debian's Chromium (env GS_TEST_CHROMIUM), if installed.
+pub(crate) fn chromium() -> Option<String> {
     let path = std::env::var("GS_TEST_CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
     std::path::Path::new(&path).exists().then_some(path)
 }
@@ -58,33 +90,7 @@ async fn dashboard_lists_the_session_in_a_real_browser() {
     .expect("bytes");
     let grid = image::load_from_memory(&occ).expect("png");
 
-    let profile = tempfile::tempdir().expect("profile dir");
-    let out = Command::new("timeout")
-        .arg(CHROMIUM_TIMEOUT_S.to_string())
-        .arg(browser)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-        ])
-        .arg(format!("--user-data-dir={}", profile.path().display()))
-        .arg(format!("--virtual-time-budget={VIRTUAL_TIME_BUDGET_MS}"))
-        .arg("--dump-dom")
-        // Without live events: an open SSE stream would keep virtual time from running out.
-        .arg(format!("{}/?live=0", server.http))
-        .output()
-        .expect("run chromium");
-    let dom = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "chromium failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let dom = dump_dom(&browser, &format!("{}/?live=0", server.http));
     // The sessions table was filled by the page's script from /api/v1/sessions ...
     assert!(
         dom.contains(&format!("data-id=\"{id}\"")),

@@ -22,7 +22,7 @@ const MIN_MOTA: f64 = 0.30;
 /// See [`MIN_MOTA`].
 const MIN_IDF1: f64 = 0.45;
 
-fn models_dir() -> PathBuf {
+pub(crate) fn models_dir() -> PathBuf {
     std::env::var_os("GS_MODELS_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("models"))
@@ -35,28 +35,7 @@ async fn replay(clip: &Path, models: &Path) -> (serde_json::Value, String) {
     let db = format!("sqlite://{}/gs.db", dir.path().display());
     let models = models.to_str().expect("utf-8");
     let server = Server::start(&db, &[("GS_MODELS_DIR", models)]);
-    let bin = env!("CARGO_BIN_EXE_groundstation");
-    let (url, clip) = (server.grpc.clone(), clip.to_path_buf());
-    let out = tokio::task::spawn_blocking(move || {
-        std::process::Command::new(bin)
-            .args(["replay", "--video"])
-            .arg(&clip)
-            .args(["--server", &url, "--fast", "--pipelines", "mtdt2d"])
-            .args(["--detector-2d", "learned"])
-            .env("RUST_LOG", "warn")
-            .output()
-            .expect("run replay")
-    })
-    .await
-    .expect("join");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "replay failed: {stdout}");
-    let id = stdout
-        .lines()
-        .find_map(|l| l.strip_prefix("session "))
-        .expect("a session line")
-        .trim()
-        .to_string();
+    let id = replay_into(&server, clip, "learned").await;
     let session = server.session(&id).await;
     let csv = reqwest::get(format!("{}/api/v1/sessions/{id}/tracks.csv", server.http))
         .await
@@ -67,7 +46,34 @@ async fn replay(clip: &Path, models: &Path) -> (serde_json::Value, String) {
     (session, csv)
 }
 
-fn clip_and_gt(dir: &Path) -> Option<(PathBuf, Vec<MotRow>)> {
+/// Replays `clip` into `server` with the 2D pipeline and `detector`; returns the session id.
+pub(crate) async fn replay_into(server: &Server, clip: &Path, detector: &str) -> String {
+    let bin = env!("CARGO_BIN_EXE_groundstation");
+    let (url, clip) = (server.grpc.clone(), clip.to_path_buf());
+    let detector = detector.to_string();
+    let out = tokio::task::spawn_blocking(move || {
+        std::process::Command::new(bin)
+            .args(["replay", "--video"])
+            .arg(&clip)
+            .args(["--server", &url, "--fast", "--pipelines", "mtdt2d"])
+            .args(["--detector-2d", &detector])
+            .env("RUST_LOG", "warn")
+            .output()
+            .expect("run replay")
+    })
+    .await
+    .expect("join");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "replay failed: {stdout}");
+    stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("session "))
+        .expect("a session line")
+        .trim()
+        .to_string()
+}
+
+pub(crate) fn clip_and_gt(dir: &Path) -> Option<(PathBuf, Vec<MotRow>)> {
     let base = shared_data().join("pets09-s2l1");
     let video = base.join("vtest.avi");
     if !video.exists() {
@@ -84,7 +90,7 @@ fn clip_and_gt(dir: &Path) -> Option<(PathBuf, Vec<MotRow>)> {
     Some((clip, gt))
 }
 
-fn processed(session: &serde_json::Value) -> u64 {
+pub(crate) fn processed(session: &serde_json::Value) -> u64 {
     session["frames_processed"]["mtdt2d"].as_u64().unwrap_or(0)
 }
 

@@ -31,6 +31,7 @@ mod e2e_people3d;
 mod e2e_python;
 mod e2e_sar_aerial;
 mod e2e_sar_map;
+mod e2e_skeletons;
 mod e2e_slam;
 mod e2e_slam_restart;
 mod e2e_tls;

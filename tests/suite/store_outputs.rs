@@ -6,6 +6,8 @@ use groundstation::store::{
     SlamOutputs, StageOutputs, Store, TrackKind, TrackState, TrackStateRecord, TrackStatus,
     TrackUpsert, TrackingState,
 };
+use gs_mtdt::posture::Posture;
+use gs_mtdt::skeleton::Keypoint;
 
 fn outputs(seq: u64) -> StageOutputs {
     StageOutputs {
@@ -52,6 +54,26 @@ fn outputs(seq: u64) -> StageOutputs {
             },
             state: TrackState::Visible,
             predicted: seq == 3,
+            // A skeleton on frame 2 (one keypoint lifted to 3D), its posture carried to 3.
+            keypoints: (seq == 2).then(|| {
+                vec![
+                    Keypoint {
+                        name: "neck".into(),
+                        x: 1.5,
+                        y: 2.25,
+                        xyz: Some([0.1, -0.4, 2.5]),
+                        confidence: 0.75,
+                    },
+                    Keypoint {
+                        name: "left_ankle".into(),
+                        x: 2.0,
+                        y: 7.5,
+                        xyz: None,
+                        confidence: 0.5,
+                    },
+                ]
+            }),
+            posture: (seq >= 2).then_some(Posture::Lying),
             backfill_seq: None,
         }],
         keyframe: (seq != 2).then(|| KeyframeRecord {
@@ -156,6 +178,11 @@ async fn outputs_round_trip(store: Store) {
         .await
         .expect("states")
         .is_empty());
+    // Each track's latest skeleton: frame 2's, with its keypoints as stored.
+    let latest = store.latest_skeletons("s").await.expect("skeletons");
+    assert_eq!(latest.len(), 1);
+    assert_eq!(latest[0].seq, 2);
+    assert_eq!(latest[0].state, outputs(2).track_states[0]);
 
     let kfs = store.list_keyframes("s").await.expect("keyframes");
     assert_eq!(
@@ -198,6 +225,8 @@ fn state_9(
         head_map: None,
         state,
         predicted,
+        keypoints: None,
+        posture: None,
         backfill_seq,
     }
 }

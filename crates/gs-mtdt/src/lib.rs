@@ -15,8 +15,11 @@ pub mod learned;
 pub mod motion;
 pub mod mtdt2d;
 pub mod people3d;
+pub mod posture;
 pub mod reid;
 pub mod report;
+pub mod skeleton;
+pub mod skeleton_depth;
 pub mod tracker2d;
 pub mod upper_body;
 

@@ -171,13 +171,18 @@ async function refreshDetail() {
   } catch (e) { /* session vanished */ }
   let tracks = [];
   try { const t = await api(`${base}/tracks`); tracks = Array.isArray(t) ? t : (t.tracks || []); } catch (e) { /* no tracking stage */ }
+  let skeletons = [];
+  try { skeletons = (await api(`${base}/skeletons`)).skeletons || []; } catch (e) { /* older server */ }
+  const posture = new Map(skeletons.map((s) => [`${s.kind}/${s.track_id}`, s.posture]));
   const tbody = document.querySelector("#tracks tbody");
   tbody.replaceChildren();
   for (const t of tracks) {
     const tr = el("tr");
-    for (const v of [t.id ?? t.track_id, t.kind, t.status, t.first_seq, t.last_seq, t.length]) tr.append(el("td", String(v ?? "")));
+    const p = posture.get(`${t.kind}/${t.track_id}`);
+    for (const v of [t.id ?? t.track_id, t.kind, t.status, t.first_seq, t.last_seq, t.length, p]) tr.append(el("td", String(v ?? "")));
     tbody.append(tr);
   }
+  drawSkeletons(skeletons);
   let traj = [];
   let restarts = [];
   try {
@@ -202,6 +207,46 @@ async function refreshDetail() {
       document.getElementById("frame-empty").hidden = true;
     }
   } catch (e) { /* no keyframes */ }
+}
+
+// OpenPose's limbs between the 18 keypoints, as names.
+const LIMBS = [["neck", "right_shoulder"], ["right_shoulder", "right_elbow"], ["right_elbow", "right_wrist"],
+  ["neck", "left_shoulder"], ["left_shoulder", "left_elbow"], ["left_elbow", "left_wrist"],
+  ["neck", "right_hip"], ["right_hip", "right_knee"], ["right_knee", "right_ankle"],
+  ["neck", "left_hip"], ["left_hip", "left_knee"], ["left_knee", "left_ankle"],
+  ["neck", "nose"], ["nose", "right_eye"], ["right_eye", "right_ear"], ["nose", "left_eye"], ["left_eye", "left_ear"]];
+
+// Each person's latest skeleton as a stick figure in their box, with the posture it shows.
+function drawSkeletons(skeletons) {
+  const box = document.getElementById("skeletons");
+  box.replaceChildren();
+  document.getElementById("skeletons-empty").hidden = skeletons.length > 0;
+  for (const s of skeletons) {
+    const fig = el("figure");
+    fig.className = "skeleton";
+    fig.dataset.track = String(s.track_id);
+    fig.dataset.posture = s.posture || "unknown";
+    fig.dataset.keypoints = String((s.keypoints || []).length);
+    const c = document.createElement("canvas");
+    c.width = 90; c.height = 150;
+    const b = s.bbox || { x: 0, y: 0, w: 1, h: 1 };
+    // Box plus a margin, fitted into the tile with its aspect kept.
+    const [x0, y0, w, h] = [b.x - 0.2 * b.w, b.y - 0.1 * b.h, 1.4 * b.w, 1.2 * b.h];
+    const k = Math.min(c.width / w, c.height / h);
+    const at = new Map((s.keypoints || []).map((p) => [p.name, [(p.x - x0) * k, (p.y - y0) * k]]));
+    const g = c.getContext("2d");
+    g.fillStyle = "#0d1117"; g.fillRect(0, 0, c.width, c.height);
+    g.strokeStyle = "#8b98a5"; g.strokeRect((b.x - x0) * k, (b.y - y0) * k, b.w * k, b.h * k);
+    g.strokeStyle = "#3fb950"; g.lineWidth = 2;
+    for (const [a, z] of LIMBS) {
+      if (!at.has(a) || !at.has(z)) continue;
+      g.beginPath(); g.moveTo(...at.get(a)); g.lineTo(...at.get(z)); g.stroke();
+    }
+    g.fillStyle = "#ff8c1a";
+    for (const [x, y] of at.values()) { g.beginPath(); g.arc(x, y, 2.5, 0, 2 * Math.PI); g.fill(); }
+    fig.append(c, el("figcaption", `#${s.track_id} ${s.posture || "unknown"} · seq ${s.seq}`));
+    box.append(fig);
+  }
 }
 
 function drawMap(traj, tracks) {

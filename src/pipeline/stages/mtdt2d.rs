@@ -2,6 +2,7 @@
 //! (gs-mtdt's `Mtdt2d`), stored with the frame and sent live in the ack.
 
 mod backfill;
+pub mod skeletons;
 
 use super::ground_locate::GroundLocator;
 use crate::pipeline::events::SightingEvent;
@@ -18,6 +19,7 @@ use gs_mtdt::report::DEFAULT_MAX_BRIDGED_GAP;
 use gs_mtdt::tracker2d::TrackState as Tracked2d;
 use gs_mtdt::{DetectorKind, Mtdt2d, Mtdt2dConfig, TrackEventKind};
 use serde_json::json;
+use skeletons::{Skeletons, SkeletonsConfig};
 use std::collections::HashMap;
 
 const STAGE: &str = "mtdt2d";
@@ -49,6 +51,8 @@ pub struct Mtdt2dStage {
     ground: GroundLocator,
     runs_3d: bool,
     drone_id: String,
+    /// Skeletons and postures of the confirmed people.
+    skeletons: Skeletons,
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -94,7 +98,22 @@ impl Mtdt2dStage {
             ground: GroundLocator::new(session.intrinsics.clone(), session.gps_sigma_m),
             runs_3d: session.pipelines.contains(&PipelineKind::Mtdt3d),
             drone_id: session.drone_id.clone(),
+            skeletons: Skeletons::new(
+                SkeletonsConfig::default(),
+                session.intrinsics.clone(),
+                f64::from(session.frame_rate),
+            ),
         })
+    }
+
+    /// Replaces the skeleton step (tests: another model or budget).
+    pub fn with_skeletons(mut self, cfg: SkeletonsConfig, session: &SessionInfo) -> Self {
+        self.skeletons = Skeletons::new(
+            cfg,
+            session.intrinsics.clone(),
+            f64::from(session.frame_rate),
+        );
+        self
     }
 
     /// Switches to tracking on the drone's boxes, once.
@@ -128,6 +147,8 @@ fn backfill_record(b: &Backfill) -> TrackStateRecord {
         head_map: None,
         state,
         predicted,
+        keypoints: None,
+        posture: None,
         backfill_seq: Some(b.seq),
     }
 }
@@ -161,8 +182,12 @@ impl Stage for Mtdt2dStage {
             .mtdt
             .process(&frame.color, &ctx.external)
             .map_err(err)?;
+        let confirmed: Vec<_> = out.confirmed().collect();
+        let mut fresh = self.skeletons.run(frame, &confirmed);
         // Track changes for the event bus (published once the frame is stored).
-        ctx.events.extend(track_events_2d(frame.seq, &out));
+        ctx.events.extend(track_events_2d(frame.seq, &out, |id| {
+            self.skeletons.posture(id)
+        }));
         for d in &out.detections {
             ctx.outputs.detections.push(DetectionRecord {
                 kind: KIND,
@@ -219,6 +244,8 @@ impl Stage for Mtdt2dStage {
                 head_map: None,
                 state,
                 predicted: !seen,
+                keypoints: fresh.remove(&t.id.0).map(|e| e.keypoints),
+                posture: self.skeletons.posture(t.id.0),
                 backfill_seq: None,
             });
             ctx.live.tracks.push(live_track(t));
@@ -245,6 +272,7 @@ impl Stage for Mtdt2dStage {
         {
             // The span is kept: re-identification may give this id back to the same person,
             // whose track then continues with its first frame and length.
+            self.skeletons.forget(e.id.0);
             if let Some(span) = self.spans.get(&e.id.0) {
                 ctx.outputs.tracks.push(TrackUpsert {
                     track_id: e.id.0,

@@ -247,6 +247,8 @@ impl Mtdt3dStage {
                 head_map: head_map.as_ref().map(arr),
                 state,
                 predicted: !seen,
+                keypoints: None,
+                posture: None,
                 backfill_seq,
             });
             let o = Observed {

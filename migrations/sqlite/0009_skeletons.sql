@@ -1,0 +1,5 @@
+-- A track state's skeleton (JSON list of {name, x, y, xyz?, confidence}; NULL = none estimated on
+-- this frame) and posture (standing / sitting / lying / unknown; NULL = not known). Keep in step
+-- with migrations/postgres/0009_skeletons.sql.
+ALTER TABLE track_states ADD COLUMN keypoints TEXT;
+ALTER TABLE track_states ADD COLUMN posture TEXT;
