@@ -3,3 +3,5 @@
 -- with migrations/sqlite/0009_skeletons.sql.
 ALTER TABLE track_states ADD COLUMN keypoints TEXT;
 ALTER TABLE track_states ADD COLUMN posture TEXT;
+-- A find's posture, from the newest of its tracks that showed one (NULL = not known).
+ALTER TABLE finds ADD COLUMN posture TEXT;

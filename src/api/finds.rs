@@ -107,6 +107,7 @@ fn geo(f: &FindRecord) -> GeoFind {
         drones: f.drones.clone(),
         sightings: f.sightings,
         confidence: f.confidence,
+        posture: f.posture.map(|p| p.as_str().to_string()),
     }
 }
 

@@ -219,6 +219,10 @@ pub struct SightingEvent {
     /// its GPS track) are dated back by it on the search map.
     #[serde(default)]
     pub age_s: f64,
+    /// The person's posture from their skeleton, when known (2D stage).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<crate::store::PostureDoc>)]
+    pub posture: Option<gs_mtdt::posture::Posture>,
 }
 
 impl SightingEvent {

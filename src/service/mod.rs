@@ -9,6 +9,8 @@ pub mod limits;
 pub(crate) mod open;
 pub mod products;
 pub mod search_map;
+#[cfg(test)]
+mod search_map_tests;
 
 pub use open::{OpenRequest, Opened};
 

@@ -28,6 +28,8 @@ struct Inner {
     /// The newest sighting's frame and box of each track just sighted or still held (a held
     /// track's find is made later); emptied of the others after every batch.
     by_track: HashMap<(String, u64), SightingRef>,
+    /// The latest posture each (session, track) showed; a find's is its newest track's.
+    postures: HashMap<(String, u64), gs_mtdt::posture::Posture>,
 }
 
 /// A find change as published: session, change, find id, absorbed id.
@@ -96,6 +98,7 @@ impl SearchMap {
                 frame: None,
                 latest: BTreeMap::new(),
                 by_track: HashMap::new(),
+                postures: HashMap::new(),
             }),
             store,
             events,
@@ -136,6 +139,10 @@ impl SearchMap {
                     r.confidence,
                 );
                 g.latest.insert(r.id, r.latest.clone());
+                if let Some(p) = r.posture {
+                    g.postures
+                        .insert((r.latest.session_id.clone(), r.latest.track_id), p);
+                }
                 g.merger.restore(Find {
                     id: r.id,
                     enu,
@@ -230,6 +237,9 @@ impl SearchMap {
                     0.0
                 };
                 let sighting = sighting_of(&r, now - age, enu, s.at.sigma_m, s.confidence);
+                if let Some(p) = s.posture {
+                    g.postures.insert((r.session_id.clone(), r.track_id), p);
+                }
                 g.by_track.insert((r.session_id.clone(), r.track_id), r);
                 let changes = g.merger.add(sighting);
                 g.note(changes, Some(&session_id), &mut out);
@@ -325,5 +335,15 @@ fn record_of(g: &Inner, id: u64) -> Option<FindRecord> {
         drones: f.drones.iter().cloned().collect(),
         tracks: f.tracks.clone(),
         latest,
+        posture: posture_of(g, f),
     })
+}
+
+/// A find's posture: that of the newest of its tracks that showed one.
+fn posture_of(g: &Inner, f: &Find) -> Option<gs_mtdt::posture::Posture> {
+    let mut tracks: Vec<&(String, u64, f64)> = f.tracks.iter().collect();
+    tracks.sort_by(|a, b| b.2.total_cmp(&a.2));
+    tracks
+        .into_iter()
+        .find_map(|(s, t, _)| g.postures.get(&(s.clone(), *t)).copied())
 }

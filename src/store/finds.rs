@@ -49,6 +49,11 @@ pub struct FindRecord {
     pub tracks: Vec<(String, u64, f64)>,
     /// The newest sighting.
     pub latest: SightingRef,
+    /// The person's posture, from the newest of their tracks that showed one (a person found
+    /// lying is the one to reach first); absent when no skeleton told.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<super::PostureDoc>)]
+    pub posture: Option<gs_mtdt::posture::Posture>,
 }
 
 #[derive(sqlx::FromRow)]
@@ -65,6 +70,7 @@ struct FindRow {
     drones: String,
     tracks: String,
     latest: String,
+    posture: Option<String>,
 }
 
 impl FindRow {
@@ -82,6 +88,15 @@ impl FindRow {
             drones: from_json(&self.drones, "find drones")?,
             tracks: from_json(&self.tracks, "find tracks")?,
             latest: from_json(&self.latest, "find latest")?,
+            posture: self
+                .posture
+                .as_deref()
+                .map(|p| {
+                    gs_mtdt::posture::Posture::parse(p).ok_or_else(|| {
+                        crate::Error::Internal(format!("unknown posture {p:?} in finds.posture"))
+                    })
+                })
+                .transpose()?,
         })
     }
 }
@@ -95,13 +110,14 @@ impl Store {
             for f in finds {
                 sqlx::query(
                     "INSERT INTO finds (id, lat, lon, alt, sigma_m, first_seen_at, last_seen_at, \
-                     sightings, confidence, drones, tracks, latest) \
-                     VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12) \
+                     sightings, confidence, drones, tracks, latest, posture) \
+                     VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13) \
                      ON CONFLICT (id) DO UPDATE SET lat = excluded.lat, lon = excluded.lon, \
                      alt = excluded.alt, sigma_m = excluded.sigma_m, \
                      first_seen_at = excluded.first_seen_at, last_seen_at = excluded.last_seen_at, \
                      sightings = excluded.sightings, confidence = excluded.confidence, \
-                     drones = excluded.drones, tracks = excluded.tracks, latest = excluded.latest",
+                     drones = excluded.drones, tracks = excluded.tracks, latest = excluded.latest, \
+                     posture = excluded.posture",
                 )
                 .bind(to_i64(f.id, "id")?)
                 .bind(f.lat)
@@ -115,6 +131,7 @@ impl Store {
                 .bind(super::to_json(&f.drones)?)
                 .bind(super::to_json(&f.tracks)?)
                 .bind(super::to_json(&f.latest)?)
+                .bind(f.posture.map(|p| p.as_str()))
                 .execute(&mut *tx)
                 .await?;
             }
@@ -134,7 +151,7 @@ impl Store {
         let rows: Vec<FindRow> = on_pool!(self, |pool| {
             sqlx::query_as(
                 "SELECT id, lat, lon, alt, sigma_m, first_seen_at, last_seen_at, sightings, \
-                 confidence, drones, tracks, latest FROM finds ORDER BY id",
+                 confidence, drones, tracks, latest, posture FROM finds ORDER BY id",
             )
             .fetch_all(pool)
             .await?

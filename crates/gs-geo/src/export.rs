@@ -30,6 +30,8 @@ pub struct GeoFind {
     pub sightings: u64,
     /// Highest detector confidence.
     pub confidence: f64,
+    /// The person's posture (standing, sitting, lying, unknown), when a skeleton told.
+    pub posture: Option<String>,
 }
 
 /// One fix of a flight path.
@@ -78,6 +80,7 @@ pub fn finds_geojson(finds: &[GeoFind]) -> Value {
                     "drones": f.drones,
                     "sightings": f.sightings,
                     "confidence": f.confidence,
+                    "posture": f.posture,
                 },
             })
         })
@@ -132,8 +135,13 @@ pub fn finds_kml(title: &str, finds: &[GeoFind]) -> String {
     );
     let _ = writeln!(out, "<name>{}</name>", xml(title));
     for f in finds {
+        // The posture first: a person lying is who a team goes to first.
+        let posture = f
+            .posture
+            .as_deref()
+            .map_or_else(String::new, |p| format!("{p}; "));
         let desc = format!(
-            "within {:.1} m (1 sigma); seen {} times by {}; confidence {:.2}; {} to {}",
+            "{posture}within {:.1} m (1 sigma); seen {} times by {}; confidence {:.2}; {} to {}",
             f.sigma_m,
             f.sightings,
             f.drones.join(", "),
@@ -201,6 +209,7 @@ mod tests {
             drones: vec!["d1".into(), "<d&2>".into()],
             sightings: 12,
             confidence: 0.9,
+            posture: Some("lying".into()),
         }
     }
 
@@ -231,6 +240,11 @@ mod tests {
         let k = finds_kml("search & rescue", &[find()]);
         assert!(k.contains("search &amp; rescue") && k.contains("&lt;d&amp;2&gt;"));
         assert!(k.contains("<coordinates>7.5000000,46.1234568,1200.00</coordinates>"));
+        assert!(k.contains("<description>lying; within 0.8 m"), "{k}");
+        assert_eq!(
+            finds_geojson(&[find()])["features"][0]["properties"]["posture"],
+            "lying"
+        );
         let g = path_gpx("s", "<drone>", &[]);
         assert!(g.contains("<name>&lt;drone&gt;</name>"));
     }

@@ -64,7 +64,7 @@ function drawFind(f) {
     m.on("click", () => select(f.id));
     sar.markers.set(f.id, m);
   }
-  m.bindTooltip(`Find ${f.id} · ±${fmt(f.sigma_m, 1)} m`);
+  m.bindTooltip(`Find ${f.id}${f.posture ? ` · ${f.posture}` : ""} · ±${fmt(f.sigma_m, 1)} m`);
   // The 1-sigma uncertainty: map units are metres on the grid and on tiles alike.
   let c = sar.circles.get(f.id);
   if (c) { c.setLatLng(ll); c.setRadius(f.sigma_m); } else {
@@ -86,7 +86,7 @@ function renderList() {
   document.getElementById("status").textContent = finds.length ? `${finds.length} finds` : "no finds yet";
   document.getElementById("status").className = "pill ok";
   for (const f of finds) {
-    const li = el("li", `Find ${f.id} · ${f.drones.join(", ")} · last ${new Date(f.last_seen_at).toLocaleTimeString()} · ±${fmt(f.sigma_m, 1)} m`);
+    const li = el("li", `Find ${f.id}${f.posture ? ` · ${f.posture}` : ""} · ${f.drones.join(", ")} · last ${new Date(f.last_seen_at).toLocaleTimeString()} · ±${fmt(f.sigma_m, 1)} m`);
     li.dataset.id = f.id;
     li.onclick = () => select(f.id);
     list.append(li);
@@ -103,7 +103,7 @@ async function select(id) {
   document.getElementById("fd-coords").textContent = coords;
   document.getElementById("fd-copy").onclick = () => navigator.clipboard && navigator.clipboard.writeText(coords);
   document.getElementById("fd-meta").textContent =
-    `±${fmt(f.sigma_m, 1)} m (1 sigma) · alt ${fmt(f.alt, 1)} m · ${f.sightings} sightings by ${f.drones.join(", ")} · ` +
+    `${f.posture ? `${f.posture} · ` : ""}±${fmt(f.sigma_m, 1)} m (1 sigma) · alt ${fmt(f.alt, 1)} m · ${f.sightings} sightings by ${f.drones.join(", ")} · ` +
     `first ${new Date(f.first_seen_at).toLocaleString()} · last ${new Date(f.last_seen_at).toLocaleString()} · confidence ${fmt(f.confidence, 2)}`;
   const sightings = document.getElementById("fd-sightings");
   sightings.replaceChildren(...f.tracks.map(([session, track, t]) => el("li", `session ${session.slice(0, 8)} track ${track} · ${new Date(t * 1000).toLocaleTimeString()}`)));

@@ -209,6 +209,7 @@ impl SightingJoin {
             bbox: c.bbox,
             confidence: c.confidence,
             age_s: age_ns as f64 * 1e-9,
+            posture: None,
         })
     }
 }

@@ -1,8 +1,9 @@
 //! Skeletons and postures of the 2D stage's people (thesis 5.4.5), within a CPU budget: the
 //! pose network costs ~65 ms a person, so each confirmed, visible person gets a fresh
 //! skeleton about once a second (oldest first) while the time spent stays under a share of
-//! the stream's time; a person's posture is carried between their skeletons. Keypoints are
-//! lifted to 3D where the frame has depth of the colour image's size.
+//! one core for the whole server, split evenly between the sessions estimating skeletons (so
+//! four drones cost what one does); a person's posture is carried between their skeletons.
+//! Keypoints are lifted to 3D where the frame has depth of the colour image's size.
 
 use gs_core::{cv::color_to_bgr_mat, Intrinsics, RgbdFrame};
 use gs_mtdt::posture::{classify, Posture, PostureConfig};
@@ -12,7 +13,11 @@ use gs_mtdt::tracker2d::TrackState as Tracked2d;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
+
+/// Sessions with a loaded pose network now: they share [`SkeletonsConfig::budget`].
+static ESTIMATING: AtomicUsize = AtomicUsize::new(0);
 
 /// Parameters of the skeleton step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -22,7 +27,8 @@ pub struct SkeletonsConfig {
     pub enabled: bool,
     /// A person's skeleton is refreshed after this long, seconds of stream time.
     pub refresh_s: f64,
-    /// Share of one core the step may spend over stream time (0.1 = 100 ms a second).
+    /// Share of one core all sessions' skeletons may spend together over stream time (0.1 =
+    /// 100 ms a second), split evenly between the sessions.
     pub budget: f64,
     /// Most unspent budget carried forward, seconds (bounds a burst after a quiet spell).
     pub max_credit_s: f64,
@@ -90,7 +96,10 @@ impl Skeletons {
     pub fn new(cfg: SkeletonsConfig, intrinsics: Intrinsics, frame_rate: f64) -> Self {
         let net = if cfg.enabled {
             match PoseNet::new(cfg.skeleton.clone()) {
-                Ok(n) => Some(n),
+                Ok(n) => {
+                    ESTIMATING.fetch_add(1, Ordering::Relaxed);
+                    Some(n)
+                }
                 Err(e) => {
                     tracing::warn!("skeletons and postures are off: {e}");
                     None
@@ -152,7 +161,8 @@ impl Skeletons {
         };
         let dt = self.clock.map_or(0.0, |(_, _, t)| now - t);
         self.clock = Some((frame.seq, frame.timestamp_ns, now));
-        self.credit_s = (self.credit_s + dt * self.cfg.budget).min(self.cfg.max_credit_s);
+        let share = self.cfg.budget / ESTIMATING.load(Ordering::Relaxed).max(1) as f64;
+        self.credit_s = (self.credit_s + dt * share).min(self.cfg.max_credit_s);
         now
     }
 
@@ -234,5 +244,13 @@ impl Skeletons {
             }
         }
         out
+    }
+}
+
+impl Drop for Skeletons {
+    fn drop(&mut self) {
+        if self.net.is_some() {
+            ESTIMATING.fetch_sub(1, Ordering::Relaxed);
+        }
     }
 }
