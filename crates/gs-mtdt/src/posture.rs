@@ -58,6 +58,9 @@ pub struct PostureConfig {
     pub short_thigh: f64,
     /// Hip-to-ankle shorter than this fraction of the torso (no knee found): sitting.
     pub short_leg: f64,
+    /// No legs found and the hips within this fraction of the box's height from its bottom:
+    /// sitting.
+    pub sitting_hip_margin: f64,
 }
 
 impl Default for PostureConfig {
@@ -67,6 +70,7 @@ impl Default for PostureConfig {
             sitting_thigh_deg: 50.0,
             short_thigh: 0.45,
             short_leg: 0.9,
+            sitting_hip_margin: 0.25,
         }
     }
 }
@@ -96,10 +100,22 @@ pub fn classify(sk: &Skeleton, up: Option<Vector3<f64>>, cfg: &PostureConfig) ->
         (p, q) => p.or(q),
     };
     let Some(neck) = point("neck").or_else(|| mid("right_shoulder", "left_shoulder")) else {
-        return Posture::Unknown;
+        // No upper body (cut off by the frame's edge, hidden): the thighs alone tell.
+        return match (mid("right_hip", "left_hip"), mid("right_knee", "left_knee")) {
+            (Some(hip), Some(knee)) if angle_deg(&(knee - hip), &down) > cfg.sitting_thigh_deg => {
+                Posture::Sitting
+            }
+            (Some(_), Some(_)) => Posture::Standing,
+            _ => Posture::Unknown,
+        };
     };
     let Some(hip) = mid("right_hip", "left_hip") else {
-        return Posture::Unknown;
+        // No hips (a lying person's legs are often lost): the head-to-neck axis still tells
+        // lying from upright, not sitting from standing.
+        return match head_centre(&point) {
+            Some(head) if angle_deg(&(neck - head), &down) > cfg.lying_torso_deg => Posture::Lying,
+            _ => Posture::Unknown,
+        };
     };
     let torso = hip - neck;
     let torso_len = torso.norm();
@@ -122,8 +138,33 @@ pub fn classify(sk: &Skeleton, up: Option<Vector3<f64>>, cfg: &PostureConfig) ->
     match mid("right_ankle", "left_ankle") {
         Some(ankle) if (ankle - hip).norm() < cfg.short_leg * torso_len => Posture::Sitting,
         Some(_) => Posture::Standing,
-        None => Posture::Unknown,
+        // No legs found: hips at the bottom of the person's box have nothing below them, a
+        // person sitting on the ground with legs stretched forward (the network rarely finds
+        // such legs). A standing person whose legs are hidden looks the same: a known limit.
+        None => {
+            let hip_y = sk
+                .keypoints
+                .iter()
+                .filter(|k| k.name.ends_with("_hip"))
+                .map(|k| k.y)
+                .fold(f64::NAN, f64::max);
+            let b = &sk.bbox;
+            if b.h > 0.0 && (b.y + b.h - hip_y) < cfg.sitting_hip_margin * b.h {
+                Posture::Sitting
+            } else {
+                Posture::Unknown
+            }
+        }
     }
+}
+
+/// The mean of the face's keypoints found (nose, eyes, ears).
+fn head_centre(point: &impl Fn(&str) -> Option<Vector3<f64>>) -> Option<Vector3<f64>> {
+    let parts: Vec<Vector3<f64>> = ["nose", "right_eye", "left_eye", "right_ear", "left_ear"]
+        .iter()
+        .filter_map(|n| point(n))
+        .collect();
+    (!parts.is_empty()).then(|| parts.iter().sum::<Vector3<f64>>() / parts.len() as f64)
 }
 
 fn angle_deg(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
@@ -149,6 +190,7 @@ mod tests {
                 })
                 .collect(),
             turn: Turn::None,
+            bbox: gs_core::BBox::new(0.0, 0.0, 400.0, 400.0),
         }
     }
 
@@ -157,6 +199,7 @@ mod tests {
         sitting_thigh_deg: 50.0,
         short_thigh: 0.45,
         short_leg: 0.9,
+        sitting_hip_margin: 0.25,
     };
 
     #[test]
@@ -203,6 +246,15 @@ mod tests {
             ("right_knee", 210.0, 106.0),
         ]);
         assert_eq!(classify(&lying, None, &CFG), Posture::Lying);
+        // Hips lost: the head beside the neck still says lying; above it, nothing.
+        let head_only = sk(&[
+            ("nose", 60.0, 102.0),
+            ("left_eye", 62.0, 98.0),
+            ("neck", 100.0, 100.0),
+        ]);
+        assert_eq!(classify(&head_only, None, &CFG), Posture::Lying);
+        let upright_head = sk(&[("nose", 100.0, 80.0), ("neck", 100.0, 100.0)]);
+        assert_eq!(classify(&upright_head, None, &CFG), Posture::Unknown);
         let torso = sk(&[("neck", 100.0, 100.0), ("right_hip", 100.0, 160.0)]);
         assert_eq!(classify(&torso, None, &CFG), Posture::Unknown);
         let head = sk(&[("nose", 100.0, 100.0), ("neck", 100.0, 110.0)]);

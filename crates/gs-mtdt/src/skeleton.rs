@@ -68,6 +68,9 @@ pub struct SkeletonConfig {
     /// A box this many times wider than tall is estimated turned upright (both ways, the
     /// stronger kept): a person lying down.
     pub lying_aspect: f64,
+    /// The crop is grown along its shorter side to the network input's aspect (a squat box,
+    /// a person sitting, is not squeezed to the input's 1:2).
+    pub fit_aspect: bool,
 }
 
 impl Default for SkeletonConfig {
@@ -83,6 +86,7 @@ impl Default for SkeletonConfig {
             min_confidence: 0.15,
             min_keypoints: 5,
             lying_aspect: 1.2,
+            fit_aspect: true,
         }
     }
 }
@@ -122,6 +126,8 @@ pub struct Skeleton {
     pub keypoints: Vec<Keypoint>,
     /// How the crop was turned for the network.
     pub turn: Turn,
+    /// The person's box it was estimated in, frame pixels.
+    pub bbox: BBox,
 }
 
 impl Skeleton {
@@ -182,10 +188,23 @@ impl PoseNet {
                 "skeletons need a box of at least one pixel, got {bbox:?}"
             )));
         }
-        let Some(crop) = padded_crop(bgr, bbox, self.cfg.pad_x, self.cfg.pad_y) else {
+        let lying = bbox.w > bbox.h * self.cfg.lying_aspect;
+        let (pad_x, pad_y) = if lying {
+            (self.cfg.pad_y, self.cfg.pad_x)
+        } else {
+            (self.cfg.pad_x, self.cfg.pad_y)
+        };
+        let upright = f64::from(self.cfg.input_width) / f64::from(self.cfg.input_height);
+        let aspect = match (self.cfg.fit_aspect, lying) {
+            (false, _) => f64::NAN,
+            (true, false) => upright,
+            // Turned a quarter before the network: wide in the frame.
+            (true, true) => 1.0 / upright,
+        };
+        let Some(crop) = padded_crop(bgr, bbox, pad_x, pad_y, aspect) else {
             return Ok(None);
         };
-        let turns: &[Turn] = if bbox.w > bbox.h * self.cfg.lying_aspect {
+        let turns: &[Turn] = if lying {
             &[Turn::Clockwise, Turn::CounterClockwise]
         } else {
             &[Turn::None]
@@ -274,7 +293,11 @@ impl PoseNet {
                 });
             }
         }
-        Ok(Skeleton { keypoints, turn })
+        Ok(Skeleton {
+            keypoints,
+            turn,
+            bbox: *bbox,
+        })
     }
 }
 
@@ -328,13 +351,25 @@ fn refine(map: &[f32], w: usize, h: usize, r: usize, c: usize) -> (f64, f64) {
     (dx, dy)
 }
 
-/// The box with context, clipped to the frame; `None` when nothing of it is inside.
-fn padded_crop(bgr: &Mat, b: &BBox, pad_x: f64, pad_y: f64) -> Option<Rect> {
+/// The box with context (`pad_x`, `pad_y` of its size on each side), grown along its
+/// shorter side to the `aspect` (width / height) the network will see it at, so the person is
+/// not squeezed; clipped to the frame; `None` when nothing of it is inside.
+fn padded_crop(bgr: &Mat, b: &BBox, pad_x: f64, pad_y: f64, aspect: f64) -> Option<Rect> {
     let (fw, fh) = (f64::from(bgr.cols()), f64::from(bgr.rows()));
-    let x0 = (b.x - pad_x * b.w).max(0.0).floor();
-    let y0 = (b.y - pad_y * b.h).max(0.0).floor();
-    let x1 = (b.x + b.w * (1.0 + pad_x)).min(fw).ceil();
-    let y1 = (b.y + b.h * (1.0 + pad_y)).min(fh).ceil();
+    let (cx, cy) = (b.x + b.w / 2.0, b.y + b.h / 2.0);
+    let mut w = b.w * (1.0 + 2.0 * pad_x);
+    let mut h = b.h * (1.0 + 2.0 * pad_y);
+    if aspect.is_finite() && aspect > 0.0 {
+        if w / h < aspect {
+            w = h * aspect;
+        } else {
+            h = w / aspect;
+        }
+    }
+    let x0 = (cx - w / 2.0).max(0.0).floor();
+    let y0 = (cy - h / 2.0).max(0.0).floor();
+    let x1 = (cx + w / 2.0).min(fw).ceil();
+    let y1 = (cy + h / 2.0).min(fh).ceil();
     (x1 - x0 >= 2.0 && y1 - y0 >= 2.0)
         .then(|| Rect::new(x0 as i32, y0 as i32, (x1 - x0) as i32, (y1 - y0) as i32))
 }
@@ -377,8 +412,14 @@ mod tests {
     fn a_box_outside_the_frame_has_no_crop() {
         let m = Mat::new_rows_cols_with_default(100, 100, core::CV_8UC3, Scalar::all(0.0))
             .expect("mat");
-        assert!(padded_crop(&m, &BBox::new(200.0, 10.0, 20.0, 40.0), 0.25, 0.1).is_none());
-        let r = padded_crop(&m, &BBox::new(90.0, 10.0, 20.0, 40.0), 0.25, 0.1).expect("crop");
+        let b = BBox::new(200.0, 10.0, 20.0, 40.0);
+        assert!(padded_crop(&m, &b, 0.25, 0.1, f64::NAN).is_none());
+        let b = BBox::new(90.0, 10.0, 20.0, 40.0);
+        let r = padded_crop(&m, &b, 0.25, 0.1, f64::NAN).expect("crop");
         assert_eq!((r.x, r.x + r.width), (85, 100));
+        // A squat box grows in height to 1:2, about its centre.
+        let b = BBox::new(20.0, 30.0, 20.0, 20.0);
+        let r = padded_crop(&m, &b, 0.0, 0.0, 0.5).expect("crop");
+        assert_eq!((r.x, r.y, r.width, r.height), (20, 20, 20, 40));
     }
 }

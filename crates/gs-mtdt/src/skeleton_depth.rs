@@ -82,6 +82,7 @@ mod tests {
                 confidence: 0.9,
             }],
             turn: Turn::None,
+            bbox: gs_core::BBox::new(0.0, 0.0, 400.0, 400.0),
         }
     }
 

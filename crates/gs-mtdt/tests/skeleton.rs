@@ -196,3 +196,46 @@ fn no_one_in_a_grey_frame_and_a_missing_model_is_named() {
         other => panic!("expected a model error, got {:?}", other.err()),
     }
 }
+
+/// Frames scored of each posture scene (every n-th: family B's camera is still).
+const POSTURE_STEP: usize = 5;
+/// Floors of the share of people classified right (measured 2026-12-18 with gravity: family A,
+/// tuned on, 0.818; family B, the validation family, 0.685; image only 0.600 / 0.500).
+const POSTURE_FLOOR_A: f64 = 0.75;
+/// See [`POSTURE_FLOOR_A`].
+const POSTURE_FLOOR_B: f64 = 0.6;
+
+fn report(name: &str, s: &support::postures::Score) {
+    use support::postures::Score;
+    eprintln!(
+        "{name}: {} people, {} skeletons; with gravity {:.3} {:?}; image only {:.3} {:?}",
+        s.people,
+        s.skeletons,
+        Score::accuracy(&s.with_gravity, s.people),
+        Score::per_posture(&s.with_gravity),
+        Score::accuracy(&s.image_only, s.people),
+        Score::per_posture(&s.image_only),
+    );
+    eprintln!("  confusion (truth, classified): {:?}", s.with_gravity);
+}
+
+#[test]
+fn postures_of_the_simulators_sitting_and_lying_people() {
+    let mut net = net();
+    let a = support::postures::score(&mut net, gs_sim::SimConfig::postures_a(), POSTURE_STEP);
+    report("postures_a (tuning)", &a);
+    let b = support::postures::score(&mut net, gs_sim::SimConfig::postures_b(), POSTURE_STEP);
+    report("postures_b (validation)", &b);
+    use support::postures::Score;
+    assert!(Score::accuracy(&a.with_gravity, a.people) >= POSTURE_FLOOR_A);
+    assert!(Score::accuracy(&b.with_gravity, b.people) >= POSTURE_FLOOR_B);
+    // A standing person is never reported down (a false alarm sends a team).
+    for s in [&a, &b] {
+        for ((truth, got), n) in &s.with_gravity {
+            assert!(
+                *truth != "standing" || *got == "standing" || *got == "unknown",
+                "{n} standing people classified {got}"
+            );
+        }
+    }
+}

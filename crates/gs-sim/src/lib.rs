@@ -15,6 +15,7 @@ mod posture;
 pub mod presets;
 mod presets_aerial;
 mod presets_field;
+mod presets_postures;
 pub mod render;
 pub mod scene;
 pub mod simulator;
