@@ -1,6 +1,6 @@
 //! Keypoints lifted to 3D with the frame's depth: each keypoint's camera-frame position from
 //! the depth around it. Joints sit near the silhouette's edge, where a pixel may already be
-//! background, so the nearer of the window's measurements are taken (the lower quartile).
+//! background, so the nearer of the window's measurements are taken (a low quantile).
 
 use crate::skeleton::Skeleton;
 use gs_core::{DepthImage, Intrinsics};
@@ -14,13 +14,17 @@ pub struct LiftConfig {
     pub window: u32,
     /// Depth beyond this is not trusted, metres.
     pub max_depth_m: f64,
+    /// The window's depth taken: this quantile of its measurements (near end: the person is
+    /// in front of what lies behind them).
+    pub near_quantile: f64,
 }
 
 impl Default for LiftConfig {
     fn default() -> Self {
         Self {
-            window: 2,
+            window: 6,
             max_depth_m: 10.0,
+            near_quantile: 0.05,
         }
     }
 }
@@ -39,7 +43,7 @@ pub fn lift(sk: &mut Skeleton, depth: &DepthImage, k: &Intrinsics, cfg: &LiftCon
     lifted
 }
 
-/// The lower quartile of the valid depths in the window around (x, y), metres.
+/// The near quantile of the valid depths in the window around (x, y), metres.
 fn near_depth(depth: &DepthImage, x: f64, y: f64, cfg: &LiftConfig) -> Option<f64> {
     if !(x.is_finite() && y.is_finite()) || x < 0.0 || y < 0.0 {
         return None;
@@ -64,7 +68,7 @@ fn near_depth(depth: &DepthImage, x: f64, y: f64, cfg: &LiftConfig) -> Option<f6
         return None;
     }
     zs.sort_by(f64::total_cmp);
-    Some(zs[zs.len() / 4])
+    Some(zs[(zs.len() as f64 * cfg.near_quantile) as usize])
 }
 
 #[cfg(test)]

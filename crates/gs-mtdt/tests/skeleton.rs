@@ -200,7 +200,7 @@ fn no_one_in_a_grey_frame_and_a_missing_model_is_named() {
 /// Frames scored of each posture scene (every n-th: family B's camera is still).
 const POSTURE_STEP: usize = 5;
 /// Floors of the share of people classified right (measured 2026-12-18 with gravity: family A,
-/// tuned on, 0.818; family B, the validation family, 0.685; image only 0.600 / 0.500).
+/// tuned on, 0.818; family B, the validation family, 0.667; image only 0.600 / 0.500).
 const POSTURE_FLOOR_A: f64 = 0.75;
 /// See [`POSTURE_FLOOR_A`].
 const POSTURE_FLOOR_B: f64 = 0.6;
@@ -217,6 +217,25 @@ fn report(name: &str, s: &support::postures::Score) {
         Score::per_posture(&s.image_only),
     );
     eprintln!("  confusion (truth, classified): {:?}", s.with_gravity);
+    let m = support::postures::median_rms;
+    let signed = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    eprintln!(
+        "  head: {} centres, median {:.3} m RMS {:.3} m; yaw {} median |err| {:.1} deg RMS {:.1} (mean {:+.1}), with the nose {} median |err| {:.1} RMS {:.1}; pitch {} median |err| {:.1} RMS {:.1} (mean {:+.1})",
+        s.head_m.len(),
+        m(&s.head_m).0,
+        m(&s.head_m).1,
+        s.yaw_deg.len(),
+        m(&s.yaw_deg.iter().map(|e| e.abs()).collect::<Vec<_>>()).0,
+        m(&s.yaw_deg).1,
+        signed(&s.yaw_deg),
+        s.yaw_nose_deg.len(),
+        m(&s.yaw_nose_deg.iter().map(|e| e.abs()).collect::<Vec<_>>()).0,
+        m(&s.yaw_nose_deg).1,
+        s.pitch_deg.len(),
+        m(&s.pitch_deg.iter().map(|e| e.abs()).collect::<Vec<_>>()).0,
+        m(&s.pitch_deg).1,
+        signed(&s.pitch_deg),
+    );
 }
 
 #[test]

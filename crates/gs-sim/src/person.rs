@@ -493,6 +493,15 @@ impl Body {
         )
     }
 
+    /// The unit direction the face looks to, world: the heading for a standing or sitting
+    /// person (heads are level), straight up for a person lying on their back.
+    pub fn face_world(&self) -> V3 {
+        match self.posture {
+            Posture::Lying => V3::new(0.0, 0.0, 1.0),
+            _ => V3::new(self.cos, self.sin, 0.0),
+        }
+    }
+
     /// Centre of the head, world.
     pub fn head_world(&self) -> V3 {
         self.to_world(&self.head_c)

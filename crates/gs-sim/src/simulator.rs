@@ -27,6 +27,9 @@ pub struct PersonTruth {
     pub head_world: [f64; 3],
     /// Centre of the head, camera frame (x right, y down, z forward), metres.
     pub head_cam: [f64; 3],
+    /// The unit direction the face looks to, world (the heading; up for a person lying on
+    /// their back).
+    pub face_world: [f64; 3],
     /// Projected extent of the whole body clipped to the image; `None` when no pixel of
     /// the person is visible.
     pub bbox: Option<BBox>,
@@ -261,6 +264,10 @@ fn truth(b: &Body, s: &PersonStats, pose: &Pose, w: u32, h: u32) -> PersonTruth 
         ground_world: [gw.x, gw.y, gw.z],
         head_world: [hw.x, hw.y, hw.z],
         head_cam: [hc.x, hc.y, hc.z],
+        face_world: {
+            let f = b.face_world();
+            [f.x, f.y, f.z]
+        },
         bbox,
         visibility,
     }
