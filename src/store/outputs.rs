@@ -67,14 +67,15 @@ macro_rules! insert_outputs {
             sqlx::query(
                 "INSERT INTO track_states (session_id, seq, kind, track_id, bbox_x, bbox_y, \
                  bbox_w, bbox_h, velocity, head, head_map, state, predicted, keypoints, \
-                 posture) \
-                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15) \
+                 posture, head_pose) \
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15, \
+                 $16) \
                  ON CONFLICT (session_id, kind, track_id, seq) DO UPDATE SET \
                  bbox_x = excluded.bbox_x, bbox_y = excluded.bbox_y, bbox_w = excluded.bbox_w, \
                  bbox_h = excluded.bbox_h, velocity = excluded.velocity, head = excluded.head, \
                  head_map = excluded.head_map, state = excluded.state, \
                  predicted = excluded.predicted, keypoints = excluded.keypoints, \
-                 posture = excluded.posture",
+                 posture = excluded.posture, head_pose = excluded.head_pose",
             )
             .bind(&f.session_id)
             .bind(state_seq)
@@ -101,6 +102,12 @@ macro_rules! insert_outputs {
                     .transpose()?,
             )
             .bind(s.posture.map(|p| p.as_str()))
+            .bind(
+                s.head_pose
+                    .as_ref()
+                    .map($crate::store::to_json)
+                    .transpose()?,
+            )
             .execute(&mut *$tx)
             .await?;
         }
@@ -188,7 +195,7 @@ impl Store {
         let rows: Vec<TrackStateRow> = on_pool!(self, |pool| {
             sqlx::query_as(
                 "SELECT seq, track_id, kind, bbox_x, bbox_y, bbox_w, bbox_h, velocity, head, \
-                 head_map, state, predicted, keypoints, posture FROM track_states \
+                 head_map, state, predicted, keypoints, posture, head_pose FROM track_states \
                  WHERE session_id = $1 AND kind = $2 AND track_id = $3 ORDER BY seq",
             )
             .bind(session_id)

@@ -218,6 +218,7 @@ pub(crate) struct TrackStateRow {
     predicted: bool,
     keypoints: Option<String>,
     posture: Option<String>,
+    head_pose: Option<String>,
 }
 
 impl TrackStateRow {
@@ -241,6 +242,11 @@ impl TrackStateRow {
                     .map(|k| from_json(k, "keypoints"))
                     .transpose()?,
                 posture: self.posture.as_deref().map(parse_posture).transpose()?,
+                head_pose: self
+                    .head_pose
+                    .as_deref()
+                    .map(|h| from_json(h, "head_pose"))
+                    .transpose()?,
                 backfill_seq: None,
             },
         })

@@ -14,7 +14,7 @@ impl Store {
         let rows: Vec<TrackStateRow> = on_pool!(self, |pool| {
             sqlx::query_as(
                 "SELECT seq, track_id, kind, bbox_x, bbox_y, bbox_w, bbox_h, velocity, head, \
-                 head_map, state, predicted, keypoints, posture FROM track_states \
+                 head_map, state, predicted, keypoints, posture, head_pose FROM track_states \
                  WHERE session_id = $1 AND kind = $2 ORDER BY seq, track_id",
             )
             .bind(session_id)
@@ -31,7 +31,7 @@ impl Store {
         let rows: Vec<TrackStateRow> = on_pool!(self, |pool| {
             sqlx::query_as(
                 "SELECT seq, track_id, kind, bbox_x, bbox_y, bbox_w, bbox_h, velocity, head, \
-                 head_map, state, predicted, keypoints, posture FROM track_states t \
+                 head_map, state, predicted, keypoints, posture, head_pose FROM track_states t \
                  WHERE session_id = $1 AND keypoints IS NOT NULL AND seq = \
                  (SELECT MAX(seq) FROM track_states u WHERE u.session_id = t.session_id \
                  AND u.kind = t.kind AND u.track_id = t.track_id AND u.keypoints IS NOT NULL) \

@@ -324,6 +324,20 @@ pub struct KeypointDoc {
     pub confidence: f64,
 }
 
+/// A head's location and orientation from a skeleton's face keypoints.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct HeadPoseDoc {
+    /// Head centre, camera frame (x right, y down, z forward), metres.
+    pub position: [f64; 3],
+    /// Unit direction the face looks to, camera frame.
+    pub facing: [f64; 3],
+    /// 0 facing the camera, positive turned toward the image's right, +-180 the back of the
+    /// head, degrees (about gravity's up when the drone sends its attitude, else the image's).
+    pub yaw_deg: Option<f64>,
+    /// Elevation of the face's direction, degrees (+90 face up).
+    pub pitch_deg: Option<f64>,
+}
+
 /// A person's posture.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
@@ -386,6 +400,11 @@ pub struct TrackStateRecord {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<PostureDoc>)]
     pub posture: Option<gs_mtdt::posture::Posture>,
+    /// The head's location and orientation from this frame's skeleton, when its face's
+    /// keypoints had depth (camera frame; yaw 0 = facing the camera).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<HeadPoseDoc>)]
+    pub head_pose: Option<gs_mtdt::head_pose::HeadPose>,
     /// The earlier frame this state belongs to, when a stage learns it only later (a track's
     /// states before its confirmation, a gap closed by re-detection, a 3D frame tracked once
     /// SLAM's pose of it came); None: the frame itself.

@@ -99,6 +99,7 @@ async fn record_session(store: &Store) {
                 predicted: false,
                 keypoints: None,
                 posture: None,
+                head_pose: None,
                 backfill_seq: None,
             });
         }

@@ -16,6 +16,8 @@ use gs_mtdt::skeleton::MODEL_FILE;
 const MIN_SKELETONS: usize = 3;
 /// Fewest keypoints of a walker seen whole.
 const MIN_KEYPOINTS: usize = 8;
+/// Frames of the RGB-D posture flight streamed.
+const RGBD_FRAMES: usize = 45;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn pets09_people_get_skeletons_and_postures_over_rest_and_on_the_dashboard() {
@@ -30,7 +32,14 @@ async fn pets09_people_get_skeletons_and_postures_over_rest_and_on_the_dashboard
         models.join(MODEL_FILE).display()
     );
     let db = format!("sqlite://{}/gs.db", dir.path().display());
-    let server = Server::start(&db, &[("GS_MODELS_DIR", models.to_str().expect("utf-8"))]);
+    // A full core for skeletons: their count does not depend on how loaded the machine is.
+    let server = Server::start(
+        &db,
+        &[
+            ("GS_MODELS_DIR", models.to_str().expect("utf-8")),
+            ("GS_SKELETON_BUDGET", "1.0"),
+        ],
+    );
     let id = replay_into(&server, &clip, "learned").await;
     let session = server.session(&id).await;
     assert!(processed(&session) > 0, "{session}");
@@ -119,5 +128,101 @@ async fn pets09_people_get_skeletons_and_postures_over_rest_and_on_the_dashboard
         assert!(dom.contains(&want), "{want} missing:\n{dom}");
     }
     assert!(dom.contains("<td>standing</td>"), "posture column:\n{dom}");
+    server.terminate();
+}
+
+/// An RGB-D drone over gs-sim's posture scene (people standing, sitting and lying; the tuning
+/// family): the skeletons served have keypoints lifted to 3D and a head pose near a true head.
+/// (The 2D detectors rarely confirm the sitting and lying people there, so only who they
+/// track gets a skeleton: a limit noted in BENCHMARKS.)
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_rgbd_drone_gets_3d_skeletons_and_head_poses() {
+    use crate::e2e_support::{for_session, open_sim, stream};
+    use groundstation::ingest::synth::encode_rgbd;
+    use groundstation::proto;
+    use gs_sim::{SimConfig, Simulator};
+
+    let models = models_dir();
+    assert!(
+        models.join(MODEL_FILE).is_file(),
+        "{} missing: run `bash scripts/models.sh`",
+        models.join(MODEL_FILE).display()
+    );
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = format!("sqlite://{}/gs.db", dir.path().display());
+    let server = Server::start(
+        &db,
+        &[
+            ("GS_MODELS_DIR", models.to_str().expect("utf-8")),
+            ("GS_SKELETON_BUDGET", "1.0"),
+        ],
+    );
+    let mut client = server.client().await;
+    let sim = Simulator::new(SimConfig::postures_a()).expect("sim");
+    let id = open_sim(&mut client, sim.config(), proto::Pipeline::Mtdt2d).await;
+    // The first 45 frames (1.5 s) of the pan.
+    let n = RGBD_FRAMES.min(sim.len());
+    let mut truth = Vec::new();
+    let frames: Vec<proto::Frame> = (0..n)
+        .map(|i| {
+            let s = sim.render(i).expect("render");
+            truth.push(s.people.clone());
+            let mut f = s.frame;
+            f.seq = i as u64 + 1;
+            f.timestamp_ns = i as i64 * 1_000_000_000 / 30;
+            encode_rgbd(&f)
+        })
+        .collect();
+    let acks = stream(&mut client, for_session(&frames, &id))
+        .await
+        .expect("stream");
+    assert_eq!(acks.len(), n);
+    // The stage may skip frames it fell behind on (and says so): wait until it handled all.
+    let t0 = std::time::Instant::now();
+    loop {
+        let s = server.get_json(&format!("/api/v1/sessions/{id}")).await;
+        let handled = s["frames_processed"]["mtdt2d"].as_u64().unwrap_or(0)
+            + s["frames_skipped"]["mtdt2d"].as_u64().unwrap_or(0);
+        if handled >= n as u64 {
+            break;
+        }
+        assert!(t0.elapsed().as_secs() < 180, "2D stage stalled: {s}");
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    }
+
+    let list = server
+        .get_json(&format!("/api/v1/sessions/{id}/skeletons"))
+        .await;
+    let skeletons = list["skeletons"].as_array().expect("skeletons");
+    println!("{} skeletons", skeletons.len());
+    assert!(!skeletons.is_empty(), "{list}");
+    let lifted = skeletons
+        .iter()
+        .flat_map(|s| s["keypoints"].as_array().cloned().unwrap_or_default())
+        .filter(|k| k["xyz"].is_array())
+        .count();
+    assert!(
+        lifted >= 5,
+        "keypoints lifted with the frame's depth: {list}"
+    );
+    // A head pose within 0.3 m of a person's true head in the same frame.
+    let near_a_head = skeletons.iter().any(|s| {
+        let (Some(seq), Some(p)) = (s["seq"].as_u64(), s["head_pose"]["position"].as_array())
+        else {
+            return false;
+        };
+        let p: Vec<f64> = p.iter().filter_map(serde_json::Value::as_f64).collect();
+        truth[seq as usize - 1].iter().any(|t| {
+            let d: f64 = (0..3).map(|i| (p[i] - t.head_cam[i]).powi(2)).sum();
+            d.sqrt() < 0.3
+        })
+    });
+    assert!(near_a_head, "no head pose near a true head: {list}");
+    for s in skeletons {
+        assert_eq!(
+            s["head"], s["head_pose"]["position"],
+            "the state's head is the pose's"
+        );
+    }
     server.terminate();
 }

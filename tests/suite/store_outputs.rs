@@ -6,6 +6,7 @@ use groundstation::store::{
     SlamOutputs, StageOutputs, Store, TrackKind, TrackState, TrackStateRecord, TrackStatus,
     TrackUpsert, TrackingState,
 };
+use gs_mtdt::head_pose::HeadPose;
 use gs_mtdt::posture::Posture;
 use gs_mtdt::skeleton::Keypoint;
 
@@ -74,6 +75,12 @@ fn outputs(seq: u64) -> StageOutputs {
                 ]
             }),
             posture: (seq >= 2).then_some(Posture::Lying),
+            head_pose: (seq == 2).then(|| HeadPose {
+                position: [0.1, -0.5, 2.4],
+                facing: [0.0, 0.0, -1.0],
+                yaw_deg: Some(-3.5),
+                pitch_deg: None,
+            }),
             backfill_seq: None,
         }],
         keyframe: (seq != 2).then(|| KeyframeRecord {
@@ -227,6 +234,7 @@ fn state_9(
         predicted,
         keypoints: None,
         posture: None,
+        head_pose: None,
         backfill_seq,
     }
 }

@@ -149,6 +149,7 @@ fn backfill_record(b: &Backfill) -> TrackStateRecord {
         predicted,
         keypoints: None,
         posture: None,
+        head_pose: None,
         backfill_seq: Some(b.seq),
     }
 }
@@ -235,17 +236,20 @@ impl Stage for Mtdt2dStage {
                 last_seq: span.last_seen,
                 length: span.length,
             });
+            let est = fresh.remove(&t.id.0);
+            let head_pose = est.as_ref().and_then(|e| e.head_pose.clone());
             ctx.outputs.track_states.push(TrackStateRecord {
                 track_id: t.id.0,
                 kind: KIND,
                 bbox: Some(t.bbox),
                 velocity: vec![t.velocity.0, t.velocity.1],
-                head: None,
+                head: head_pose.as_ref().map(|h| h.position),
                 head_map: None,
                 state,
                 predicted: !seen,
-                keypoints: fresh.remove(&t.id.0).map(|e| e.keypoints),
+                keypoints: est.map(|e| e.keypoints),
                 posture: self.skeletons.posture(t.id.0),
+                head_pose,
                 backfill_seq: None,
             });
             ctx.live.tracks.push(live_track(t));

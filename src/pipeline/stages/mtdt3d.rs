@@ -249,6 +249,7 @@ impl Mtdt3dStage {
                 predicted: !seen,
                 keypoints: None,
                 posture: None,
+                head_pose: None,
                 backfill_seq,
             });
             let o = Observed {

@@ -6,6 +6,7 @@
 //! Keypoints are lifted to 3D where the frame has depth of the colour image's size.
 
 use gs_core::{cv::color_to_bgr_mat, Intrinsics, RgbdFrame};
+use gs_mtdt::head_pose::{head_pose, HeadPose, HeadPoseConfig};
 use gs_mtdt::posture::{classify, Posture, PostureConfig};
 use gs_mtdt::skeleton::{Keypoint, PoseNet, SkeletonConfig, MODEL_FILE};
 use gs_mtdt::skeleton_depth::{lift, LiftConfig};
@@ -18,6 +19,25 @@ use std::time::Instant;
 
 /// Sessions with a loaded pose network now: they share [`SkeletonsConfig::budget`].
 static ESTIMATING: AtomicUsize = AtomicUsize::new(0);
+/// Environment variable overriding [`SkeletonsConfig::budget`] (share of one core; 0 = off).
+pub const BUDGET_ENV: &str = "GS_SKELETON_BUDGET";
+/// The budget's default, share of one core for all sessions together.
+const DEFAULT_BUDGET: f64 = 0.1;
+
+/// The budget from [`BUDGET_ENV`], else the default; a malformed value is refused with a
+/// warning (the default stands).
+fn budget_from_env() -> f64 {
+    match std::env::var(BUDGET_ENV) {
+        Err(_) => DEFAULT_BUDGET,
+        Ok(v) => match v.trim().parse::<f64>() {
+            Ok(b) if b.is_finite() && (0.0..=16.0).contains(&b) => b,
+            _ => {
+                tracing::warn!("{BUDGET_ENV}={v:?} is not a share of a core in [0, 16]; using {DEFAULT_BUDGET}");
+                DEFAULT_BUDGET
+            }
+        },
+    }
+}
 
 /// Parameters of the skeleton step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -40,6 +60,8 @@ pub struct SkeletonsConfig {
     pub posture: PostureConfig,
     /// The lift to 3D.
     pub lift: LiftConfig,
+    /// The head's pose from the lifted face.
+    pub head: HeadPoseConfig,
 }
 
 impl Default for SkeletonsConfig {
@@ -47,7 +69,7 @@ impl Default for SkeletonsConfig {
         Self {
             enabled: true,
             refresh_s: 1.0,
-            budget: 0.1,
+            budget: budget_from_env(),
             max_credit_s: 0.1,
             min_height_px: 48.0,
             skeleton: SkeletonConfig {
@@ -56,6 +78,7 @@ impl Default for SkeletonsConfig {
             },
             posture: PostureConfig::default(),
             lift: LiftConfig::default(),
+            head: HeadPoseConfig::default(),
         }
     }
 }
@@ -67,6 +90,8 @@ pub struct Estimated {
     pub keypoints: Vec<Keypoint>,
     /// The posture it shows.
     pub posture: Posture,
+    /// The head's location and orientation, when the face had depth.
+    pub head_pose: Option<HeadPose>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -94,7 +119,7 @@ impl Skeletons {
     /// The step; without its model (or disabled) it does nothing, with a warning naming the
     /// command that fetches the model.
     pub fn new(cfg: SkeletonsConfig, intrinsics: Intrinsics, frame_rate: f64) -> Self {
-        let net = if cfg.enabled {
+        let net = if cfg.enabled && cfg.budget > 0.0 {
             match PoseNet::new(cfg.skeleton.clone()) {
                 Ok(n) => {
                     ESTIMATING.fetch_add(1, Ordering::Relaxed);
@@ -227,6 +252,9 @@ impl Skeletons {
                         lift(&mut sk, d, &self.intrinsics, &self.cfg.lift);
                     }
                     let posture = classify(&sk, up, &self.cfg.posture);
+                    // Without the drone's attitude the image's up stands for gravity's.
+                    let head_up = up.unwrap_or_else(|| -Vector3::y());
+                    let head = depth.and_then(|_| head_pose(&sk, head_up, &self.cfg.head));
                     if posture != Posture::Unknown || entry.posture.is_none() {
                         entry.posture = Some(posture);
                     }
@@ -236,6 +264,7 @@ impl Skeletons {
                         Estimated {
                             keypoints: sk.keypoints,
                             posture,
+                            head_pose: head,
                         },
                     );
                 }
