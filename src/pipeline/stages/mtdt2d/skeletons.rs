@@ -173,7 +173,8 @@ impl Skeletons {
             None => 0.0,
             Some((seq, ns, t)) => {
                 let by_seq = frame.seq.saturating_sub(seq) as f64 / self.frame_rate;
-                let by_clock = (frame.timestamp_ns - ns) as f64 * 1e-9;
+                // A hostile clock (i64::MIN after i64::MAX) must not overflow.
+                let by_clock = frame.timestamp_ns.saturating_sub(ns) as f64 * 1e-9;
                 // Up to ten times the counter's step: beyond that the clock jumped.
                 let step = if by_clock > 0.0 && by_clock <= 10.0 * by_seq.max(1.0 / self.frame_rate)
                 {
@@ -281,5 +282,39 @@ impl Drop for Skeletons {
         if self.net.is_some() {
             ESTIMATING.fetch_sub(1, Ordering::Relaxed);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gs_core::ColorImage;
+
+    fn frame(seq: u64, timestamp_ns: i64) -> RgbdFrame {
+        RgbdFrame {
+            seq,
+            timestamp_ns,
+            color: ColorImage::new(2, 2, vec![0; 12]).expect("image"),
+            depth: None,
+            pose_hint: None,
+            gps: None,
+            attitude: None,
+            height_agl: None,
+        }
+    }
+
+    #[test]
+    fn stream_time_follows_the_clock_and_survives_a_hostile_one() {
+        let cfg = SkeletonsConfig {
+            enabled: false,
+            ..SkeletonsConfig::default()
+        };
+        let mut s = Skeletons::new(cfg, Intrinsics::kinect(), 10.0);
+        assert_eq!(s.stream_time(&frame(1, i64::MAX)), 0.0);
+        // The clock jumps back to its minimum: the frame counter's step is taken instead.
+        let t = s.stream_time(&frame(2, i64::MIN));
+        assert!((t - 0.1).abs() < 1e-9, "{t}");
+        let t = s.stream_time(&frame(3, i64::MIN + 200_000_000));
+        assert!((t - 0.3).abs() < 1e-9, "the clock's 0.2 s: {t}");
     }
 }
