@@ -110,6 +110,8 @@ pub struct Observed {
     pub head: Option<[f64; 3]>,
     /// The stage's state of it.
     pub state: TrackState,
+    /// The person's latest known posture.
+    pub posture: Option<gs_mtdt::posture::Posture>,
 }
 
 /// Derives created/updated/lost/deleted from the confirmed tracks a stage reports frame by
@@ -153,7 +155,7 @@ impl TrackChanges {
                 velocity: t.velocity,
                 head: t.head,
                 state: t.state,
-                posture: None,
+                posture: t.posture,
             }
             .into_stage(),
         )
@@ -223,6 +225,7 @@ mod tests {
             bbox: visible.then(|| BBox::new(1.0, 2.0, 3.0, 4.0)),
             velocity: vec![0.1, 0.0, 0.0],
             head: Some([0.0, -1.0, 3.0]),
+            posture: None,
             state: if visible {
                 TrackState::Visible
             } else {

@@ -2,10 +2,11 @@
 //! the sequence the chain was tuned on) and the validation family (`validation_arc`,
 //! `validation_group`: never tuned on), 3D CLEAR MOT in the world frame.
 //!
-//!     cargo run -p gs-mtdt --example people3d_eval -- [frames] [sequence...] [--learnt] [--served old|any|confirmed] [--world] [--diag]
+//!     cargo run -p gs-mtdt --example people3d_eval -- [frames] [sequence...] [--learnt] [--served old|any|confirmed] [--world] [--diag] [--pose-net]
 //!
 //! `--world` tracks in the world frame with the true camera pose (`process_in_world`);
-//! `--diag` prints where the false people far from everyone stand.
+//! `--diag` prints where the false people far from everyone stand; `--pose-net` loads
+//! models/openpose_mobilenet_thin.pb so that sitting and lying people are looked for too.
 //!
 //! Sequences: people_crossing (= tuned), tuned_all (people_crossing, demo, loop_flight),
 //! validation_arc, validation_group, validation (both), close_pair, group_of_three,
@@ -17,7 +18,7 @@ mod sim3d;
 
 use gs_mtdt::people3d::People3dConfig;
 use gs_sim::SimConfig;
-use sim3d::{score_sequence_in, Served};
+use sim3d::{score_sequence_with, Served};
 
 /// Frames per sequence by default (all of them).
 const DEFAULT_FRAMES: usize = 300;
@@ -28,6 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut learnt = false;
     let mut diag = false;
     let mut world = false;
+    let mut pose_net = false;
     let mut served = Served::Confirmed;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -35,6 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--learnt" => learnt = true,
             "--diag" => diag = true,
             "--world" => world = true,
+            "--pose-net" => pose_net = true,
             "--served" => {
                 served = match args.next().as_deref() {
                     Some("old") => Served::ValidatedVisible,
@@ -93,12 +96,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         People3dConfig::default()
     };
     println!(
-        "fusion {}, served {served:?}, {} frame, {frames} frames",
+        "fusion {}, served {served:?}, {} frame, {frames} frames, pose net {pose_net}",
         if learnt { "learnt" } else { "hand-set" },
         if world { "world" } else { "camera" }
     );
     for (name, sim) in seqs {
-        let r = score_sequence_in(sim, frames, cfg.clone(), served, world);
+        let net = if pose_net {
+            let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../models")
+                .join(gs_mtdt::skeleton::MODEL_FILE);
+            Some(gs_mtdt::skeleton::PoseNet::new(
+                gs_mtdt::skeleton::SkeletonConfig {
+                    model,
+                    ..Default::default()
+                },
+            )?)
+        } else {
+            None
+        };
+        let r = score_sequence_with(sim, frames, cfg.clone(), served, world, net);
         println!("{name}: {}", r.line());
         if diag {
             // Where the false people far from everyone stand, on a 0.5 m grid.

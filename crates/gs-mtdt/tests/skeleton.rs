@@ -14,7 +14,6 @@ use gs_mtdt::MtdtError;
 use opencv::core::{self, Mat, Scalar, CV_8UC3};
 use opencv::prelude::*;
 use opencv::videoio::{VideoCapture, CAP_ANY};
-use std::path::PathBuf;
 use std::time::Instant;
 use support::pets;
 
@@ -24,15 +23,7 @@ const FRAME: i64 = 100;
 const MIN_HEIGHT: f64 = 60.0;
 
 fn net() -> PoseNet {
-    let model = std::env::var_os("GS_MODELS_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models"))
-        .join(MODEL_FILE);
-    PoseNet::new(SkeletonConfig {
-        model,
-        ..SkeletonConfig::default()
-    })
-    .unwrap_or_else(|e| panic!("{e}"))
+    support::pose_net()
 }
 
 /// Frame `FRAME` and its ground-truth boxes of people tall enough and apart from the others.

@@ -17,6 +17,8 @@ use gs_geo::AlignConfig;
 use gs_mtdt::people3d::{
     FrameDetections, People3d, People3dConfig, TrackState3d, TrackStatus, Visibility,
 };
+use gs_mtdt::posture::Posture;
+use gs_mtdt::skeleton::{PoseNet, SkeletonConfig, MODEL_FILE};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde_json::json;
 use std::collections::HashMap;
@@ -67,6 +69,28 @@ pub struct Mtdt3dStage {
     odometry: Option<Isometry3<f64>>,
     /// With SLAM: frames detected, waiting for SLAM's pose to be tracked in its map.
     map_frame: MapFrameJoin<Held>,
+    /// Each track's latest known posture.
+    postures: HashMap<u64, Posture>,
+}
+
+/// The pose network that finds sitting and lying people among the low clusters, or `None`
+/// (with a warning naming the fetch command) when its model is missing or the skeleton
+/// budget (`GS_SKELETON_BUDGET`) is 0: then only standing people are found.
+pub(crate) fn low_people_net() -> Option<PoseNet> {
+    if super::mtdt2d::skeletons::budget_from_env() <= 0.0 {
+        return None;
+    }
+    let cfg = SkeletonConfig {
+        model: crate::pipeline::detector2d::models_dir().join(MODEL_FILE),
+        ..SkeletonConfig::default()
+    };
+    match PoseNet::new(cfg) {
+        Ok(n) => Some(n),
+        Err(e) => {
+            tracing::warn!("3D people: sitting and lying people are not looked for: {e}");
+            None
+        }
+    }
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -87,8 +111,10 @@ impl Mtdt3dStage {
         if session.frame_rate > 0.0 {
             cfg.tracker.frame_rate = session.frame_rate as f64;
         }
+        let mut chain = People3d::new(cfg).map_err(err)?;
+        chain.set_pose_net(low_people_net());
         Ok(Self {
-            chain: People3d::new(cfg).map_err(err)?,
+            chain,
             intrinsics: session.intrinsics.clone(),
             spans: HashMap::new(),
             changes: TrackChanges::new(TrackKind::ThreeD),
@@ -104,6 +130,7 @@ impl Mtdt3dStage {
             last_seq: 0,
             odometry: None,
             map_frame: MapFrameJoin::default(),
+            postures: HashMap::new(),
         })
     }
 }
@@ -230,6 +257,10 @@ impl Mtdt3dStage {
                 visibility_state(t.visibility)
             };
             let bbox = t.detection.map(|d| det.people[d].bbox);
+            if let Some(p) = t.detection.and_then(|d| det.people[d].posture) {
+                self.postures.insert(t.id.0, p);
+            }
+            let posture = self.postures.get(&t.id.0).copied();
             ctx.outputs.tracks.push(TrackUpsert {
                 track_id: t.id.0,
                 kind: TrackKind::ThreeD,
@@ -248,7 +279,7 @@ impl Mtdt3dStage {
                 state,
                 predicted: !seen,
                 keypoints: None,
-                posture: None,
+                posture,
                 head_pose: None,
                 backfill_seq,
             });
@@ -259,6 +290,7 @@ impl Mtdt3dStage {
                 velocity: arr(&t.velocity).to_vec(),
                 head: Some(arr(&t.head)),
                 state,
+                posture,
             };
             ctx.events.extend(self.changes.observe(at.seq, o));
             // The live people are the confirmed ones (a tentative track is not yet a person).
@@ -269,6 +301,7 @@ impl Mtdt3dStage {
                     head_cam: t.head,
                     bbox,
                     confidence: det.people[d].confidence,
+                    posture,
                 });
             }
             if person {

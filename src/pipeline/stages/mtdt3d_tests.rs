@@ -79,6 +79,7 @@ fn the_stage_and_the_eval_chain_give_the_same_tracks() {
     let mut cfg = People3dConfig::default();
     cfg.tracker.frame_rate = sim.config().fps;
     let mut chain = People3d::new(cfg).expect("chain");
+    chain.set_pose_net(low_people_net());
     let mut stage = Mtdt3dStage::new(&session).expect("stage");
     let mut compared = 0;
     for i in 40..70 {
@@ -238,4 +239,72 @@ fn a_person_standing_still_keeps_one_id_and_place_while_the_drone_flies() {
 #[test]
 fn with_slam_people_are_tracked_in_the_map_once_slams_pose_of_their_frame_comes() {
     still_person_keeps_one_id(Some(3));
+}
+
+/// Issue 13 item 5 / issue 12 item 5: people sitting on the ground and lying, too low for the
+/// standing-height filter, are stored as 3D tracks with their posture when the pose network
+/// finds a body in them, and their sightings carry it (postures_a, a panning camera, with
+/// the drone's odometry as the tracking frame; twice through its 2 s loop).
+#[test]
+fn sitting_and_lying_people_are_kept_by_the_3d_stage_with_their_posture() {
+    let sim = Simulator::new(SimConfig::postures_a()).expect("sim");
+    let session = session_of(&sim, vec![PipelineKind::Mtdt3d]);
+    let mut stage = Mtdt3dStage::new(&session).expect("stage");
+    assert!(
+        stage.chain.detector.low_checks() == 0,
+        "no check before a frame"
+    );
+    let mut found: std::collections::BTreeMap<u64, (String, usize)> = Default::default();
+    for pass in 0..2u64 {
+        for i in 0..sim.len() {
+            let mut f = sim.render(i).expect("render");
+            f.frame.seq = pass * sim.len() as u64 + i as u64 + 1;
+            f.frame.timestamp_ns = f.frame.seq as i64 * 33_333_333;
+            f.frame.pose_hint = Some(f.pose);
+            let mut ctx = StageContext::new(session.clone());
+            stage.process(&f.frame, &mut ctx).expect("process");
+            if pass == 0 {
+                continue;
+            }
+            for s in ctx
+                .outputs
+                .track_states
+                .iter()
+                .filter(|s| s.state == TrackState::Visible)
+            {
+                let (Some(head), Some(posture)) = (s.head, s.posture) else {
+                    continue;
+                };
+                let world = (f.pose * Point3::from(Vector3::from(head))).coords;
+                // The true person whose head it is (within 0.5 m).
+                let Some(t) = f
+                    .people
+                    .iter()
+                    .find(|t| (Vector3::from(t.head_world) - world).norm() < 0.5)
+                else {
+                    continue;
+                };
+                let truth = format!("{:?}", t.posture).to_lowercase();
+                if posture.as_str() == truth {
+                    found.entry(t.id).or_insert((truth, 0)).1 += 1;
+                }
+            }
+        }
+    }
+    let on = |p: &str| found.values().filter(|(q, n)| q == p && *n >= 20).count();
+    assert!(
+        stage.chain.detector.low_checks() > 0,
+        "the pose network never ran"
+    );
+    // postures_a has two people sitting and two lying.
+    assert_eq!(
+        on("lying"),
+        2,
+        "lying people labelled so on >= 20 frames: {found:?}"
+    );
+    assert_eq!(on("sitting"), 2, "sitting people labelled so: {found:?}");
+    assert!(
+        on("standing") >= 1,
+        "standing people labelled so: {found:?}"
+    );
 }

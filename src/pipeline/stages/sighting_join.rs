@@ -33,6 +33,8 @@ pub struct Candidate {
     pub bbox: Option<gs_core::BBox>,
     /// Detector confidence.
     pub confidence: f64,
+    /// The person's latest known posture.
+    pub posture: Option<gs_mtdt::posture::Posture>,
 }
 
 /// Where a frame's local pose comes from.
@@ -209,7 +211,7 @@ impl SightingJoin {
             bbox: c.bbox,
             confidence: c.confidence,
             age_s: age_ns as f64 * 1e-9,
-            posture: None,
+            posture: c.posture,
         })
     }
 }
@@ -236,6 +238,7 @@ mod tests {
             head_cam,
             bbox: None,
             confidence: 0.9,
+            posture: None,
         }
     }
 

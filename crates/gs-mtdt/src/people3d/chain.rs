@@ -27,6 +27,11 @@ impl People3d {
         })
     }
 
+    /// Gives the detector a pose network, so that sitting and lying people are found too.
+    pub fn set_pose_net(&mut self, net: Option<crate::skeleton::PoseNet>) {
+        self.detector.set_pose_net(net);
+    }
+
     /// Detects the people of one frame and advances the tracks (camera frame).
     pub fn process(
         &mut self,

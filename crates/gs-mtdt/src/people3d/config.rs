@@ -522,6 +522,8 @@ pub struct People3dConfig {
     pub fusion: FusionConfig,
     /// Tracking.
     pub tracker: Tracker3dConfig,
+    /// Sitting and lying people (with a pose network).
+    pub low: super::low::LowPeopleConfig,
 }
 
 /// The thesis voxel side, metres.
@@ -550,6 +552,7 @@ impl Default for People3dConfig {
             cues: CuesConfig::default(),
             fusion: FusionConfig::default(),
             tracker: Tracker3dConfig::default(),
+            low: super::low::LowPeopleConfig::default(),
         }
     }
 }

@@ -13,9 +13,12 @@ use super::cues::skin;
 use super::cues::{Cue, CueValues, CUE_COUNT};
 use super::fusion::{self, fuse, weights};
 use super::ground::{GroundTracker, Plane};
+use super::low::LowPeople;
 use super::proposal::{floats_over_free_space, make_proposal, Proposal};
 use super::subcluster::split_by_heads;
 use super::voxel::VoxelGrid;
+use crate::posture::Posture;
+use crate::skeleton::PoseNet;
 use crate::Result;
 use gs_core::{BBox, ColorImage, DepthImage, Intrinsics};
 use nalgebra::Vector3;
@@ -37,6 +40,9 @@ pub struct PersonDetection {
     pub cues: CueValues,
     /// Colour histogram of the person's points.
     pub appearance: Appearance,
+    /// Standing, sitting or lying, where known: a low person's from the pose network, a
+    /// standing-height person's from the height (`None` when neither tells).
+    pub posture: Option<Posture>,
 }
 
 /// The outcome of one frame.
@@ -65,6 +71,7 @@ pub struct PeopleDetector {
     face: Option<FaceCue>,
     motion: MotionCue,
     weights: [f64; CUE_COUNT],
+    low: LowPeople,
 }
 
 impl PeopleDetector {
@@ -88,8 +95,20 @@ impl PeopleDetector {
             face,
             motion: MotionCue::new(cfg.cues.motion.clone()),
             weights: weights(&cfg.cues),
+            low: LowPeople::new(cfg.low.clone()),
             cfg,
         })
+    }
+
+    /// Gives the detector a pose network for sitting and lying people (`None`: standing
+    /// people only, as without one).
+    pub fn set_pose_net(&mut self, net: Option<PoseNet>) {
+        self.low.set_net(net);
+    }
+
+    /// Pose-network passes run on low places so far.
+    pub fn low_checks(&self) -> u64 {
+        self.low.checks
     }
 
     /// The configuration in use.
@@ -150,16 +169,27 @@ impl PeopleDetector {
             })
             .collect();
         let pc = &self.cfg.proposal;
+        let low_active = self.low.active();
+        let low_pc = self.low_proposal_config();
         let mut proposals: Vec<Proposal> = Vec::new();
+        let mut low: Vec<Proposal> = Vec::new();
         let mut non_people = Vec::new();
         for cluster in cluster_voxels(&grid, &heights, &self.cfg.cluster) {
-            for part in split_by_heads(
+            let parts = split_by_heads(
                 &cluster,
                 &ground_xy,
                 &heights,
                 pc.min_height,
                 &self.cfg.subcluster,
-            ) {
+            );
+            if parts.is_empty() && low_active {
+                // No head at a standing person's height: maybe someone sitting or lying.
+                low.extend(make_proposal(
+                    &cluster, &grid, &heights, &ground_xy, &plane, intrinsics, &low_pc,
+                ));
+                continue;
+            }
+            for part in parts {
                 if let Some(p) =
                     make_proposal(&part, &grid, &heights, &ground_xy, &plane, intrinsics, pc)
                 {
@@ -186,10 +216,7 @@ impl PeopleDetector {
             if confidence < self.cfg.fusion.min_confidence {
                 continue;
             }
-            let appearance = Appearance::from_colours(prop.voxels.iter().map(|&i| {
-                let v = &grid.voxels[i as usize];
-                (&v.rgb, v.count as f32)
-            }));
+            let appearance = appearance_of(prop, &grid);
             people.push(PersonDetection {
                 head: prop.head,
                 centroid: prop.centroid,
@@ -198,6 +225,22 @@ impl PeopleDetector {
                 confidence,
                 cues,
                 appearance,
+                posture: (prop.height >= self.low.config().standing_above)
+                    .then_some(Posture::Standing),
+            });
+        }
+        let verdicts = self.low.judge(&low, color, depth, intrinsics, &plane)?;
+        for (prop, verdict) in low.iter().zip(verdicts) {
+            let Some(v) = verdict else { continue };
+            people.push(PersonDetection {
+                head: prop.centroid + v.head_offset,
+                centroid: prop.centroid,
+                height: prop.height,
+                bbox: prop.bbox,
+                confidence: self.low.config().confidence,
+                cues: CueValues::default(),
+                appearance: appearance_of(prop, &grid),
+                posture: Some(v.posture),
             });
         }
         Ok(FrameDetections {
@@ -206,6 +249,19 @@ impl PeopleDetector {
             proposals: proposals.len(),
             non_people,
         })
+    }
+
+    /// The proposal rules for low people: heights up to a standing person's least, the
+    /// low path's footprint.
+    fn low_proposal_config(&self) -> super::config::ProposalConfig {
+        let l = self.low.config();
+        super::config::ProposalConfig {
+            min_height: l.min_height,
+            max_height: self.cfg.proposal.min_height,
+            min_width: l.min_width,
+            max_width: l.max_width,
+            ..self.cfg.proposal.clone()
+        }
     }
 
     fn motion_fractions(
@@ -301,4 +357,12 @@ impl PeopleDetector {
         }
         Ok(())
     }
+}
+
+/// The colour histogram of a proposal's voxels.
+fn appearance_of(prop: &Proposal, grid: &VoxelGrid) -> Appearance {
+    Appearance::from_colours(prop.voxels.iter().map(|&i| {
+        let v = &grid.voxels[i as usize];
+        (&v.rgb, v.count as f32)
+    }))
 }

@@ -11,6 +11,7 @@ pub mod detector;
 pub mod fit;
 pub mod fusion;
 pub mod ground;
+pub mod low;
 pub mod proposal;
 pub mod subcluster;
 pub mod tracker3d;

@@ -140,9 +140,22 @@ pub fn score_sequence_in(
     served: Served,
     world: bool,
 ) -> SeqReport {
+    score_sequence_with(sim_cfg, frames, cfg, served, world, None)
+}
+
+/// As [`score_sequence_in`], with a pose network for sitting and lying people.
+pub fn score_sequence_with(
+    sim_cfg: SimConfig,
+    frames: usize,
+    cfg: People3dConfig,
+    served: Served,
+    world: bool,
+    net: Option<gs_mtdt::skeleton::PoseNet>,
+) -> SeqReport {
     let sim = Simulator::new(sim_cfg).expect("sim");
     let k = sim.config().intrinsics.clone();
     let mut mtdt = People3d::new(cfg).expect("chain");
+    mtdt.set_pose_net(net);
     let (mut gt, mut hyp, mut hyp_dc) = (Vec::new(), Vec::new(), Vec::new());
     let (mut dup, mut near, mut hidden, mut object) = (0, 0, 0, 0);
     let mut object_fps = Vec::new();

@@ -26,7 +26,7 @@ const DEFAULT_BUDGET: f64 = 0.1;
 
 /// The budget from [`BUDGET_ENV`], else the default; a malformed value is refused with a
 /// warning (the default stands).
-fn budget_from_env() -> f64 {
+pub(crate) fn budget_from_env() -> f64 {
     match std::env::var(BUDGET_ENV) {
         Err(_) => DEFAULT_BUDGET,
         Ok(v) => match v.trim().parse::<f64>() {
