@@ -92,6 +92,20 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// One network import at a time: OpenCV's dnn builds shared state (its layer registry) the
+/// first time a graph is imported, and sessions, stages and test threads load networks at the
+/// same moment (a test binary loading four at once crashed once, in a fresh root).
+static DNN_IMPORT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Imports a TensorFlow graph (`graph`: its text form, or empty), one import at a time.
+pub(crate) fn import_tensorflow(weights: &[u8], graph: &[u8]) -> opencv::Result<dnn::Net> {
+    let _one = DNN_IMPORT.lock().unwrap_or_else(|p| p.into_inner());
+    dnn::read_net_from_tensorflow_buffer(
+        &Vector::<u8>::from_slice(weights),
+        &Vector::<u8>::from_slice(graph),
+    )
+}
+
 /// The loaded network.
 pub struct LearnedPeople {
     cfg: LearnedConfig,
@@ -102,15 +116,12 @@ impl LearnedPeople {
     /// Loads and checks the model (see [`read_checked`]).
     pub fn new(cfg: LearnedConfig) -> Result<Self> {
         let weights = read_checked(&cfg.model, &cfg.sha256)?;
-        let weights = Vector::<u8>::from_slice(&weights);
-        let graph = Vector::<u8>::from_slice(TEXT_GRAPH.as_bytes());
-        let mut net = dnn::read_net_from_tensorflow_buffer(&weights, &graph).map_err(|e| {
-            MtdtError::Model {
+        let mut net =
+            import_tensorflow(&weights, TEXT_GRAPH.as_bytes()).map_err(|e| MtdtError::Model {
                 path: cfg.model.clone(),
                 reason: format!("OpenCV cannot import it: {e}"),
                 fetch: FETCH_COMMAND.into(),
-            }
-        })?;
+            })?;
         if net.empty()? {
             return Err(MtdtError::Model {
                 path: cfg.model.clone(),

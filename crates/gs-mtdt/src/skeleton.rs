@@ -8,7 +8,7 @@
 use crate::learned::{read_checked, FETCH_COMMAND};
 use crate::{MtdtError, Result};
 use gs_core::BBox;
-use opencv::core::{self, Mat, Rect, Scalar, Size, Vector};
+use opencv::core::{self, Mat, Rect, Scalar, Size};
 use opencv::dnn;
 use opencv::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -157,11 +157,8 @@ impl PoseNet {
             reason,
             fetch: FETCH_COMMAND.into(),
         };
-        let mut net = dnn::read_net_from_tensorflow_buffer(
-            &Vector::<u8>::from_slice(&weights),
-            &Vector::<u8>::new(),
-        )
-        .map_err(|e| refused(format!("OpenCV cannot import it: {e}")))?;
+        let mut net = crate::learned::import_tensorflow(&weights, &[])
+            .map_err(|e| refused(format!("OpenCV cannot import it: {e}")))?;
         if net.empty()? {
             return Err(refused("OpenCV imported an empty network".into()));
         }

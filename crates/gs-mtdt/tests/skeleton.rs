@@ -22,6 +22,14 @@ const FRAME: i64 = 100;
 /// Ground-truth people shorter than this (pixels) are left out: too small for the model.
 const MIN_HEIGHT: f64 = 60.0;
 
+/// This binary's tests one at a time: it once died of SIGSEGV in a fresh root with four
+/// networks running at once (cause not found; not reproduced here in three runs).
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner())
+}
+
 fn net() -> PoseNet {
     support::pose_net()
 }
@@ -68,6 +76,7 @@ const FEET: [&str; 2] = ["right_ankle", "left_ankle"];
 
 #[test]
 fn pets09_walkers_have_upright_skeletons_inside_their_boxes_and_stand() {
+    let _one = one_at_a_time();
     let Some(dir) = pets::pets_dir() else { return };
     let mut net = net();
     let (frame, people) = pets_frame(&dir);
@@ -120,6 +129,7 @@ fn pets09_walkers_have_upright_skeletons_inside_their_boxes_and_stand() {
 
 #[test]
 fn the_same_people_turned_on_their_side_lie() {
+    let _one = one_at_a_time();
     let Some(dir) = pets::pets_dir() else { return };
     let mut net = net();
     let (frame, people) = pets_frame(&dir);
@@ -162,6 +172,7 @@ fn the_same_people_turned_on_their_side_lie() {
 
 #[test]
 fn no_one_in_a_grey_frame_and_a_missing_model_is_named() {
+    let _one = one_at_a_time();
     let mut net = net();
     let grey = Mat::new_rows_cols_with_default(480, 640, CV_8UC3, Scalar::all(128.0)).expect("mat");
     let b = BBox::new(300.0, 100.0, 60.0, 160.0);
@@ -231,6 +242,7 @@ fn report(name: &str, s: &support::postures::Score) {
 
 #[test]
 fn postures_of_the_simulators_sitting_and_lying_people() {
+    let _one = one_at_a_time();
     let mut net = net();
     let a = support::postures::score(&mut net, gs_sim::SimConfig::postures_a(), POSTURE_STEP);
     report("postures_a (tuning)", &a);
