@@ -170,7 +170,7 @@ impl PeopleDetector {
             .collect();
         let pc = &self.cfg.proposal;
         let low_active = self.low.active();
-        let low_pc = self.low_proposal_config();
+        let low_pc = low_active.then(|| self.low_proposal_config());
         let mut proposals: Vec<Proposal> = Vec::new();
         let mut low: Vec<Proposal> = Vec::new();
         let mut non_people = Vec::new();
@@ -182,10 +182,10 @@ impl PeopleDetector {
                 pc.min_height,
                 &self.cfg.subcluster,
             );
-            if parts.is_empty() && low_active {
+            if let (true, Some(lpc)) = (parts.is_empty(), &low_pc) {
                 // No head at a standing person's height: maybe someone sitting or lying.
                 low.extend(make_proposal(
-                    &cluster, &grid, &heights, &ground_xy, &plane, intrinsics, &low_pc,
+                    &cluster, &grid, &heights, &ground_xy, &plane, intrinsics, lpc,
                 ));
                 continue;
             }

@@ -54,8 +54,8 @@ pub struct LowPeopleConfig {
     pub min_keypoints: usize,
     /// Detection confidence given to a place the network found a body in.
     pub confidence: f64,
-    /// A person whose top is this high above the floor is taken to stand (a seated adult's
-    /// head is at most ~1.35 m up), metres.
+    /// A standing-height person whose top is this high above the floor is taken to stand (a
+    /// seated adult's head is at most ~1.35 m up), metres.
     pub standing_above: f64,
     /// The posture rules.
     pub posture: PostureConfig,
@@ -196,7 +196,10 @@ impl LowPeople {
             .collect();
         // Never-checked places first, then the longest unchecked.
         due.sort();
-        if let (Some(img), true) = (color, !due.is_empty() && self.net.is_some()) {
+        // The frame is converted only when a check will run (not while due places wait for
+        // credit).
+        let can_check = !due.is_empty() && self.net.is_some() && self.credit >= 1.0;
+        if let (Some(img), true) = (color, can_check) {
             let bgr = color_to_bgr_mat(img)?;
             for (_, j) in due.into_iter().take(self.cfg.max_checks_per_frame) {
                 if self.credit < 1.0 {
@@ -207,7 +210,11 @@ impl LowPeople {
                 let verdict = self.check(&bgr, &props[j], depth, k, plane)?;
                 if let Some(p) = self.places.get_mut(slots[j]) {
                     p.checked = Some(frame);
-                    p.misses = if verdict.is_some() { 0 } else { p.misses + 1 };
+                    p.misses = if verdict.is_some() {
+                        0
+                    } else {
+                        p.misses.saturating_add(1)
+                    };
                     if verdict.is_some() || p.misses > self.cfg.keep_through_misses {
                         p.verdict = verdict;
                     }
@@ -286,11 +293,7 @@ impl LowPeople {
         if depth.width == k.width && depth.height == k.height {
             lift(&mut sk, depth, k, &self.cfg.lift);
         }
-        let posture = if prop.height >= self.cfg.standing_above {
-            Posture::Standing
-        } else {
-            classify(&sk, Some(plane.n), &self.cfg.posture)
-        };
+        let posture = classify(&sk, Some(plane.n), &self.cfg.posture);
         let head = head_of(&sk).unwrap_or(prop.head);
         Ok(Some(LowVerdict {
             posture,
