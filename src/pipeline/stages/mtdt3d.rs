@@ -227,6 +227,10 @@ impl Mtdt3dStage {
         let backfill_seq = (at.seq != now).then_some(at.seq);
         let mut candidates = Vec::new();
         ctx.live.people.clear();
+        // A track the tracker no longer reports is gone for good (ids are not reused): its
+        // posture goes with it, so a long flight's map stays the size of its live tracks.
+        self.postures
+            .retain(|id, _| tracks.iter().any(|t| t.id.0 == *id));
         for t in tracks {
             if t.status != TrackStatus::Validated {
                 continue;
