@@ -1,6 +1,7 @@
 //! The drone API: the tonic `Ingest` service (OpenSession, StreamFrames, CloseSession) over
 //! the session manager, plus frame validation/decoding.
 
+pub mod autopilot_clock;
 pub mod decode;
 #[cfg(test)]
 mod hostile_tests;

@@ -1,9 +1,12 @@
-//! Autopilot telemetry per MAVLink system id: recent positions and attitudes stamped with the
-//! ground station's clock when they arrived, interpolated to a frame's arrival time. Both
-//! links are stamped by the same clock on arrival; their different latencies are not corrected.
+//! Autopilot telemetry per MAVLink system id: recent positions and attitudes on the ground
+//! station's clock (when the autopilot sent them, by its boot clock: see `autopilot_clock`),
+//! interpolated to a frame's arrival time, and carried ahead with the autopilot's velocity
+//! past the newest position. The frame link's own latency is not corrected.
 
+use super::autopilot_clock::{AutopilotClock, ClockConfig};
 use chrono::{DateTime, Utc};
 use gs_core::GeoFix;
+use nalgebra::Vector3;
 use std::collections::{HashMap, VecDeque};
 use std::sync::Mutex;
 
@@ -16,6 +19,8 @@ pub struct TelemetryConfig {
     pub max_samples: usize,
     /// A frame further than this from every sample gets nothing, seconds (GNSS is 1-10 Hz).
     pub max_gap_s: f64,
+    /// How each autopilot's boot clock is put on the station's.
+    pub clock: ClockConfig,
 }
 
 impl Default for TelemetryConfig {
@@ -24,6 +29,7 @@ impl Default for TelemetryConfig {
             keep_s: 30.0,
             max_samples: 1024,
             max_gap_s: 1.0,
+            clock: ClockConfig::default(),
         }
     }
 }
@@ -39,10 +45,31 @@ pub struct Attitude {
     pub yaw: f64,
 }
 
+/// A position and, when the autopilot sent it, its velocity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moving {
+    /// Where.
+    pub fix: GeoFix,
+    /// North, east, down, metres a second (GLOBAL_POSITION_INT's vx, vy, vz).
+    pub vel_ned: Option<Vector3<f64>>,
+}
+
+/// A gimbal's attitude (GIMBAL_DEVICE_ATTITUDE_STATUS): roll and pitch against the horizon,
+/// yaw against north or against the vehicle's heading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gimbal {
+    /// The camera's roll, pitch and yaw, radians.
+    pub att: Attitude,
+    /// Yaw is against north (earth frame), else against the vehicle's heading.
+    pub yaw_in_earth: bool,
+}
+
 /// What is known of one system.
 #[derive(Debug, Clone, Default)]
 pub struct SystemTelemetry {
-    positions: VecDeque<(DateTime<Utc>, GeoFix)>,
+    clock: AutopilotClock,
+    positions: VecDeque<(DateTime<Utc>, Moving)>,
+    gimbals: VecDeque<(DateTime<Utc>, Gimbal)>,
     attitudes: VecDeque<(DateTime<Utc>, Attitude)>,
     /// Height above home (GLOBAL_POSITION_INT.relative_alt), metres.
     heights: VecDeque<(DateTime<Utc>, Metres)>,
@@ -61,7 +88,7 @@ pub struct SystemStatus {
     pub positions: usize,
     /// Attitude samples held.
     pub attitudes: usize,
-    /// Arrival of the newest sample of either kind.
+    /// When the newest sample of either kind was sent (station clock).
     pub last_heard_at: Option<DateTime<Utc>>,
 }
 
@@ -72,9 +99,33 @@ pub struct Telemetry {
     systems: Mutex<HashMap<u8, SystemTelemetry>>,
 }
 
-/// Linear interpolation of two values by fraction `t` in [0, 1].
+/// Linear interpolation of two values by fraction `t` in [0, 1], and the value `dt` seconds
+/// after the newest sample (held, unless the sample knows how it moves).
 trait Lerp: Copy {
     fn lerp(a: Self, b: Self, t: f64) -> Self;
+    fn ahead(v: Self, _dt: f64) -> Self {
+        v
+    }
+}
+
+impl Lerp for Moving {
+    fn lerp(a: Self, b: Self, t: f64) -> Self {
+        Self {
+            fix: GeoFix::lerp(a.fix, b.fix, t),
+            vel_ned: match (a.vel_ned, b.vel_ned) {
+                (Some(va), Some(vb)) => Some(va + (vb - va) * t),
+                _ => None,
+            },
+        }
+    }
+
+    fn ahead(v: Self, dt: f64) -> Self {
+        // A 4 Hz position held for its 250 ms is 2.5 m behind a drone at 10 m/s.
+        let Some(vel) = v.vel_ned else { return v };
+        let enu = Vector3::new(vel.y, vel.x, -vel.z) * dt;
+        let fix = gs_geo::EnuFrame::new(v.fix).to_geo(&enu).unwrap_or(v.fix);
+        Self { fix, ..v }
+    }
 }
 
 impl Lerp for GeoFix {
@@ -101,6 +152,19 @@ impl Lerp for Attitude {
             roll: ang(a.roll, b.roll),
             pitch: ang(a.pitch, b.pitch),
             yaw: wrap_rad(ang(a.yaw, b.yaw)),
+        }
+    }
+}
+
+impl Lerp for Gimbal {
+    fn lerp(a: Self, b: Self, t: f64) -> Self {
+        if a.yaw_in_earth != b.yaw_in_earth {
+            // The gimbal changed its yaw mode: no meaningful blend, the nearer one stands.
+            return if t < 0.5 { a } else { b };
+        }
+        Self {
+            att: Attitude::lerp(a.att, b.att, t),
+            ..a
         }
     }
 }
@@ -150,7 +214,10 @@ fn sample_at<T: Lerp>(
             };
             Some(T::lerp(*va, *vb, f.clamp(0.0, 1.0)))
         }
-        (Some((a, v)), None) => (seconds(*a, t) <= max_gap_s).then_some(*v),
+        (Some((a, v)), None) => {
+            let dt = seconds(*a, t);
+            (dt <= max_gap_s).then(|| T::ahead(*v, dt))
+        }
         (None, Some((b, v))) => (seconds(t, *b) <= max_gap_s).then_some(*v),
         (None, None) => None,
     }
@@ -175,9 +242,10 @@ impl Telemetry {
         at: DateTime<Utc>,
         v: T,
     ) {
-        // Arrival order is time order; a clock step back restarts the series.
-        if q.back().is_some_and(|(last, _)| *last > at) {
-            q.clear();
+        // A sample stamped before the newest ones: those were stamped late (the clock's
+        // estimate improved since) or the station's clock stepped back; either way they go.
+        while q.back().is_some_and(|(last, _)| *last >= at) {
+            q.pop_back();
         }
         q.push_back((at, v));
         while q.len() > cfg.max_samples
@@ -187,19 +255,36 @@ impl Telemetry {
         }
     }
 
-    /// Records a position of `system` that arrived at `at`.
-    pub fn record_position(&self, system: u8, at: DateTime<Utc>, fix: GeoFix) {
+    /// When a message of `system` stamped `boot_ms` by its autopilot and arrived at
+    /// `arrival` was sent, on the station's clock: the time to record its samples at.
+    pub fn stamp(&self, system: u8, arrival: DateTime<Utc>, boot_ms: u32) -> DateTime<Utc> {
+        self.with(|m| {
+            m.entry(system)
+                .or_default()
+                .clock
+                .stamp(&self.cfg.clock, arrival, boot_ms)
+        })
+    }
+
+    /// Records a position of `system` at `at`, with its velocity when known.
+    pub fn record_position(
+        &self,
+        system: u8,
+        at: DateTime<Utc>,
+        fix: GeoFix,
+        vel_ned: Option<Vector3<f64>>,
+    ) {
         self.with(|m| {
             Self::push(
                 &self.cfg,
                 &mut m.entry(system).or_default().positions,
                 at,
-                fix,
+                Moving { fix, vel_ned },
             )
         });
     }
 
-    /// Records an attitude of `system` that arrived at `at`.
+    /// Records an attitude of `system` at `at`.
     pub fn record_attitude(&self, system: u8, at: DateTime<Utc>, att: Attitude) {
         self.with(|m| {
             Self::push(
@@ -211,7 +296,7 @@ impl Telemetry {
         });
     }
 
-    /// Records the height above home of `system` that arrived at `at`.
+    /// Records the height above home of `system` at `at`.
     pub fn record_height(&self, system: u8, at: DateTime<Utc>, m: f64) {
         self.with(|s| {
             Self::push(
@@ -223,6 +308,40 @@ impl Telemetry {
         });
     }
 
+    /// Records the gimbal attitude of `system` at `at`.
+    pub fn record_gimbal(&self, system: u8, at: DateTime<Utc>, g: Gimbal) {
+        self.with(|m| Self::push(&self.cfg, &mut m.entry(system).or_default().gimbals, at, g));
+    }
+
+    /// The camera's attitude on `system` at `t`: its gimbal's when the gimbal reports (a yaw
+    /// against the vehicle is added to the vehicle's heading), else `fixed_pitch_deg` along
+    /// the vehicle's heading (a stabilised gimbal that does not report), else none.
+    pub fn camera_attitude_at(
+        &self,
+        system: u8,
+        t: DateTime<Utc>,
+        fixed_pitch_deg: Option<f64>,
+    ) -> Option<gs_core::CameraAttitude> {
+        let (yaw, pitch_deg, roll_deg) = match self.gimbal_at(system, t) {
+            Some(g) => {
+                let yaw = if g.yaw_in_earth {
+                    g.att.yaw
+                } else {
+                    self.attitude_at(system, t)?.yaw + g.att.yaw
+                };
+                (yaw, g.att.pitch.to_degrees(), g.att.roll.to_degrees())
+            }
+            None => (self.attitude_at(system, t)?.yaw, fixed_pitch_deg?, 0.0),
+        };
+        let yaw_deg = yaw.to_degrees().rem_euclid(360.0);
+        gs_core::CameraAttitude::new(yaw_deg, pitch_deg, roll_deg).ok()
+    }
+
+    /// The gimbal attitude of `system` at `t`, if its gimbal reports.
+    pub fn gimbal_at(&self, system: u8, t: DateTime<Utc>) -> Option<Gimbal> {
+        self.with(|m| sample_at(&m.get(&system)?.gimbals, t, self.cfg.max_gap_s))
+    }
+
     /// The height above home of `system` at `t`, metres, if telemetry covers it.
     pub fn height_at(&self, system: u8, t: DateTime<Utc>) -> Option<f64> {
         self.with(|m| sample_at(&m.get(&system)?.heights, t, self.cfg.max_gap_s))
@@ -232,6 +351,7 @@ impl Telemetry {
     /// The position of `system` at `t`, if telemetry covers it.
     pub fn position_at(&self, system: u8, t: DateTime<Utc>) -> Option<GeoFix> {
         self.with(|m| sample_at(&m.get(&system)?.positions, t, self.cfg.max_gap_s))
+            .map(|p| p.fix)
     }
 
     /// The attitude of `system` at `t`, if telemetry covers it.
@@ -277,8 +397,8 @@ mod tests {
     #[test]
     fn positions_are_interpolated_between_and_held_near_the_ends() {
         let tel = Telemetry::default();
-        tel.record_position(7, t(0), fix(47.0, 8.0, 500.0));
-        tel.record_position(7, t(200), fix(47.0002, 8.0004, 510.0));
+        tel.record_position(7, t(0), fix(47.0, 8.0, 500.0), None);
+        tel.record_position(7, t(200), fix(47.0002, 8.0004, 510.0), None);
         let mid = tel.position_at(7, t(50)).expect("covered");
         assert!((mid.lat - 47.00005).abs() < 1e-9 && (mid.lon - 8.0001).abs() < 1e-9);
         assert!((mid.alt - 502.5).abs() < 1e-9);
@@ -296,10 +416,39 @@ mod tests {
     }
 
     #[test]
+    fn past_the_newest_position_the_drone_flies_on_with_its_velocity() {
+        let tel = Telemetry::default();
+        let v = Some(Vector3::new(10.0, -5.0, 1.0));
+        tel.record_position(3, t(0), fix(47.0, 8.0, 500.0), v);
+        let p = tel.position_at(3, t(250)).expect("covered");
+        let enu = gs_geo::EnuFrame::new(fix(47.0, 8.0, 500.0)).to_enu(&p);
+        assert!(
+            (enu - Vector3::new(-1.25, 2.5, -0.25)).norm() < 1e-3,
+            "{enu}"
+        );
+        assert_eq!(tel.position_at(3, t(1100)), None, "stale");
+        // Without a velocity the position is held.
+        tel.record_position(4, t(0), fix(47.0, 8.0, 500.0), None);
+        assert_eq!(tel.position_at(4, t(250)), Some(fix(47.0, 8.0, 500.0)));
+    }
+
+    #[test]
+    fn samples_stamped_late_give_way_to_an_earlier_one() {
+        let tel = Telemetry::default();
+        tel.record_height(5, t(0), 10.0);
+        tel.record_height(5, t(300), 13.0);
+        // Stamped 300 ms late before the clock knew better: the next sample, sent at 100 ms.
+        tel.record_height(5, t(100), 11.0);
+        tel.record_height(5, t(200), 12.0);
+        assert_eq!(tel.height_at(5, t(150)), Some(11.5));
+        assert_eq!(tel.height_at(5, t(250)), Some(12.0));
+    }
+
+    #[test]
     fn a_hole_in_the_telemetry_is_not_bridged() {
         let tel = Telemetry::default();
-        tel.record_position(1, t(0), fix(1.0, 1.0, 0.0));
-        tel.record_position(1, t(5000), fix(2.0, 2.0, 0.0));
+        tel.record_position(1, t(0), fix(1.0, 1.0, 0.0), None);
+        tel.record_position(1, t(5000), fix(2.0, 2.0, 0.0), None);
         assert_eq!(tel.position_at(1, t(2500)), None);
         assert_eq!(tel.position_at(1, t(400)), Some(fix(1.0, 1.0, 0.0)));
         assert_eq!(tel.position_at(1, t(4700)), Some(fix(2.0, 2.0, 0.0)));
@@ -328,8 +477,8 @@ mod tests {
         );
         let yaw = tel.attitude_at(1, t(50)).expect("covered").yaw;
         assert!((yaw.abs() - std::f64::consts::PI).abs() < 1e-9, "{yaw}");
-        tel.record_position(2, t(0), fix(0.0, 179.9, 0.0));
-        tel.record_position(2, t(100), fix(0.0, -179.9, 0.0));
+        tel.record_position(2, t(0), fix(0.0, 179.9, 0.0), None);
+        tel.record_position(2, t(100), fix(0.0, -179.9, 0.0), None);
         let lon = tel.position_at(2, t(50)).expect("covered").lon;
         assert!((lon.abs() - 180.0).abs() < 1e-9, "{lon}");
     }
@@ -341,7 +490,7 @@ mod tests {
             ..TelemetryConfig::default()
         });
         for i in 0..10 {
-            tel.record_position(1, t(i * 100), fix(f64::from(i as i32), 0.0, 0.0));
+            tel.record_position(1, t(i * 100), fix(f64::from(i as i32), 0.0, 0.0), None);
         }
         assert_eq!(tel.systems()[0].positions, 3);
         // The oldest kept sample is at 700 ms: 0 ms is within reach of it, -400 ms is not.

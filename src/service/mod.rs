@@ -270,11 +270,8 @@ impl Sessions {
                 p.set_position_source(Arc::new(move |t| crate::pipeline::Nav {
                     gps: tel.position_at(sys, t),
                     height_agl_m: tel.height_at(sys, t),
-                    // A stabilised gimbal at a fixed pitch looks along the vehicle's heading.
-                    attitude: pitch.and_then(|p| {
-                        let yaw = tel.attitude_at(sys, t)?.yaw.to_degrees();
-                        gs_core::CameraAttitude::new(yaw.rem_euclid(360.0), p, 0.0).ok()
-                    }),
+                    // The gimbal's own report, else a fixed pitch along the heading.
+                    attitude: tel.camera_attitude_at(sys, t, pitch),
                 }));
             }
             self.note_slam_restart(p).await;

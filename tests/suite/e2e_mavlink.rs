@@ -9,7 +9,9 @@
 use crate::e2e_support::*;
 use groundstation::proto::{self, AckStatus};
 use serde_json::Value;
+use std::process::Stdio;
 use std::time::Duration;
+use tokio::io::{AsyncBufReadExt, AsyncReadExt, BufReader};
 
 const W: u32 = 32;
 const H: u32 = 24;
@@ -20,8 +22,8 @@ const DLAT: f64 = 2e-5;
 /// The second autopilot, far away (MAVLink 1).
 const LAT_B: f64 = -33.9;
 const LON_B: f64 = 151.2;
-/// How long the autopilots send, seconds, and how often, Hz.
-const SEND_S: &str = "8";
+/// How long the autopilots send at most, seconds (the test stops them), and how often, Hz.
+const SEND_S: &str = "300";
 const RATE_HZ: &str = "20";
 /// Frames sent to the first session, one every FRAME_GAP.
 const FRAMES: u64 = 12;
@@ -33,7 +35,12 @@ const OWN_FIX_SEQ: u64 = 6;
 const REL_ALT_M: f64 = 30.0;
 const YAW_DEG: f64 = 10.0;
 const GIMBAL_PITCH_DEG: f64 = -60.0;
-/// Frames of the colour-only session, one every FRAME_GAP_D.
+/// The third autopilot hovers 1.1 km north of the first; its gimbal reports looking this far
+/// down and this far right of the vehicle's heading (GIMBAL_DEVICE_ATTITUDE_STATUS).
+const LAT_G: f64 = 46.51;
+const G_PITCH_DEG: f64 = -45.0;
+const G_YAW_DEG: f64 = 20.0;
+/// Frames of each colour-only session, one every FRAME_GAP_D.
 const FRAMES_D: u64 = 20;
 const FRAME_GAP_D: Duration = Duration::from_millis(100);
 
@@ -79,6 +86,129 @@ fn frame_gps(frames: &Value) -> Vec<Positioned> {
         .collect()
 }
 
+/// A running mavlink_send.py autopilot.
+struct Autopilot {
+    child: tokio::process::Child,
+    /// When it started sending (Unix seconds, the test's clock).
+    t0: f64,
+}
+
+impl Autopilot {
+    /// Starts the script and waits until its first sample is out (python and pymavlink take
+    /// seconds to start on a busy machine).
+    async fn start(py: &std::ffi::OsStr, args: &[&str], mavlink2: bool) -> Self {
+        let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/py/mavlink_send.py");
+        let mut cmd = tokio::process::Command::new(py);
+        cmd.arg(script)
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .kill_on_drop(true);
+        if mavlink2 {
+            cmd.env("MAVLINK20", "1");
+        } else {
+            cmd.env_remove("MAVLINK20");
+        }
+        let mut child = cmd.spawn().expect("python");
+        let mut lines = BufReader::new(child.stdout.take().expect("stdout")).lines();
+        let first = tokio::time::timeout(Duration::from_secs(60), lines.next_line())
+            .await
+            .expect("the autopilot starts within a minute")
+            .expect("read");
+        let Some(first) = first else {
+            panic!(
+                "the autopilot ended before its first sample: {}",
+                stderr_of(&mut child).await
+            );
+        };
+        let started: Value = serde_json::from_str(&first).expect("json");
+        let t0 = started["started"].as_f64().expect("started");
+        Self { child, t0 }
+    }
+
+    /// Stops it: telemetry ends. It must have been sending until now.
+    async fn stop(mut self) {
+        let running = self.child.try_wait().expect("status").is_none();
+        assert!(
+            running,
+            "the autopilot ended early: {}",
+            stderr_of(&mut self.child).await
+        );
+        self.child.kill().await.expect("kill");
+    }
+}
+
+async fn stderr_of(child: &mut tokio::process::Child) -> String {
+    let mut err = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        let _ = e.read_to_string(&mut err).await;
+    }
+    err
+}
+
+/// Opens a colour-only session positioned by autopilot `sys` and streams FRAMES_D frames, each
+/// with its onboard detector's box on the image centre (a person on the optical axis); no
+/// gps, height or attitude of its own.
+async fn colour_only(
+    c: &mut proto::ingest_client::IngestClient<tonic::transport::Channel>,
+    drone: &str,
+    sys: u32,
+    pitch_deg: Option<f64>,
+) -> String {
+    let mut r = open_req(W, H);
+    r.drone_id = drone.into();
+    r.pipelines = vec![proto::Pipeline::Mtdt2d as i32];
+    r.mavlink_system_id = Some(sys);
+    r.camera_pitch_deg = pitch_deg;
+    r.wait_for_perception = Some(true);
+    let id = c
+        .open_session(r)
+        .await
+        .expect("open")
+        .into_inner()
+        .session_id;
+    for seq in 1..=FRAMES_D {
+        let mut f = frames(&id, seq, seq, W, H);
+        f[0].depth = None;
+        // Its ground point (half the narrow side above the bottom) is the principal point.
+        let (cx, cy) = ((W as f32 - 1.0) / 2.0, (H as f32 - 1.0) / 2.0);
+        f[0].detections = vec![proto::BoxDetection {
+            left: cx - 3.0,
+            top: cy - 9.0,
+            width: 6.0,
+            height: 12.0,
+            confidence: 0.9,
+        }];
+        let acks = stream(c, f).await.expect("stream");
+        assert_eq!(statuses(&acks), vec![AckStatus::AckStored], "{acks:?}");
+        tokio::time::sleep(FRAME_GAP_D).await;
+    }
+    id
+}
+
+/// The find `drone` alone saw, polled for up to 20 s (the 2D stage of a busy machine may
+/// lag the acks).
+async fn find_of(srv: &Server, drone: &str) -> Value {
+    for _ in 0..200 {
+        let list = srv.get_json("/api/v1/finds").await;
+        let find = list["finds"].as_array().and_then(|v| {
+            v.iter()
+                .find(|f| f["drones"] == serde_json::json!([drone]))
+                .cloned()
+        });
+        if let Some(f) = find {
+            return f;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    panic!("no find of {drone} on the map");
+}
+
+fn fix_of(find: &Value) -> gs_core::GeoFix {
+    let v = |k: &str| find[k].as_f64().expect("number");
+    gs_core::GeoFix::new(v("lat"), v("lon"), v("alt")).expect("fix")
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn pymavlink_telemetry_positions_frames() {
     let Some(py) = std::env::var_os("GS_TEST_PYTHON").filter(|p| !p.is_empty()) else {
@@ -90,28 +220,25 @@ async fn pymavlink_telemetry_positions_frames() {
     let port = free_udp_port();
     let listen = format!("127.0.0.1:{port}");
     let srv = Server::start(&db, &[("GS_MAVLINK_UDP", listen.as_str())]);
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/py/mavlink_send.py");
     let port_s = port.to_string();
     let (lat0, lon0, dlat) = (LAT0.to_string(), LON0.to_string(), DLAT.to_string());
     let (lat_b, lon_b) = (LAT_B.to_string(), LON_B.to_string());
-    let a = {
-        let args = [
-            script, &port_s, "42", &lat0, &lon0, "512.5", &dlat, SEND_S, RATE_HZ,
-        ];
-        let mut cmd = tokio::process::Command::new(&py);
-        cmd.args(args).env("MAVLINK20", "1");
-        tokio::spawn(async move { cmd.output().await })
-    };
-    let b = {
-        let args = [
-            script, &port_s, "43", &lat_b, &lon_b, "20", "0", SEND_S, RATE_HZ,
-        ];
-        let mut cmd = tokio::process::Command::new(&py);
-        cmd.args(args).env_remove("MAVLINK20");
-        tokio::spawn(async move { cmd.output().await })
-    };
-    // The autopilots start (python imports pymavlink) before the drones stream.
-    tokio::time::sleep(Duration::from_millis(1500)).await;
+    // Both autopilots fly before the drones stream.
+    let args_a = [&port_s, "42", &lat0, &lon0, "512.5", &dlat, SEND_S, RATE_HZ];
+    let args_b = [&port_s, "43", &lat_b, &lon_b, "20", "0", SEND_S, RATE_HZ];
+    let (lat_g, g_pitch, g_yaw) = (
+        LAT_G.to_string(),
+        G_PITCH_DEG.to_string(),
+        G_YAW_DEG.to_string(),
+    );
+    let args_g = [
+        &port_s, "44", &lat_g, &lon0, "512.5", "0", SEND_S, RATE_HZ, &g_pitch, &g_yaw,
+    ];
+    let (a, b, g) = tokio::join!(
+        Autopilot::start(&py, &args_a, true),
+        Autopilot::start(&py, &args_b, false),
+        Autopilot::start(&py, &args_g, true),
+    );
 
     let mut c = srv.client().await;
     let bad = open_with(&mut c, Some(300))
@@ -146,58 +273,13 @@ async fn pymavlink_telemetry_positions_frames() {
             .expect("stream");
         assert_eq!(statuses(&acks), vec![AckStatus::AckStored; 3]);
     }
-    // The colour-only drone: its onboard detector's box on the image centre (a person on the
-    // optical axis); no gps, height or attitude of its own.
-    let mut r = open_req(W, H);
-    r.drone_id = "gimbal-drone".into();
-    r.pipelines = vec![proto::Pipeline::Mtdt2d as i32];
-    r.mavlink_system_id = Some(42);
-    r.camera_pitch_deg = Some(GIMBAL_PITCH_DEG);
-    r.wait_for_perception = Some(true);
-    let sd = c
-        .open_session(r)
-        .await
-        .expect("open d")
-        .into_inner()
-        .session_id;
-    for seq in 1..=FRAMES_D {
-        let mut f = frames(&sd, seq, seq, W, H);
-        f[0].depth = None;
-        // Its ground point (half the narrow side above the bottom) is the principal point.
-        let (cx, cy) = ((W as f32 - 1.0) / 2.0, (H as f32 - 1.0) / 2.0);
-        f[0].detections = vec![proto::BoxDetection {
-            left: cx - 3.0,
-            top: cy - 9.0,
-            width: 6.0,
-            height: 12.0,
-            confidence: 0.9,
-        }];
-        let acks = stream(&mut c, f).await.expect("stream d");
-        assert_eq!(statuses(&acks), vec![AckStatus::AckStored], "{acks:?}");
-        tokio::time::sleep(FRAME_GAP_D).await;
-    }
+    // The colour-only drones: one with a gimbal at a fixed pitch that does not report, one
+    // whose gimbal reports its attitude.
+    let sd = colour_only(&mut c, "gimbal-drone", 42, Some(GIMBAL_PITCH_DEG)).await;
+    let se = colour_only(&mut c, "gimbal-status-drone", 44, None).await;
 
-    let out = a.await.expect("join").expect("python a");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let sent: Value = serde_json::from_slice(
-        String::from_utf8_lossy(&out.stdout)
-            .lines()
-            .last()
-            .expect("line")
-            .as_bytes(),
-    )
-    .expect("json");
-    let t0 = sent["t0"].as_f64().expect("t0");
-    let out_b = b.await.expect("join").expect("python b");
-    assert!(
-        out_b.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out_b.stderr)
-    );
+    let t0 = a.t0;
+    tokio::join!(a.stop(), b.stop(), g.stop());
 
     let fa = frame_gps(
         &srv.get_json(&format!("/api/v1/sessions/{sa}/frames?limit=100"))
@@ -215,7 +297,8 @@ async fn pymavlink_telemetry_positions_frames() {
             .timestamp_micros() as f64
             * 1e-6;
         let want = LAT0 + DLAT * (t - t0);
-        // 50 ms between samples plus both processes' scheduling: 0.15 s of flight, ~0.3 m.
+        // Samples are timed by the autopilot's clock and carried on with its velocity past
+        // the newest: what is left is the frame's own arrival jitter. 0.15 s of flight, ~0.3 m.
         assert!(
             (lat - want).abs() < DLAT * 0.15,
             "frame {seq}: lat {lat}, flown {want}"
@@ -254,35 +337,31 @@ async fn pymavlink_telemetry_positions_frames() {
         fixes.iter().map(|f| f.0).sum::<f64>() / n,
         fixes.iter().map(|f| f.1).sum::<f64>() / n,
     );
-    let mut find = None;
-    for _ in 0..50 {
-        let list = srv.get_json("/api/v1/finds").await;
-        find = list["finds"].as_array().and_then(|v| {
-            v.iter()
-                .find(|f| f["drones"] == serde_json::json!(["gimbal-drone"]))
-                .cloned()
-        });
-        if find.is_some() {
-            break;
-        }
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
-    let find = find.expect("the colour-only drone's person is on the map");
+    let find = find_of(&srv, "gimbal-drone").await;
     let enu = gs_geo::EnuFrame::new(gs_core::GeoFix::new(lat_d, lon_d, 512.5).expect("fix"));
-    let at = enu.to_enu(
-        &gs_core::GeoFix::new(
-            find["lat"].as_f64().expect("lat"),
-            find["lon"].as_f64().expect("lon"),
-            find["alt"].as_f64().expect("alt"),
-        )
-        .expect("fix"),
-    );
+    let at = enu.to_enu(&fix_of(&find));
     let want =
         nalgebra::Vector2::new(YAW_DEG.to_radians().sin(), YAW_DEG.to_radians().cos()) * ahead_m();
     // The drone flew 4.4 m north while the frames came: the filtered find lags its newest.
     assert!(
         (at.xy() - want).norm() < 3.0,
         "find at {at} from the drone's mean position, expected {want}: {find}"
+    );
+
+    // The reporting gimbal's drone hovers: its gimbal looks G_YAW_DEG right of the heading,
+    // G_PITCH_DEG down, and the person is on the ground there.
+    assert_eq!(srv.session(&se).await["camera_pitch_deg"], Value::Null);
+    let find = find_of(&srv, "gimbal-status-drone").await;
+    let enu = gs_geo::EnuFrame::new(gs_core::GeoFix::new(LAT_G, LON0, 512.5).expect("fix"));
+    let at = enu.to_enu(&fix_of(&find));
+    let (bearing, ahead) = (
+        (YAW_DEG + G_YAW_DEG).to_radians(),
+        REL_ALT_M / (-G_PITCH_DEG).to_radians().tan(),
+    );
+    let want = nalgebra::Vector2::new(bearing.sin(), bearing.cos()) * ahead;
+    assert!(
+        (at.xy() - want).norm() < 2.0,
+        "find at {at} from the hovering drone, expected {want}: {find}"
     );
 
     // Telemetry stops: a later frame is stored without a position.
