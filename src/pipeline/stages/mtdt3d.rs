@@ -228,9 +228,11 @@ impl Mtdt3dStage {
         let mut candidates = Vec::new();
         ctx.live.people.clear();
         // A track the tracker no longer reports is gone for good (ids are not reused): its
-        // posture goes with it, so a long flight's map stays the size of its live tracks.
-        self.postures
-            .retain(|id, _| tracks.iter().any(|t| t.id.0 == *id));
+        // span and posture go with it, so a long flight's maps stay the size of its live
+        // tracks.
+        let live = |id: &u64| tracks.iter().any(|t| t.id.0 == *id);
+        self.postures.retain(|id, _| live(id));
+        self.spans.retain(|id, _| live(id));
         for t in tracks {
             if t.status != TrackStatus::Validated {
                 continue;

@@ -59,6 +59,35 @@ fn stores_3d_detections_and_tracks_and_sends_live_people() {
     );
 }
 
+/// A long flight's per-track memory stays the size of its live tracks: once the people
+/// have left (frames with no depth) and the tracker dropped them, their spans are gone.
+#[test]
+fn tracks_that_ended_leave_nothing_behind() {
+    let sim = Simulator::new(SimConfig::people_crossing()).expect("sim");
+    let session = session_of(&sim, vec![PipelineKind::Mtdt3d]);
+    let mut stage = Mtdt3dStage::new(&session).expect("stage");
+    let remove_after = People3dConfig::default().tracker.remove_after as usize;
+    for i in 60..70 {
+        let f = sim.render(i).expect("render");
+        stage
+            .process(&f.frame, &mut StageContext::new(session.clone()))
+            .expect("process");
+    }
+    assert!(!stage.spans.is_empty(), "people tracked");
+    let mut empty = sim.render(70).expect("render").frame;
+    for i in 0..remove_after + 5 {
+        empty.seq = 71 + i as u64;
+        if let Some(d) = empty.depth.as_mut() {
+            d.data.fill(0);
+        }
+        stage
+            .process(&empty, &mut StageContext::new(session.clone()))
+            .expect("process");
+    }
+    assert!(stage.spans.is_empty(), "{} spans kept", stage.spans.len());
+    assert!(stage.postures.is_empty());
+}
+
 /// The stage runs exactly what `eval people3d` measures: the same frames through the
 /// stage and through gs-mtdt's `People3d` chain give the same validated tracks.
 #[test]
