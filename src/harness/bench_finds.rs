@@ -44,7 +44,8 @@ const SETTLE_MAX: Duration = Duration::from_secs(30);
 #[derive(Debug, Clone, clap::Args)]
 pub struct FindsBench {
     /// Scene: field_search (open-air yard, two drones' laps; the default), aerial / aerial_b
-    /// (colour-only drones 20-30 m up; aerial_b is the family nothing was tuned on), or a
+    /// (colour-only drones 20-30 m up; aerial_b is the family nothing was tuned on), aerial_c
+    /// (colour-only drones 10 m and 40 m up, not tuned on either), or a
     /// single-drone preset (validation_arc, validation_group, demo_flight).
     #[arg(long, default_value = "field_search")]
     pub scene: String,
@@ -112,8 +113,10 @@ fn scene(name: &str, drone: usize) -> anyhow::Result<SimConfig> {
         ("aerial", _) => SimConfig::aerial_second_drone(),
         ("aerial_b", 0) => SimConfig::aerial_b(),
         ("aerial_b", _) => SimConfig::aerial_b_second_drone(),
+        ("aerial_c", 0) => SimConfig::aerial_c(),
+        ("aerial_c", _) => SimConfig::aerial_c_second_drone(),
         _ => anyhow::bail!(
-            "unknown scene {name} (field_search, aerial, aerial_b, validation_arc, \
+            "unknown scene {name} (field_search, aerial, aerial_b, aerial_c, validation_arc, \
              validation_group, demo_flight)"
         ),
     })

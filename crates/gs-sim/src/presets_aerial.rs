@@ -3,7 +3,8 @@
 //! sending GNSS (with noise), the gimbal's attitude (with drift) and their height above ground
 //! (barometer) and no depth (no depth camera reaches that far). Two families: `aerial` for
 //! development and `aerial_b` (another field, other people and postures, other heights and
-//! tilts), which nothing was tuned on.
+//! tilts), which nothing was tuned on; `aerial_c` (a third field) flies the ends of the height
+//! range, 10 m and 40 m up, and was not tuned on either.
 
 use crate::config::{BlockSpec, GeoSpec, Posture, RoomSpec, SimConfig};
 use crate::presets::{base, block, posed, vperson};
@@ -148,6 +149,48 @@ impl SimConfig {
     }
 }
 
+impl SimConfig {
+    /// Aerial family C (validation, never tuned on), drone A: a third field and people, an
+    /// orbit only 10 m up, 35 degrees down (people large and seen from the side).
+    pub fn aerial_c() -> Self {
+        let people = vec![
+            posed(21, 1.68, 1.0, [2.0, -5.0], [2.5, -5.5], Posture::Sitting),
+            posed(22, 1.78, 1.15, [-6.0, 1.0], [-6.0, 3.0], Posture::Lying),
+            posed(23, 1.62, 0.9, [0.0, 5.0], [1.0, 6.0], Posture::Standing),
+            // Three metres from person 23: two finds.
+            posed(24, 1.86, 1.05, [3.0, 5.0], [3.0, 4.0], Posture::Standing),
+            posed(25, 1.74, 1.0, [8.0, 2.0], [9.0, 3.0], Posture::Lying),
+            posed(26, 1.60, 0.95, [-4.0, -6.0], [-3.0, -6.0], Posture::Sitting),
+            // Along the field, clear of the van and of everyone.
+            vperson(27, 1.76, 1.0, 1.2, &[[11.0, -1.0], [-10.0, -1.0]], 2.0),
+        ];
+        let traj = Trajectory::Loop {
+            center: [0.0, 0.0, 10.0],
+            radius: [14.0, 13.0],
+            pitch_deg: -35.0,
+            bob: 0.3,
+            heading_offset_deg: 180.0,
+        };
+        let mut cfg = base(traj, ORBIT_FRAMES, people, 91);
+        cfg.room = field(93, obstacles([-2.0, 3.0]));
+        cfg
+    }
+
+    /// Family C, drone B: 40 m up on a wider orbit, 58 degrees down (people ~47 m away).
+    pub fn aerial_c_second_drone() -> Self {
+        let mut cfg = Self::aerial_c();
+        cfg.trajectory = Trajectory::Loop {
+            center: [1.0, -1.0, 40.0],
+            radius: [25.0, 24.0],
+            pitch_deg: -58.0,
+            bob: 1.0,
+            heading_offset_deg: 175.0,
+        };
+        cfg.seed = 92;
+        cfg
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -173,6 +216,26 @@ mod tests {
                     // People are small from up there (a VGA frame: 15-60 px at half scale).
                     assert!(b.h.max(b.w) < 80.0, "{b:?}");
                 }
+            }
+            let n = sim.config().people.len();
+            assert!(seen.len() + 1 >= n, "{} of {n} seen: {seen:?}", seen.len());
+        }
+    }
+
+    #[test]
+    fn family_c_flies_the_ends_of_the_height_range() {
+        let origin = gs_core::GeoFix::new(46.6, 7.9, 600.0).expect("fix");
+        for (cfg, heights) in [
+            (SimConfig::aerial_c(), 9.0..=11.0),
+            (SimConfig::aerial_c_second_drone(), 38.0..=42.0),
+        ] {
+            let sim = Simulator::new(cfg.scaled(0.5).with_geo(aerial_geo(origin))).expect("sim");
+            let mut seen = std::collections::BTreeSet::new();
+            for i in (0..sim.len()).step_by(60) {
+                let f = sim.render(i).expect("render");
+                let z = f.pose.translation.vector.z;
+                assert!(heights.contains(&z), "{z}");
+                seen.extend(f.people.iter().filter(|p| p.visibility > 0.5).map(|p| p.id));
             }
             let n = sim.config().people.len();
             assert!(seen.len() + 1 >= n, "{} of {n} seen: {seen:?}", seen.len());
