@@ -1,5 +1,6 @@
 //! Finds: the search map's people, one row each, rewritten whenever a sighting changes one.
 
+use super::BeginWrite;
 use super::{from_json, on_pool, to_i64, to_u64, Store};
 use chrono::{DateTime, Utc};
 use serde::{Deserialize, Serialize};
@@ -106,7 +107,7 @@ impl Store {
     /// into another), in one transaction.
     pub async fn save_finds(&self, finds: &[FindRecord], gone: &[u64]) -> crate::Result<()> {
         on_pool!(self, |pool| {
-            let mut tx = pool.begin().await?;
+            let mut tx = pool.begin_write().await?;
             for f in finds {
                 sqlx::query(
                     "INSERT INTO finds (id, lat, lon, alt, sigma_m, first_seen_at, last_seen_at, \

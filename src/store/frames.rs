@@ -2,6 +2,7 @@
 
 use super::outputs::insert_outputs;
 use super::rows::FrameRow;
+use super::BeginWrite;
 use super::{
     on_pool, to_i64, to_u64, Blob, CommitOutcome, FrameMeta, FrameQuery, FrameRecord, Store,
 };
@@ -19,7 +20,7 @@ impl Store {
         let mut outcomes = Vec::with_capacity(frames.len());
         let mut stored: BTreeMap<&str, i64> = BTreeMap::new();
         on_pool!(self, |pool| {
-            let mut tx = pool.begin().await?;
+            let mut tx = pool.begin_write().await?;
             for f in frames {
                 let seq = to_i64(f.seq, "seq")?;
                 let inserted = sqlx::query(

@@ -3,6 +3,7 @@
 //! is already stored.
 
 use super::outputs::insert_outputs;
+use super::BeginWrite;
 use super::{on_pool, to_i64, FrameRecord, StageOutputs, Store};
 use chrono::{DateTime, Utc};
 
@@ -44,7 +45,7 @@ impl Store {
         // `insert_outputs` reads the outputs, the session and the time from a frame record.
         let rec = FrameRecord::outputs_only(session_id, seq, at, outputs.clone());
         on_pool!(self, |pool| {
-            let mut tx = pool.begin().await?;
+            let mut tx = pool.begin_write().await?;
             let exists: bool = sqlx::query_scalar(
                 "SELECT EXISTS (SELECT 1 FROM frames WHERE session_id = $1 AND seq = $2)",
             )

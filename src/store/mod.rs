@@ -20,6 +20,7 @@ mod stages;
 mod tokens;
 mod tracks;
 mod types;
+mod write_tx;
 
 pub use finds::{FindRecord, SightingRef};
 pub use jobs::JobRecord;
@@ -34,6 +35,7 @@ pub use types::*;
 
 use sqlx::{PgPool, SqlitePool};
 use std::sync::Arc;
+pub(crate) use write_tx::BeginWrite;
 
 /// Runs `$body` with `$pool` bound to the concrete pool; the body is compiled once per backend.
 macro_rules! on_pool {

@@ -1,6 +1,7 @@
 //! Sessions: create, read, list, close, status and counters.
 
 use super::rows::{session_columns, SessionRow};
+use super::BeginWrite;
 use super::{
     on_pool, to_i64, to_json, CountDelta, NewSession, SessionRecord, SessionStatus, Store,
 };
@@ -13,7 +14,7 @@ impl Store {
         let intrinsics = to_json(&s.intrinsics)?;
         let pipelines = to_json(&s.pipelines)?;
         on_pool!(self, |pool| {
-            let mut tx = pool.begin().await?;
+            let mut tx = pool.begin_write().await?;
             sqlx::query(
                 "INSERT INTO drones (id, first_seen_at, last_seen_at) VALUES ($1, $2, $2) \
                  ON CONFLICT (id) DO UPDATE SET last_seen_at = excluded.last_seen_at",

@@ -2,6 +2,7 @@
 //! trajectory and cached map products.
 
 use super::rows::KeyframeMetaRow;
+use super::BeginWrite;
 use super::{from_json, on_pool, to_i64, to_u64, Blob, KeyframeMeta, KeyframePose, Store};
 use chrono::{DateTime, Utc};
 
@@ -264,7 +265,7 @@ impl Store {
         at: DateTime<Utc>,
     ) -> crate::Result<u64> {
         let v: i64 = on_pool!(self, |pool| {
-            let mut tx = pool.begin().await?;
+            let mut tx = pool.begin_write().await?;
             let v = insert_map_version!(tx, session_id, "job", at, poses);
             tx.commit().await?;
             v

@@ -3,6 +3,7 @@
 //! the reason it was turned off.
 
 use super::outputs::insert_outputs;
+use super::BeginWrite;
 use super::{on_pool, to_i64, to_u64, FrameRecord, StageOutputs, Store};
 use chrono::{DateTime, Utc};
 use serde::Serialize;
@@ -106,7 +107,7 @@ impl Store {
             return Ok(());
         }
         on_pool!(self, |pool| {
-            let mut tx = pool.begin().await?;
+            let mut tx = pool.begin_write().await?;
             for c in commits {
                 let f = &c.frame;
                 let seq = to_i64(f.seq, "seq")?;

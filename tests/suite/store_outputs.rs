@@ -333,3 +333,57 @@ async fn keyframe_features_fill_stored_rows(store: Store) {
     assert_eq!(got(10).await, vec![0xaa; 8]);
 }
 on_both!(keyframe_features_fill_stored_rows);
+
+/// Late outputs of one session committed while another session's frames are being committed:
+/// none is refused (SQLite's writer lock is taken when each transaction begins, so a
+/// transaction that reads before it writes waits its turn instead of failing as "database is
+/// locked" when another writer committed since its read).
+async fn late_outputs_beside_another_sessions_frames_are_all_stored(store: Store) {
+    const ROUNDS: u64 = 60;
+    for id in ["busy", "late"] {
+        store
+            .create_session(&new_session(id, "d", 0))
+            .await
+            .expect("create");
+    }
+    store
+        .commit_frames(&[frame("late", 1)])
+        .await
+        .expect("frame");
+    let frames = {
+        let store = store.clone();
+        tokio::spawn(async move {
+            for seq in 1..=ROUNDS {
+                store.commit_frames(&[frame("busy", seq)]).await?;
+            }
+            Ok::<(), groundstation::Error>(())
+        })
+    };
+    let late = {
+        let store = store.clone();
+        tokio::spawn(async move {
+            for i in 1..=ROUNDS {
+                let late = StageOutputs {
+                    tracks: vec![TrackUpsert {
+                        track_id: i,
+                        kind: TrackKind::ThreeD,
+                        status: TrackStatus::Deleted,
+                        first_seq: 1,
+                        last_seq: 1,
+                        length: 1,
+                    }],
+                    ..Default::default()
+                };
+                store
+                    .commit_late_outputs("late", 1, chrono::Utc::now(), &late)
+                    .await?;
+            }
+            Ok::<(), groundstation::Error>(())
+        })
+    };
+    frames.await.expect("join").expect("frames");
+    late.await.expect("join").expect("late outputs");
+    let tracks = store.list_tracks("late").await.expect("tracks");
+    assert_eq!(tracks.len() as u64, ROUNDS);
+}
+on_both!(late_outputs_beside_another_sessions_frames_are_all_stored);
