@@ -73,6 +73,10 @@ pub struct FindsBench {
     /// every frame.
     #[arg(long)]
     pub live: bool,
+    /// Colour-only scenes: send no onboard detector's boxes, so the server's own 2D detector
+    /// (the session's default) has to find the people in the images.
+    #[arg(long)]
+    pub server_detector: bool,
 }
 
 /// When each find first appeared, and the (session, seq) of the frame that made it.
@@ -176,7 +180,11 @@ fn render(a: &FindsBench, drone: usize, slam: bool, mp: &MultiProgress) -> anyho
                 .collect(),
         );
         frames.push(if colour_only(&a.scene) {
-            groundstation::ingest::synth::colour_only_frame(&mut f, &onboard, i)
+            let mut frame = groundstation::ingest::synth::colour_only_frame(&mut f, &onboard, i);
+            if a.server_detector {
+                frame.detections.clear();
+            }
+            frame
         } else {
             groundstation::ingest::synth::encode_rgbd(&f.frame)
         });
