@@ -20,6 +20,9 @@ pub struct ClockConfig {
     /// The boot time going back by more than this is a reboot (UDP may reorder a little),
     /// milliseconds.
     pub reboot_ms: u32,
+    /// At most this many offsets are kept (the UDP port is open to anyone: a flood of
+    /// messages with rising offsets must not grow memory); the oldest go first.
+    pub max_offsets: usize,
 }
 
 impl Default for ClockConfig {
@@ -28,6 +31,7 @@ impl Default for ClockConfig {
             window_s: 60.0,
             max_lag_s: 2.0,
             reboot_ms: 1000,
+            max_offsets: 4096,
         }
     }
 }
@@ -68,10 +72,11 @@ impl AutopilotClock {
         }
         self.offsets.push_back((arrival, offset));
         let window = TimeDelta::microseconds((cfg.window_s * 1e6) as i64);
-        while self
-            .offsets
-            .front()
-            .is_some_and(|(at, _)| arrival - *at > window)
+        while self.offsets.len() > cfg.max_offsets
+            || self
+                .offsets
+                .front()
+                .is_some_and(|(at, _)| arrival - *at > window)
         {
             self.offsets.pop_front();
         }
@@ -120,6 +125,19 @@ mod tests {
         // A clock stuck at one value: arrivals run away from it, the estimate restarts.
         assert_eq!(c.stamp(&cfg, t(3_000), 2_100), t(3_000));
         assert_eq!(c.stamp(&cfg, t(3_050), 0), t(3_050), "no boot time");
+    }
+
+    #[test]
+    fn a_flood_of_rising_offsets_keeps_memory_bounded() {
+        let cfg = ClockConfig::default();
+        let mut c = AutopilotClock::default();
+        // Same boot time, arrivals 1 us apart: every offset rises, none is dropped by the
+        // window or the lag bound.
+        let t0 = t(0);
+        for i in 0..(cfg.max_offsets as i64 * 3) {
+            c.stamp(&cfg, t0 + TimeDelta::microseconds(i), 5_000);
+        }
+        assert!(c.offsets.len() <= cfg.max_offsets, "{}", c.offsets.len());
     }
 
     #[test]
