@@ -35,6 +35,8 @@ const ORIGIN: GeoFix = GeoFix {
 const TRACK_MATCH_M: f64 = 0.5;
 /// A 2D track's state is this person's when its box overlaps theirs this much (IoU).
 const TRACK_MATCH_IOU: f64 = 0.3;
+/// A track is "of several people" when more than this share of its states matched others.
+const MIXED_SHARE: f64 = 0.1;
 /// The search map is idle once no find changed for this long.
 const SETTLE: Duration = Duration::from_secs(2);
 /// Longest wait for the search map after the flights.
@@ -205,7 +207,7 @@ async fn track_people(
     session: &str,
     truth: &[Truth],
     kind: TrackKind,
-) -> anyhow::Result<HashMap<u64, u64>> {
+) -> anyhow::Result<HashMap<u64, Votes>> {
     let states = store.list_session_track_states(session, kind).await?;
     let mut votes: HashMap<u64, HashMap<u64, usize>> = HashMap::new();
     for s in states.iter().filter(|s| !s.state.predicted) {
@@ -237,12 +239,46 @@ async fn track_people(
     }
     Ok(votes
         .into_iter()
-        .filter_map(|(track, v)| {
-            v.into_iter()
-                .max_by_key(|(_, n)| *n)
-                .map(|(id, _)| (track, id))
-        })
+        .map(|(track, v)| (track, v.into_iter().collect()))
         .collect())
+}
+
+/// How many of a track's states matched each person.
+type Votes = BTreeMap<u64, usize>;
+
+/// For each person in several finds: those finds' tracks (session, track, last seen) and
+/// sighting counts, to tell a split track from two drones never joined.
+fn split_detail(
+    finds: &[FindRecord],
+    finds_of: &BTreeMap<u64, usize>,
+    people_of: &HashMap<(String, u64), u64>,
+) -> serde_json::Value {
+    let mut out = serde_json::Map::new();
+    for (p, _) in finds_of.iter().filter(|(_, n)| **n > 1) {
+        let of_p: Vec<_> = finds
+            .iter()
+            .filter(|f| {
+                f.tracks
+                    .iter()
+                    .any(|(s, t, _)| people_of.get(&(s.clone(), *t)) == Some(p))
+            })
+            .map(|f| json!({"id": f.id, "sightings": f.sightings, "first": f.first_seen_at, "last": f.last_seen_at, "tracks": f.tracks}))
+            .collect();
+        out.insert(p.to_string(), serde_json::Value::Array(of_p));
+    }
+    serde_json::Value::Object(out)
+}
+
+/// The person most of a track's states matched.
+fn majority(v: &Votes) -> Option<u64> {
+    v.iter().max_by_key(|(_, n)| **n).map(|(id, _)| *id)
+}
+
+/// A track whose states matched more than one person: the share of its minority people.
+fn mixed_share(v: &Votes) -> f64 {
+    let total: usize = v.values().sum();
+    let top = v.values().copied().max().unwrap_or(0);
+    (total - top) as f64 / total.max(1) as f64
 }
 
 /// Waits until the search map has taken every sighting (no find changed for `SETTLE`).
@@ -364,11 +400,11 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
         let store = server.sessions.store().clone();
         let finds = settled_finds(&store).await?;
         listener.abort();
-        let mut people_of: HashMap<(String, u64), u64> = HashMap::new();
+        let mut votes_of: HashMap<(String, u64), Votes> = HashMap::new();
         let mut received: HashMap<(String, u64), chrono::DateTime<chrono::Utc>> = HashMap::new();
         for (s, f) in sessions.iter().zip(&flights) {
-            for (track, person) in track_people(&store, s, &f.truth, track_kind).await? {
-                people_of.insert((s.clone(), track), person);
+            for (track, votes) in track_people(&store, s, &f.truth, track_kind).await? {
+                votes_of.insert((s.clone(), track), votes);
             }
             let q = groundstation::store::FrameQuery {
                 from_seq: None,
@@ -397,7 +433,7 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
             .collect();
         let at_ground = colour_only(&a.scene);
         let mut report = score(
-            &finds, &people_of, &truth_of, &born, &received, &sessions, at_ground,
+            &finds, &votes_of, &truth_of, &born, &received, &sessions, at_ground,
         );
         report["stages"] = serde_json::Value::Object(stages);
         anyhow::Ok(report)
@@ -409,15 +445,22 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
 /// The figures of one run.
 fn score(
     finds: &[FindRecord],
-    people_of: &HashMap<(String, u64), u64>,
+    votes_of: &HashMap<(String, u64), Votes>,
     flights: &HashMap<&str, &Flight>,
     born: &Births,
     received: &HashMap<(String, u64), chrono::DateTime<chrono::Utc>>,
     sessions: &[String],
     at_ground: bool,
 ) -> serde_json::Value {
+    let people_of: HashMap<(String, u64), u64> = votes_of
+        .iter()
+        .filter_map(|(k, v)| Some((k.clone(), majority(v)?)))
+        .collect();
     let enu = EnuFrame::new(ORIGIN);
     let mut errors = Vec::new();
+    // Finds of two people, with each track's votes: a track that switched people, or two
+    // clean tracks that the merging joined?
+    let mut mixed_finds = Vec::new();
     let mut per_find = Vec::new();
     let (mut no_one, mut two_people) = (0, 0);
     let mut finds_of: BTreeMap<u64, usize> = BTreeMap::new();
@@ -432,7 +475,18 @@ fn score(
         match people.len() {
             0 => no_one += 1,
             1 => {}
-            _ => two_people += 1,
+            _ => {
+                two_people += 1;
+                let tracks: Vec<_> = f
+                    .tracks
+                    .iter()
+                    .map(|(s, t, _)| {
+                        let v = votes_of.get(&(s.clone(), *t));
+                        json!({"session": s, "track": t, "votes": v})
+                    })
+                    .collect();
+                mixed_finds.push(json!({"id": f.id, "people": people, "tracks": tracks}));
+            }
         }
         for p in &people {
             *finds_of.entry(*p).or_default() += 1;
@@ -515,5 +569,12 @@ fn score(
         "of_them_in_one_find": both_one_find,
         "find_latency_s": {"p50": q(&latency, 0.5), "max": q(&latency, 1.0), "n": latency.len()},
         "per_find": per_find,
+        "tracks_of_several_people": votes_of
+            .iter()
+            .filter(|(_, v)| mixed_share(v) > MIXED_SHARE)
+            .map(|((s, t), v)| json!({"session": s, "track": t, "votes": v}))
+            .collect::<Vec<_>>(),
+        "finds_of_two_people_detail": mixed_finds,
+        "people_split_detail": split_detail(finds, &finds_of, &people_of),
     })
 }

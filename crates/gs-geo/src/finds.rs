@@ -26,7 +26,9 @@ pub struct MergeConfig {
     pub max_merge_sigma_m: f64,
     /// A find not seen for this long (seconds) takes no new tracks.
     pub window_s: f64,
-    /// Two tracks of one session seen within this many seconds are two people.
+    /// Two tracks of one session whose spans (first to last sighting) overlap, or come
+    /// within this many seconds of it, are two people; one that starts after the other's last
+    /// sighting may be the same person found again (a 2D track restarted after a miss).
     pub concurrent_s: f64,
     /// How fast (m/s) a person may walk between sightings: the filter's process noise.
     pub walk_speed_mps: f64,
@@ -46,7 +48,7 @@ impl Default for MergeConfig {
             gate_sigmas: 3.0,
             max_merge_sigma_m: 3.0,
             window_s: 300.0,
-            concurrent_s: 1.0,
+            concurrent_s: 0.0,
             walk_speed_mps: 1.5,
             hold_s: 0.5,
             max_absorb_m: 1.5,
@@ -132,6 +134,10 @@ pub struct FindMerger {
     of_track: HashMap<(String, u64), u64>,
     /// New tracks' sightings not yet joined to a find, oldest first.
     held: HashMap<(String, u64), Vec<Sighting>>,
+    /// Each session's drone (a find's drones are those of its tracks).
+    drone_of: HashMap<String, String>,
+    /// When each track was first seen (tracks of finds restored after a restart are not).
+    started: HashMap<(String, u64), f64>,
     next_id: u64,
 }
 
@@ -147,6 +153,8 @@ impl FindMerger {
             finds: HashMap::new(),
             of_track: HashMap::new(),
             held: HashMap::new(),
+            drone_of: HashMap::new(),
+            started: HashMap::new(),
             next_id: first_id.max(1),
         }
     }
@@ -183,6 +191,11 @@ impl FindMerger {
         }
         let now = s.t_s;
         let key = (s.session_id.clone(), s.track_id);
+        self.drone_of
+            .entry(s.session_id.clone())
+            .or_insert_with(|| s.drone_id.clone());
+        let start = self.started.entry(key.clone()).or_insert(s.t_s);
+        *start = start.min(s.t_s);
         let mut changes = Vec::new();
         if self.of_track.contains_key(&key) {
             changes.extend(self.add_known(s));
@@ -250,6 +263,21 @@ impl FindMerger {
         let Some(id) = self.of_track.get(&key).copied() else {
             return Vec::new();
         };
+        // One camera seeing two of a find's tracks at once sees two people: the track that
+        // joined the find later was someone else (a walker passing a person out of view,
+        // with a GNSS fix's error on top), and leaves it to be joined afresh.
+        if let Some(other) = self.concurrent_track(id, &s) {
+            let later_is_mine = self.finds.get(&id).is_some_and(|f| {
+                let at = |k: &(String, u64)| f.tracks.iter().position(|t| t.0 == k.0 && t.1 == k.1);
+                at(&key) > at(&other)
+            });
+            if later_is_mine {
+                self.detach(id, &key);
+                self.held.entry(key).or_default().push(s);
+                return vec![FindChange::Updated(id)];
+            }
+            self.detach(id, &other);
+        }
         self.update(id, s);
         let mut changes = vec![FindChange::Updated(id)];
         // Two finds that a filtered position brought together are one person.
@@ -264,13 +292,77 @@ impl FindMerger {
                     .get(&o)
                     .is_some_and(|g| horizontal(&g.enu, &probe.enu) <= m.cfg.max_absorb_m)
             };
-            if let Some(other) = self.nearest(&probe, Some(id)).filter(|o| close(self, *o)) {
+            if let Some(other) = self
+                .nearest(&probe, Some(id))
+                .filter(|o| close(self, *o) && !self.seen_apart(id, *o))
+            {
                 let (into, from) = (id.min(other), id.max(other));
                 self.absorb(into, from);
                 changes = vec![FindChange::Merged { into, from }];
             }
         }
         changes
+    }
+
+    /// Another track of `s`'s session in find `id` seen at the same time as `s`'s track.
+    fn concurrent_track(&self, id: u64, s: &Sighting) -> Option<(String, u64)> {
+        self.finds
+            .get(&id)?
+            .tracks
+            .iter()
+            .find_map(|(sess, track, t)| {
+                (*sess == s.session_id && self.at_once(sess, (s.track_id, s.t_s), (*track, *t)))
+                    .then(|| (sess.clone(), *track))
+            })
+    }
+
+    /// Whether two tracks of `session`, each given with when it was last seen, were seen at
+    /// the same time: their spans from first to last sighting overlap (within
+    /// `concurrent_s`). A track whose start is unknown (restored) spans its last sighting.
+    fn at_once(&self, session: &str, a: (u64, f64), b: (u64, f64)) -> bool {
+        if a.0 == b.0 {
+            return false;
+        }
+        let start = |(track, last): (u64, f64)| {
+            self.started
+                .get(&(session.to_string(), track))
+                .copied()
+                .unwrap_or(last)
+        };
+        let tol = self.cfg.concurrent_s;
+        start(a) <= b.1 + tol && start(b) <= a.1 + tol
+    }
+
+    /// Whether one camera saw a track of find `a` and another of find `b` at about the same
+    /// time: then they are two people, however close their positions came.
+    fn seen_apart(&self, a: u64, b: u64) -> bool {
+        let (Some(fa), Some(fb)) = (self.finds.get(&a), self.finds.get(&b)) else {
+            return false;
+        };
+        fa.tracks.iter().any(|(sa, ta, at)| {
+            fb.tracks
+                .iter()
+                .any(|(sb, tb, bt)| sa == sb && self.at_once(sa, (*ta, *at), (*tb, *bt)))
+        })
+    }
+
+    /// Takes a track out of find `id` (it was someone else); the find keeps the position its
+    /// sightings gave it, which its own tracks' next sightings correct.
+    fn detach(&mut self, id: u64, key: &(String, u64)) {
+        self.of_track.remove(key);
+        let Some(f) = self.finds.get_mut(&id) else {
+            return;
+        };
+        f.tracks.retain(|(s, t, _)| !(*s == key.0 && *t == key.1));
+        // A find restored after a restart may hold sessions not seen since: keep its drones.
+        let known: Option<BTreeSet<String>> = f
+            .tracks
+            .iter()
+            .map(|(s, _, _)| self.drone_of.get(s).cloned())
+            .collect();
+        if let Some(d) = known {
+            f.drones = d;
+        }
     }
 
     fn create(&mut self, key: (String, u64), s: Sighting) -> FindChange {
@@ -307,11 +399,9 @@ impl FindMerger {
             .filter(|f| Some(f.id) != except && f.sigma_m <= self.cfg.max_merge_sigma_m)
             .filter(|f| (s.t_s - f.last_s).abs() <= self.cfg.window_s)
             .filter(|f| {
-                // Another track of this session seen at the same moment is another person.
+                // Another track of this session seen at the same time is another person.
                 !f.tracks.iter().any(|(sess, track, t)| {
-                    *sess == s.session_id
-                        && *track != s.track_id
-                        && (s.t_s - t).abs() <= self.cfg.concurrent_s
+                    *sess == s.session_id && self.at_once(sess, (s.track_id, s.t_s), (*track, *t))
                 })
             })
             .map(|f| (f.id, horizontal(&f.enu, &s.enu), f.sigma_m))
@@ -387,143 +477,5 @@ impl FindMerger {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Sightings join finds at once (no hold), as the first tests expect.
-    fn at_once() -> MergeConfig {
-        MergeConfig {
-            hold_s: 0.0,
-            ..MergeConfig::default()
-        }
-    }
-
-    fn sighting(session: &str, track: u64, t: f64, x: f64, y: f64, sigma: f64) -> Sighting {
-        Sighting {
-            session_id: session.into(),
-            drone_id: format!("drone-{session}"),
-            track_id: track,
-            seq: (t * 10.0) as u64,
-            t_s: t,
-            enu: Vector3::new(x, y, 0.0),
-            sigma_m: sigma,
-            confidence: 0.9,
-        }
-    }
-
-    #[test]
-    fn two_drones_seeing_one_person_make_one_find_with_both_drones() {
-        let mut m = FindMerger::new(at_once(), 1);
-        assert_eq!(
-            m.add(sighting("a", 1, 0.0, 10.0, 5.0, 0.5)),
-            vec![FindChange::New(1)]
-        );
-        assert_eq!(
-            m.add(sighting("b", 7, 2.0, 10.6, 5.3, 0.5)),
-            vec![FindChange::Updated(1)]
-        );
-        let f = m.get(1).expect("find");
-        assert_eq!(f.drones.len(), 2);
-        assert_eq!(f.sightings, 2);
-        assert!(
-            (f.sigma_m - 0.5).abs() < 1e-9,
-            "no better than its best sighting"
-        );
-    }
-
-    #[test]
-    fn two_people_three_metres_apart_stay_two_even_when_uncertain() {
-        let mut m = FindMerger::new(at_once(), 1);
-        m.add(sighting("a", 1, 0.0, 0.0, 0.0, 1.0));
-        assert_eq!(
-            m.add(sighting("b", 2, 0.5, 3.0, 0.0, 1.0)),
-            vec![FindChange::New(2)]
-        );
-        // Seen by one camera at once: two people even 1 m apart.
-        m.add(sighting("a", 3, 0.2, 0.8, 0.0, 0.3));
-        assert_eq!(m.finds().count(), 3);
-        // Far too uncertain to merge with anyone.
-        assert_eq!(
-            m.add(sighting("c", 1, 1.0, 0.2, 0.0, 9.0)),
-            vec![FindChange::New(4)]
-        );
-    }
-
-    #[test]
-    fn a_walker_is_followed_and_finds_that_meet_are_merged() {
-        let mut m = FindMerger::new(at_once(), 1);
-        for i in 0..20 {
-            m.add(sighting("a", 1, i as f64, i as f64, 0.0, 0.5));
-        }
-        let f = m.get(1).expect("find");
-        assert!(
-            (f.enu.x - 19.0).abs() < 1.0,
-            "follows the walker: {}",
-            f.enu.x
-        );
-        // Another drone's track starts 2.5 m away (a new find), then converges onto it.
-        m.add(sighting("b", 4, 20.0, 21.5, 0.0, 0.3));
-        assert_eq!(m.finds().count(), 2);
-        let changes = m.add(sighting("b", 4, 21.0, 19.5, 0.0, 0.3));
-        assert_eq!(changes, vec![FindChange::Merged { into: 1, from: 2 }]);
-        assert_eq!(m.get(1).map(|f| f.drones.len()), Some(2));
-        assert_eq!(
-            m.add(sighting("b", 4, 22.0, 19.6, 0.0, 0.3)),
-            vec![FindChange::Updated(1)]
-        );
-    }
-
-    /// A deterministic stand-in for GNSS noise: a fixed pseudo-random sequence in [-1, 1].
-    fn wobble(i: usize) -> f64 {
-        ((i as f64 * 12.9898).sin() * 43_758.545_3).fract() * 2.0 - 1.0
-    }
-
-    /// Two people 3 m apart seen by two drones at 30 fps, every sighting off by up to 2 m
-    /// (GNSS), each drone's tracks starting at its own time: how many finds hold both.
-    fn merged_pairs(cfg: &MergeConfig) -> usize {
-        let mut merged = 0;
-        for trial in 0..40 {
-            let mut m = FindMerger::new(cfg.clone(), 1);
-            let mut k = trial * 1000;
-            for i in 0..90 {
-                let t = i as f64 / 30.0;
-                for (sess, start) in [("a", 0), ("b", 10 + trial % 30)] {
-                    if i < start {
-                        continue;
-                    }
-                    for (track, x) in [(1, 0.0), (2, 3.0)] {
-                        k += 2;
-                        let (dx, dy) = (2.0 * wobble(k), 2.0 * wobble(k + 1));
-                        m.add(sighting(sess, track, t, x + dx, dy, 1.6));
-                    }
-                }
-            }
-            merged += usize::from(m.finds().any(|f| {
-                let tracks: BTreeSet<u64> = f.tracks.iter().map(|t| t.1).collect();
-                tracks.len() > 1
-            }));
-        }
-        merged
-    }
-
-    #[test]
-    fn noisy_sightings_of_two_people_three_metres_apart_never_make_one_find() {
-        assert_eq!(merged_pairs(&MergeConfig::default()), 0);
-        // Joining a track by its first sighting and merging finds at the gate does merge them.
-        let eager = MergeConfig {
-            hold_s: 0.0,
-            max_absorb_m: 2.0,
-            ..MergeConfig::default()
-        };
-        assert!(merged_pairs(&eager) > 0);
-        // A held track is still one find per person, with both drones.
-        let mut m = FindMerger::new(MergeConfig::default(), 1);
-        for i in 0..60 {
-            let t = i as f64 / 30.0;
-            m.add(sighting("a", 1, t, 10.0 + wobble(i), 5.0, 1.5));
-            m.add(sighting("b", 9, t, 10.5 + wobble(i + 100), 5.2, 1.5));
-        }
-        assert_eq!(m.finds().count(), 1);
-        assert_eq!(m.finds().next().map(|f| f.drones.len()), Some(2));
-    }
-}
+#[path = "finds_tests.rs"]
+mod tests;

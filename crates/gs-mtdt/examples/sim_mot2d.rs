@@ -1,8 +1,12 @@
 //! The 2D pipeline on a simulated flight, scored against the people's visible boxes
 //! (visibility >= 0.3) with CLEAR MOT and IDF1: `cargo run --release -p gs-mtdt --example
-//! sim_mot2d -- [motion_hog|learned] [validation_arc|validation_group|loop_flight|demo_flight]
-//! [learned_every]`. Prints one JSON line. One thread (OpenCV), rendering outside the clock.
+//! sim_mot2d -- [motion_hog|learned|auto|external] [validation_arc|validation_group|loop_flight|
+//! demo_flight|aerial|aerial_b|aerial_c|aerial_c_high] [learned_every]`. `external` tracks the
+//! simulated onboard detector's boxes (as a colour-only drone sends them, as `bench finds` does;
+//! the aerial scenes' `_high` is their second drone). Prints one JSON line. One thread
+//! (OpenCV), rendering outside the clock.
 
+use gs_core::Detection2D;
 use gs_eval::readers::MotRow;
 use gs_eval::{evaluate_mot_challenge, Mot2dConfig};
 use gs_mtdt::report::{TrackLog, DEFAULT_MAX_BRIDGED_GAP};
@@ -12,6 +16,12 @@ use std::time::Instant;
 
 /// Ground-truth people less visible than this are not expected.
 const MIN_VISIBILITY: f64 = 0.3;
+
+/// A second drone's flight, seeded as `bench finds` seeds it.
+fn high(mut cfg: SimConfig) -> SimConfig {
+    cfg.seed += 1000;
+    cfg
+}
 
 fn thread_cpu_s() -> f64 {
     std::fs::read_to_string("/proc/thread-self/schedstat")
@@ -27,6 +37,12 @@ fn main() {
     let every: u32 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(3);
     let _ = opencv::core::set_num_threads(1);
     let sim_cfg = match scene {
+        "aerial" => SimConfig::aerial(),
+        "aerial_high" => high(SimConfig::aerial_second_drone()),
+        "aerial_b" => SimConfig::aerial_b(),
+        "aerial_b_high" => high(SimConfig::aerial_b_second_drone()),
+        "aerial_c" => SimConfig::aerial_c(),
+        "aerial_c_high" => high(SimConfig::aerial_c_second_drone()),
         "validation_group" => SimConfig::validation_group(),
         "loop_flight" => SimConfig::loop_flight(),
         "demo_flight" => SimConfig::demo_flight(),
@@ -35,6 +51,7 @@ fn main() {
     let sim = Simulator::new(sim_cfg).expect("simulator");
     let cfg = match kind {
         "motion_hog" => Mtdt2dConfig::default(),
+        "external" => Mtdt2dConfig::external(),
         "auto" => Mtdt2dConfig {
             learned_every: every,
             ..Mtdt2dConfig::auto()
@@ -45,6 +62,11 @@ fn main() {
         },
     };
     let learned = cfg.detector == DetectorKind::Learned;
+    // The onboard detector of the drone `bench finds` flies as this one (seeded per drone).
+    let onboard = gs_sim::OnboardDetector {
+        seed: 0x0b0a + u64::from(scene.ends_with("_high")),
+        ..Default::default()
+    };
     let mut m = Mtdt2d::new(cfg).expect("pipeline (bash scripts/models.sh?)");
     let (mut log, mut gt) = (TrackLog::new(), Vec::new());
     let (mut wall, mut cpu) = (0.0, 0.0);
@@ -63,7 +85,20 @@ fn main() {
             }
         }
         let (t, c) = (Instant::now(), thread_cpu_s());
-        let out = m.process(&f.frame.color, &[]).expect("process");
+        let boxes: Vec<Detection2D> = if kind == "external" {
+            onboard
+                .detect(&f, i)
+                .into_iter()
+                .map(|(bbox, score)| Detection2D {
+                    bbox,
+                    score,
+                    source: "external".into(),
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let out = m.process(&f.frame.color, &boxes).expect("process");
         wall += t.elapsed().as_secs_f64();
         cpu += thread_cpu_s() - c;
         log.push(seq, &out.tracks);
