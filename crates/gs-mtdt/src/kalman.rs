@@ -30,6 +30,17 @@ impl Default for KalmanParams {
     }
 }
 
+impl KalmanParams {
+    /// Every variance times `k` (the same filter for a person `sqrt(k)` times the size).
+    pub fn scaled(&self, k: f64) -> Self {
+        Self {
+            initial_error: self.initial_error.map(|v| v * k),
+            motion_noise: self.motion_noise.map(|v| v * k),
+            measurement_noise: self.measurement_noise * k,
+        }
+    }
+}
+
 /// A constant-velocity Kalman filter with unit time step over `D` axes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConstantVelocityKalman<const D: usize> {

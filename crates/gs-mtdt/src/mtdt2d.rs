@@ -21,6 +21,9 @@ pub const MOTION_SCALE: f64 = 0.5;
 
 /// Box-size smoothing of tracks on external detections in the default pipeline.
 pub const EXTERNAL_SIZE_SMOOTHING: f64 = 0.5;
+/// Height (pixels) of the people the thesis's Kalman noises were set for: PETS09-S2L1's
+/// ground truth, median 80 px (10-90 % 65-106 px).
+pub const THESIS_PERSON_HEIGHT_PX: f64 = 80.0;
 
 /// The learned detector's frame interval in the default pipeline (flow in between).
 pub const LEARNED_EVERY: u32 = 3;
@@ -74,6 +77,10 @@ pub struct Mtdt2dConfig {
     /// from frame to frame (det.txt's matched IoU is 0.67 against HOG's 0.75), and a person's
     /// size changes slowly, so half of each new size is taken.
     pub external_size_smoothing: Option<f64>,
+    /// With an outside detector, `tracker.noise_ref_height_px` there (`None`: keep it). A
+    /// drone's onboard detector sends people of any size (6 px from 40 m up), and the
+    /// thesis's pixel noises let a track of a 10 px person take another's box 25 px away.
+    pub external_noise_ref_height_px: Option<f64>,
     /// Colour histograms of the detections for association and re-identification.
     pub appearance: AppearanceConfig,
     /// Upper-body cascade and CAMShift (the `UpperBody` detector).
@@ -110,6 +117,7 @@ impl Default for Mtdt2dConfig {
             track_motion_memory: 100,
             external_min_score: 0.0,
             external_size_smoothing: Some(EXTERNAL_SIZE_SMOOTHING),
+            external_noise_ref_height_px: Some(THESIS_PERSON_HEIGHT_PX),
             appearance: AppearanceConfig::default(),
             upper_body: UpperBodyConfig::default(),
             learned: LearnedConfig::default(),
@@ -238,6 +246,10 @@ impl Mtdt2d {
         let mut tracker_cfg = cfg.tracker.clone();
         if let (DetectorKind::External, Some(a)) = (cfg.detector, cfg.external_size_smoothing) {
             tracker_cfg.size_smoothing = a;
+        }
+        if let (DetectorKind::External, Some(h)) = (cfg.detector, cfg.external_noise_ref_height_px)
+        {
+            tracker_cfg.noise_ref_height_px = Some(h);
         }
         Ok(Self {
             tracker: Tracker2d::new(tracker_cfg),

@@ -22,6 +22,8 @@ pub enum CostKind {
 
 /// Default [`TrackerConfig::max_detections`]: the door's limit of drone boxes per frame.
 pub const DEFAULT_MAX_DETECTIONS: usize = 1000;
+/// Default [`TrackerConfig::min_noise_scale`].
+pub const DEFAULT_MIN_NOISE_SCALE: f64 = 0.01;
 /// Default [`TrackerConfig::max_tracks`].
 pub const DEFAULT_MAX_TRACKS: usize = 1000;
 
@@ -31,6 +33,13 @@ pub const DEFAULT_MAX_TRACKS: usize = 1000;
 pub struct TrackerConfig {
     /// Kalman noises of the centre.
     pub kalman: KalmanParams,
+    /// Person height (pixels) the `kalman` noises are meant for: a track born on a shorter
+    /// box gets every noise scaled by the squared ratio (at least `min_noise_scale`), since
+    /// a person a tenth the size moves and jitters a tenth as many pixels. `None`: the same
+    /// noises for every size (the thesis's).
+    pub noise_ref_height_px: Option<f64>,
+    /// Lower bound of the noise scale.
+    pub min_noise_scale: f64,
     /// Cost of leaving a track and a detection unassigned.
     pub cost_of_non_assignment: f64,
     /// Cost function.
@@ -62,6 +71,8 @@ impl Default for TrackerConfig {
     fn default() -> Self {
         Self {
             kalman: KalmanParams::default(),
+            noise_ref_height_px: None,
+            min_noise_scale: DEFAULT_MIN_NOISE_SCALE,
             cost_of_non_assignment: 20.0,
             cost: CostKind::Mahalanobis,
             iou_weight: 10.0,
@@ -267,6 +278,17 @@ impl Tracker2d {
             .collect()
     }
 
+    /// The Kalman noises of a track born on `b`.
+    fn noises(&self, b: &BBox) -> KalmanParams {
+        match self.cfg.noise_ref_height_px {
+            Some(h0) if h0 > 0.0 && b.h < h0 => {
+                let k = (b.h / h0).powi(2).max(self.cfg.min_noise_scale);
+                self.cfg.kalman.scaled(k)
+            }
+            _ => self.cfg.kalman,
+        }
+    }
+
     /// Cost of pairing each track (row, already predicted) with each detection (column).
     fn cost_matrix(&self, dets: &[Detection2D], hists: &[Option<Histogram>]) -> DMatrix<f64> {
         let app = &self.cfg.appearance;
@@ -398,7 +420,7 @@ impl Tracker2d {
             });
             self.tracks.push(Track {
                 id,
-                kf: ConstantVelocityKalman::new(centre(&d.bbox), self.cfg.kalman),
+                kf: ConstantVelocityKalman::new(centre(&d.bbox), self.noises(&d.bbox)),
                 size: (d.bbox.w, d.bbox.h),
                 age: 1,
                 total_visible: 1,

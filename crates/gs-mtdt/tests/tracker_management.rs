@@ -134,3 +134,45 @@ fn a_still_person_keeps_their_id_through_a_fast_pan_when_the_tracks_follow_the_i
     let (first, ids) = run(false);
     assert!(ids.iter().any(|id| *id != first), "uncompensated: {ids:?}");
 }
+
+/// A person of `h` px tall (width h / 2.5) at `x`.
+fn person(x: f64, h: f64) -> Detection2D {
+    Detection2D {
+        bbox: BBox::new(x, 100.0, h / 2.5, h),
+        score: 1.0,
+        source: "test".into(),
+    }
+}
+
+/// Whether the track of a person `h` px tall, seen 20 frames and then missed, takes the box
+/// of someone else `gap` px away that appears as they vanish.
+fn takes_the_neighbours_box(cfg: &TrackerConfig, h: f64, gap: f64) -> bool {
+    let mut tr = Tracker2d::new(cfg.clone());
+    let mut first = None;
+    for _ in 0..20 {
+        let (states, _) = tr.update(&[person(100.0, h)]);
+        first = states.first().map(|s| s.id);
+    }
+    let (states, _) = tr.update(&[person(100.0 + gap, h)]);
+    states.iter().any(|s| Some(s.id) == first && s.is_visible())
+}
+
+#[test]
+fn a_small_persons_track_does_not_jump_several_of_their_heights() {
+    let scaled = TrackerConfig {
+        noise_ref_height_px: Some(80.0),
+        ..TrackerConfig::default()
+    };
+    // A 10 px person (a drone 40 m up) and a box 25 px away: someone else.
+    assert!(!takes_the_neighbours_box(&scaled, 10.0, 25.0));
+    // The thesis's pixel noises (set for PETS09's 80 px people) take it.
+    assert!(takes_the_neighbours_box(
+        &TrackerConfig::default(),
+        10.0,
+        25.0
+    ));
+    // An 80 px person moving 25 px in a frame is still followed (the noises are unscaled).
+    assert!(takes_the_neighbours_box(&scaled, 80.0, 25.0));
+    // A small person's own small step is followed.
+    assert!(takes_the_neighbours_box(&scaled, 10.0, 2.0));
+}
