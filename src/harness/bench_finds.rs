@@ -209,7 +209,7 @@ async fn track_people(
     kind: TrackKind,
 ) -> anyhow::Result<HashMap<u64, Votes>> {
     let states = store.list_session_track_states(session, kind).await?;
-    let mut votes: HashMap<u64, HashMap<u64, usize>> = HashMap::new();
+    let mut votes: HashMap<u64, Votes> = HashMap::new();
     for s in states.iter().filter(|s| !s.state.predicted) {
         let Some(t) = s.seq.checked_sub(1).and_then(|i| truth.get(i as usize)) else {
             continue;
@@ -237,10 +237,7 @@ async fn track_people(
                 .or_default() += 1;
         }
     }
-    Ok(votes
-        .into_iter()
-        .map(|(track, v)| (track, v.into_iter().collect()))
-        .collect())
+    Ok(votes)
 }
 
 /// How many of a track's states matched each person.

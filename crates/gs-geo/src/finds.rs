@@ -266,7 +266,11 @@ impl FindMerger {
         // One camera seeing two of a find's tracks at once sees two people: the track that
         // joined the find later was someone else (a walker passing a person out of view,
         // with a GNSS fix's error on top), and leaves it to be joined afresh.
-        if let Some(other) = self.concurrent_track(id, &s) {
+        let other = self
+            .finds
+            .get(&id)
+            .and_then(|f| self.concurrent_track(f, &s));
+        if let Some(other) = other {
             let later_is_mine = self.finds.get(&id).is_some_and(|f| {
                 let at = |k: &(String, u64)| f.tracks.iter().position(|t| t.0 == k.0 && t.1 == k.1);
                 at(&key) > at(&other)
@@ -304,16 +308,12 @@ impl FindMerger {
         changes
     }
 
-    /// Another track of `s`'s session in find `id` seen at the same time as `s`'s track.
-    fn concurrent_track(&self, id: u64, s: &Sighting) -> Option<(String, u64)> {
-        self.finds
-            .get(&id)?
-            .tracks
-            .iter()
-            .find_map(|(sess, track, t)| {
-                (*sess == s.session_id && self.at_once(sess, (s.track_id, s.t_s), (*track, *t)))
-                    .then(|| (sess.clone(), *track))
-            })
+    /// Another track of `s`'s session in find `f` seen at the same time as `s`'s track.
+    fn concurrent_track(&self, f: &Find, s: &Sighting) -> Option<(String, u64)> {
+        f.tracks.iter().find_map(|(sess, track, t)| {
+            (*sess == s.session_id && self.at_once(sess, (s.track_id, s.t_s), (*track, *t)))
+                .then(|| (sess.clone(), *track))
+        })
     }
 
     /// Whether two tracks of `session`, each given with when it was last seen, were seen at
@@ -398,12 +398,8 @@ impl FindMerger {
             .values()
             .filter(|f| Some(f.id) != except && f.sigma_m <= self.cfg.max_merge_sigma_m)
             .filter(|f| (s.t_s - f.last_s).abs() <= self.cfg.window_s)
-            .filter(|f| {
-                // Another track of this session seen at the same time is another person.
-                !f.tracks.iter().any(|(sess, track, t)| {
-                    *sess == s.session_id && self.at_once(sess, (s.track_id, s.t_s), (*track, *t))
-                })
-            })
+            // Another track of this session seen at the same time is another person.
+            .filter(|f| self.concurrent_track(f, s).is_none())
             .map(|f| (f.id, horizontal(&f.enu, &s.enu), f.sigma_m))
             .filter(|(_, d, sigma)| {
                 let gate = self.cfg.gate_sigmas * sigma.hypot(s.sigma_m);

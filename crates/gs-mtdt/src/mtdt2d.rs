@@ -244,12 +244,13 @@ impl Mtdt2d {
             .enabled
             .then(|| AppearanceExtractor::new(cfg.appearance.clone()));
         let mut tracker_cfg = cfg.tracker.clone();
-        if let (DetectorKind::External, Some(a)) = (cfg.detector, cfg.external_size_smoothing) {
-            tracker_cfg.size_smoothing = a;
-        }
-        if let (DetectorKind::External, Some(h)) = (cfg.detector, cfg.external_noise_ref_height_px)
-        {
-            tracker_cfg.noise_ref_height_px = Some(h);
+        if cfg.detector == DetectorKind::External {
+            if let Some(a) = cfg.external_size_smoothing {
+                tracker_cfg.size_smoothing = a;
+            }
+            if let Some(h) = cfg.external_noise_ref_height_px {
+                tracker_cfg.noise_ref_height_px = Some(h);
+            }
         }
         Ok(Self {
             tracker: Tracker2d::new(tracker_cfg),
