@@ -246,6 +246,11 @@ pub struct FrontendConfig {
     pub keyframe_rotation_deg: f64,
     /// ... or when the overlap (GICP fitness) with the local model drops below this.
     pub keyframe_min_overlap: f64,
+    /// Read that overlap (and `confident_overlap`, and a reused keyframe's) as a share of the
+    /// keyframe's own samplable pixels (`dense::self_overlap`), not of all its pixels: outdoors
+    /// a third of the view is range limit, holes and edges, and an absolute overlap made a
+    /// keyframe of nearly every frame.
+    pub overlap_of_samplable: bool,
     /// Tracking is lost when the fitness against the model is below this.
     pub min_fitness: f64,
     /// Tracking is lost when the inlier RMSE exceeds this, metres.
@@ -301,6 +306,7 @@ impl Default for FrontendConfig {
             keyframe_translation: 0.1,
             keyframe_rotation_deg: 8.0,
             keyframe_min_overlap: 0.7,
+            overlap_of_samplable: true,
             min_fitness: 0.4,
             max_rmse: 0.03,
             relocalise_candidates: 5,

@@ -227,6 +227,35 @@ pub fn align(
     finish(pose, last, cfg)
 }
 
+/// The overlap a frame would have with itself: the fraction of its finest-level source pixels
+/// that can be sampled at their own position. Holes, range limits and depth edges make a scene
+/// lose these pixels from every alignment onto it, whatever the motion (outdoors ~0.7,
+/// indoors ~0.95), so an overlap is read against this ceiling.
+pub fn self_overlap(pyr: &Pyramid, cfg: &DenseConfig) -> f64 {
+    let lvl = cfg.finest_level.min(pyr.levels.len().saturating_sub(1));
+    let Some(l) = pyr.levels.get(lvl).filter(|l| l.is_usable()) else {
+        return 1.0;
+    };
+    let jump = DepthJump::new(cfg, l.k[0]);
+    let stride = cfg.finest_stride.max(1);
+    let (mut all, mut ok) = (0usize, 0usize);
+    for y in (0..l.height).step_by(stride) {
+        for x in (0..l.width).step_by(stride) {
+            let i = y * l.width + x;
+            if l.depth[i] <= 0.0 || l.dgrad[i][0].is_nan() {
+                continue;
+            }
+            all += 1;
+            ok += usize::from(l.sample(x as f64, y as f64, jump).is_some());
+        }
+    }
+    if all == 0 {
+        1.0
+    } else {
+        ok as f64 / all as f64
+    }
+}
+
 /// A seed aligned at the coarsest level only: cheap to compute for several seeds, so that
 /// only the most promising one pays for the finer levels.
 #[derive(Debug, Clone)]
@@ -368,5 +397,35 @@ mod tests {
         );
         assert!(r.inlier_ratio > 0.8, "overlap {}", r.inlier_ratio);
         assert!(r.information.symmetric_eigenvalues().min() > 0.0);
+    }
+
+    #[test]
+    fn a_frame_aligned_onto_itself_reaches_its_self_overlap() {
+        let cfg = DenseConfig {
+            levels: 3,
+            finest_level: 0,
+            finest_stride: 1,
+            ..DenseConfig::default()
+        };
+        let (c, mut d) = render(&Pose::identity());
+        let full = Pyramid::new(&c, &d, &camera(), &cfg).expect("pyramid");
+        // Holes in a grid (a sensor in sunlight): each loses its neighbours' samples too.
+        for (i, v) in d.data.iter_mut().enumerate() {
+            if i % 7 == 0 && (i / 160) % 3 == 0 {
+                *v = 0;
+            }
+        }
+        let holey = Pyramid::new(&c, &d, &camera(), &cfg).expect("pyramid");
+        let (hi, lo) = (self_overlap(&full, &cfg), self_overlap(&holey, &cfg));
+        assert!(hi > 0.9, "clean frame's ceiling {hi}");
+        assert!(lo < 0.75, "holey frame's ceiling {lo}");
+        for (p, ceiling) in [(&full, hi), (&holey, lo)] {
+            let r = align(p, p, &Pose::identity(), &cfg).expect("align");
+            assert!(
+                (r.inlier_ratio - ceiling).abs() < 0.01,
+                "overlap {} vs ceiling {ceiling}",
+                r.inlier_ratio
+            );
+        }
     }
 }

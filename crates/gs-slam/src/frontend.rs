@@ -8,7 +8,7 @@ use crate::backend::BackendUpdate;
 use crate::cloud::Cloud;
 use crate::config::DenseConfig;
 use crate::config::SlamConfig;
-use crate::dense::{align, DenseResult};
+use crate::dense::{align, self_overlap, DenseResult};
 use crate::features::{FeatureExtractor, Features};
 use crate::icp::renormalise;
 use crate::keyframes::{KeyFrame, KeyFrameSource, KeyFrames};
@@ -21,6 +21,7 @@ use crate::rigid::ransac;
 use crate::{Result, SlamError};
 use gs_core::{DepthImage, Intrinsics, KeyFrameId, Pose, RgbdFrame};
 use serde::{Deserialize, Serialize};
+use std::cell::Cell;
 use std::sync::Arc;
 
 /// Where tracking stands after a frame.
@@ -84,6 +85,8 @@ pub struct Frontend {
     /// The keyframe frames are tracked against: the newest, or an older one tracking came
     /// back to (`None` = the newest).
     reference: Option<KeyFrameId>,
+    /// The reference keyframe's `self_overlap`, computed once per keyframe.
+    ceiling: Cell<Option<(KeyFrameId, f64)>>,
 }
 
 /// Whether a dense alignment is trustworthy enough to track on.
@@ -114,6 +117,7 @@ impl Frontend {
             lost_since: None,
             pressure: KeyframePressure::Idle,
             reference: None,
+            ceiling: Cell::new(None),
         })
     }
 
@@ -202,7 +206,7 @@ impl Frontend {
         };
         let moved = rel.translation.vector.norm() > scale * f.keyframe_translation
             || rel.rotation.angle().to_degrees() > scale * f.keyframe_rotation_deg
-            || fitness < f.keyframe_min_overlap
+            || self.overlap(last_kf, fitness) < f.keyframe_min_overlap
             || surprise > scale * f.keyframe_surprise_translation;
         let last_id = last_kf.id;
         if moved && state == TrackingState::Tracking {
@@ -332,13 +336,33 @@ impl Frontend {
             // disagrees with it (drift, or a false minimum) and is left to loop closure.
             let shift = (seed.inverse() * r.pose).translation.vector.norm();
             if dense_ok(&r, &self.cfg.dense)
-                && r.inlier_ratio >= f.keyframe_min_overlap
+                && self.overlap(k, r.inlier_ratio) >= f.keyframe_min_overlap
                 && shift <= f.keyframe_surprise_translation
             {
                 return Some((k.id, r.pose, r.inlier_ratio));
             }
         }
         None
+    }
+
+    /// An alignment's overlap with keyframe `kf`, read against the most `kf` allows
+    /// (`FrontendConfig::overlap_of_samplable`): the share of what could match that did.
+    fn overlap(&self, kf: &KeyFrame, inlier_ratio: f64) -> f64 {
+        if !self.cfg.frontend.overlap_of_samplable {
+            return inlier_ratio;
+        }
+        let ceiling = match self.ceiling.get() {
+            Some((id, c)) if id == kf.id => c,
+            _ => {
+                let c = kf
+                    .dense
+                    .as_ref()
+                    .map_or(1.0, |p| self_overlap(p, &self.track_dense));
+                self.ceiling.set(Some((kf.id, c)));
+                c
+            }
+        };
+        (inlier_ratio / ceiling.max(f64::EPSILON)).min(1.0)
     }
 
     /// Scenes of boxes and planes have symmetric minima (a cabinet turned by 90 degrees fits
@@ -393,7 +417,7 @@ impl Frontend {
             if !dense_ok(&r, &self.cfg.dense) || !self.plausible(&r.pose) {
                 continue;
             }
-            let sure = r.inlier_ratio >= self.cfg.frontend.confident_overlap;
+            let sure = self.overlap(&kf, r.inlier_ratio) >= self.cfg.frontend.confident_overlap;
             if best
                 .as_ref()
                 .is_none_or(|b| r.inlier_ratio > b.inlier_ratio)
