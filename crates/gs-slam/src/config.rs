@@ -248,8 +248,8 @@ pub struct FrontendConfig {
     pub keyframe_min_overlap: f64,
     /// Read that overlap (and `confident_overlap`, and a reused keyframe's) as a share of the
     /// keyframe's own samplable pixels (`dense::self_overlap`), not of all its pixels: outdoors
-    /// a third of the view is range limit, holes and edges, and an absolute overlap made a
-    /// keyframe of nearly every frame.
+    /// a sixth of what tracking tries lands on range limit, holes and edges, and an absolute
+    /// overlap made a keyframe of nearly every frame.
     pub overlap_of_samplable: bool,
     /// Tracking is lost when the fitness against the model is below this.
     pub min_fitness: f64,

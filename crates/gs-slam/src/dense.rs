@@ -229,8 +229,8 @@ pub fn align(
 
 /// The overlap a frame would have with itself: the fraction of its finest-level source pixels
 /// that can be sampled at their own position. Holes, range limits and depth edges make a scene
-/// lose these pixels from every alignment onto it, whatever the motion (outdoors ~0.7,
-/// indoors ~0.95), so an overlap is read against this ceiling.
+/// lose these pixels from every alignment onto it, whatever the motion (bench finds' yard
+/// 0.79-0.90, a clean wall > 0.9), so an overlap is read against this ceiling.
 pub fn self_overlap(pyr: &Pyramid, cfg: &DenseConfig) -> f64 {
     let lvl = cfg.finest_level.min(pyr.levels.len().saturating_sub(1));
     let Some(l) = pyr.levels.get(lvl).filter(|l| l.is_usable()) else {
