@@ -137,7 +137,7 @@ async fn pets09_people_get_skeletons_and_postures_over_rest_and_on_the_dashboard
 /// track gets a skeleton: a limit noted in BENCHMARKS.)
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_rgbd_drone_gets_3d_skeletons_and_head_poses() {
-    use crate::e2e_support::{for_session, open_sim, stream};
+    use crate::e2e_support::{for_session, open_sim, statuses, stream_at};
     use groundstation::ingest::synth::encode_rgbd;
     use groundstation::proto;
     use gs_sim::{SimConfig, Simulator};
@@ -173,17 +173,25 @@ async fn an_rgbd_drone_gets_3d_skeletons_and_head_poses() {
             encode_rgbd(&f)
         })
         .collect();
-    let acks = stream(&mut client, for_session(&frames, &id))
+    // At the scene's 30 fps: a burst faster than a drone streams may overflow the store's
+    // queue on a loaded machine (CI saw 4 of 45 dropped), which is not what this tests.
+    let acks = stream_at(&mut client, for_session(&frames, &id), 30.0)
         .await
         .expect("stream");
     assert_eq!(acks.len(), n);
-    // The stage may skip frames it fell behind on (and says so): wait until it handled all.
+    let stored = statuses(&acks)
+        .iter()
+        .filter(|s| **s == proto::AckStatus::AckStored)
+        .count();
+    assert!(stored * 10 >= n * 9, "most frames stored: {acks:?}");
+    // The stage may skip frames it fell behind on (and says so): wait until it handled all
+    // that were stored.
     let t0 = std::time::Instant::now();
     loop {
         let s = server.get_json(&format!("/api/v1/sessions/{id}")).await;
         let handled = s["frames_processed"]["mtdt2d"].as_u64().unwrap_or(0)
             + s["frames_skipped"]["mtdt2d"].as_u64().unwrap_or(0);
-        if handled >= n as u64 {
+        if handled >= stored as u64 {
             break;
         }
         assert!(t0.elapsed().as_secs() < 180, "2D stage stalled: {s}");

@@ -352,6 +352,26 @@ pub async fn stream(
     Ok(out)
 }
 
+/// Streams `frames` at `fps` (a drone's rate, not a burst) and collects the acks.
+pub async fn stream_at(
+    c: &mut IngestClient<Channel>,
+    frames: Vec<proto::Frame>,
+    fps: f64,
+) -> Result<Vec<proto::FrameAck>, tonic::Status> {
+    let period = std::time::Duration::from_secs_f64(1.0 / fps);
+    let paced = futures::stream::unfold(frames.into_iter(), move |mut it| async move {
+        let f = it.next()?;
+        tokio::time::sleep(period).await;
+        Some((f, it))
+    });
+    let mut acks = c.stream_frames(paced).await?.into_inner();
+    let mut out = vec![];
+    while let Some(a) = acks.message().await? {
+        out.push(a);
+    }
+    Ok(out)
+}
+
 /// Waits until `stage` of the session has processed `n` frames (perception runs after the
 /// acks); panics after a minute and a half.
 pub async fn wait_processed(srv: &Server, session: &str, stage: &str, n: u64) {
