@@ -82,6 +82,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ),
             "validation_arc" => seqs.push((n.clone(), SimConfig::validation_arc())),
             "validation_group" => seqs.push((n.clone(), SimConfig::validation_group())),
+            "group_arc" => seqs.push(("group_arc (tuned)".into(), SimConfig::group_arc())),
+            "crossing_arc" => seqs.push(("crossing_arc (tuned)".into(), SimConfig::crossing_arc())),
             "close_pair" => seqs.push((n.clone(), SimConfig::close_pair(0.30))),
             "group_of_three" => seqs.push((n.clone(), SimConfig::group_of_three())),
             "coat_stand" => seqs.push((n.clone(), SimConfig::coat_stand_scene())),

@@ -1,10 +1,12 @@
 //! The 2D pipeline on a simulated flight, scored against the people's visible boxes
 //! (visibility >= 0.3) with CLEAR MOT and IDF1: `cargo run --release -p gs-mtdt --example
 //! sim_mot2d -- [motion_hog|learned|auto|external] [validation_arc|validation_group|loop_flight|
-//! demo_flight|aerial|aerial_b|aerial_c|aerial_c_high] [learned_every]`. `external` tracks the
+//! demo_flight|crossing_arc|postures_a|aerial|aerial_b|aerial_c|aerial_c_high] [learned_every]`. `external` tracks the
 //! simulated onboard detector's boxes (as a colour-only drone sends them, as `bench finds` does;
 //! the aerial scenes' `_high` is their second drone). Prints one JSON line. One thread
-//! (OpenCV), rendering outside the clock.
+//! (OpenCV), rendering outside the clock. The tracker runs at the flight's frame rate as the
+//! service runs it; `MTDT_CFG='{"tracker":{"frame_rate":null}}'` overrides config fields (JSON),
+//! `DUMP=dir` writes the ground truth and the reported tracks there as CSV.
 
 use gs_core::Detection2D;
 use gs_eval::readers::MotRow;
@@ -21,6 +23,17 @@ const MIN_VISIBILITY: f64 = 0.3;
 fn high(mut cfg: SimConfig) -> SimConfig {
     cfg.seed += 1000;
     cfg
+}
+
+/// Overwrites `a`'s fields with `b`'s, recursively.
+fn merge(a: &mut serde_json::Value, b: &serde_json::Value) {
+    if let (Some(ao), Some(bo)) = (a.as_object_mut(), b.as_object()) {
+        for (k, v) in bo {
+            merge(ao.entry(k.clone()).or_insert(serde_json::Value::Null), v);
+        }
+    } else {
+        *a = b.clone();
+    }
 }
 
 fn thread_cpu_s() -> f64 {
@@ -46,6 +59,8 @@ fn main() {
         "validation_group" => SimConfig::validation_group(),
         "loop_flight" => SimConfig::loop_flight(),
         "demo_flight" => SimConfig::demo_flight(),
+        "crossing_arc" => SimConfig::crossing_arc(),
+        "postures_a" => SimConfig::postures_a(),
         _ => SimConfig::validation_arc(),
     };
     let sim = Simulator::new(sim_cfg).expect("simulator");
@@ -60,6 +75,21 @@ fn main() {
             learned_every: every,
             ..Mtdt2dConfig::learned()
         },
+    };
+    // The tracker at the flight's frame rate, as the service runs it.
+    let mut cfg = cfg;
+    cfg.tracker.frame_rate = Some(sim.config().fps);
+    // `MTDT_CFG='{"tracker":{...}}'` overrides fields of the chosen config (parameter studies).
+    let cfg = match std::env::var("MTDT_CFG") {
+        Ok(patch) => {
+            let mut v = serde_json::to_value(&cfg).expect("config as json");
+            merge(
+                &mut v,
+                &serde_json::from_str(&patch).expect("MTDT_CFG is json"),
+            );
+            serde_json::from_value(v).expect("MTDT_CFG fits Mtdt2dConfig")
+        }
+        Err(_) => cfg,
     };
     let learned = cfg.detector == DetectorKind::Learned;
     // The onboard detector of the drone `bench finds` flies as this one (seeded per drone).
@@ -114,6 +144,20 @@ fn main() {
             extra: [-1.0; 3],
         })
         .collect();
+    if let Ok(dir) = std::env::var("DUMP") {
+        let csv = |rows: &[MotRow]| -> String {
+            rows.iter()
+                .map(|r| {
+                    format!(
+                        "{},{},{:.1},{:.1},{:.1},{:.1}\n",
+                        r.frame, r.id, r.bbox.x, r.bbox.y, r.bbox.w, r.bbox.h
+                    )
+                })
+                .collect()
+        };
+        std::fs::write(format!("{dir}/gt.csv"), csv(&gt)).expect("write gt");
+        std::fs::write(format!("{dir}/tracks.csv"), csv(&rows)).expect("write tracks");
+    }
     let mm = evaluate_mot_challenge(&gt, &rows, &Mot2dConfig::default()).expect("metrics");
     let n = sim.len() as f64;
     println!(

@@ -27,4 +27,6 @@ pub mod upper_body;
 pub use assign::{assign, Assignment};
 pub use error::{MtdtError, Result};
 pub use mtdt2d::{DetectorKind, FrameResult, Mtdt2d, Mtdt2dConfig};
-pub use tracker2d::{TrackEvent, TrackEventKind, TrackState, Tracker2d, TrackerConfig};
+pub use tracker2d::{
+    TrackEvent, TrackEventKind, TrackState, Tracker2d, TrackerConfig, REFERENCE_FPS,
+};

@@ -26,6 +26,9 @@ pub const DEFAULT_MAX_DETECTIONS: usize = 1000;
 pub const DEFAULT_MIN_NOISE_SCALE: f64 = 0.01;
 /// Default [`TrackerConfig::max_tracks`].
 pub const DEFAULT_MAX_TRACKS: usize = 1000;
+/// Frame rate (frames/s) the thesis's per-frame motion noise and deletion age were set at:
+/// PETS09-S2L1 as it reaches the service (vtest.avi declares 10 frames/s).
+pub const REFERENCE_FPS: f64 = 10.0;
 
 /// Tracker parameters; `Default` is the thesis's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -46,8 +49,16 @@ pub struct TrackerConfig {
     pub cost: CostKind,
     /// Weight of `1 - IoU` in the `MahalanobisIou` cost.
     pub iou_weight: f64,
-    /// Delete a track after this many consecutive invisible frames.
+    /// Delete a track after this many consecutive invisible frames (at [`REFERENCE_FPS`]).
     pub invisible_for_too_long: u32,
+    /// The stream's frame rate, frames/s (`None`: the per-frame values as set). The motion
+    /// noise is rescaled so that a coasting track grows as uncertain per second as at
+    /// [`REFERENCE_FPS`] (a random walk: position variance x reference / rate; velocity in
+    /// pixels per frame, white acceleration: x (reference / rate)^3), and
+    /// `invisible_for_too_long` is kept as a time. At the thesis's per-frame noise a track
+    /// coasting 0.7 s at 30 frames/s grew so uncertain (MATLAB's distance adds ln of it) that
+    /// the person reappearing at its prediction started a new identity.
+    pub frame_rate: Option<f64>,
     /// Tracks younger than this are deleted when rarely visible.
     pub age_threshold: u32,
     /// Minimum visible fraction of young tracks.
@@ -77,6 +88,7 @@ impl Default for TrackerConfig {
             cost: CostKind::Mahalanobis,
             iou_weight: 10.0,
             invisible_for_too_long: 20,
+            frame_rate: None,
             age_threshold: 8,
             min_visibility: 0.6,
             min_visible_count: 8,
@@ -85,6 +97,25 @@ impl Default for TrackerConfig {
             reid: ReidConfig::default(),
             max_detections: DEFAULT_MAX_DETECTIONS,
             max_tracks: DEFAULT_MAX_TRACKS,
+        }
+    }
+}
+
+impl TrackerConfig {
+    /// The Kalman noises and deletion age at `frame_rate` (the values as set without one).
+    pub fn at_frame_rate(&self) -> (KalmanParams, u32) {
+        match self.frame_rate {
+            Some(f) if f.is_finite() && f > 0.0 => {
+                let r = REFERENCE_FPS / f;
+                let [pos, vel] = self.kalman.motion_noise;
+                let kalman = KalmanParams {
+                    motion_noise: [pos * r, vel * r.powi(3)],
+                    ..self.kalman
+                };
+                let frames = f64::from(self.invisible_for_too_long) * f / REFERENCE_FPS;
+                (kalman, (frames.round() as u32).max(1))
+            }
+            _ => (self.kalman, self.invisible_for_too_long),
         }
     }
 }
@@ -219,6 +250,10 @@ impl ImageMotion {
 #[derive(Debug, Clone)]
 pub struct Tracker2d {
     cfg: TrackerConfig,
+    /// `cfg.kalman` at the stream's frame rate.
+    kalman: KalmanParams,
+    /// `cfg.invisible_for_too_long` at the stream's frame rate.
+    invisible_for_too_long: u32,
     tracks: Vec<Track>,
     next_id: u64,
     frame: u64,
@@ -228,8 +263,11 @@ pub struct Tracker2d {
 impl Tracker2d {
     /// An empty tracker; ids start at 1.
     pub fn new(cfg: TrackerConfig) -> Self {
+        let (kalman, invisible_for_too_long) = cfg.at_frame_rate();
         Self {
             cfg,
+            kalman,
+            invisible_for_too_long,
             tracks: Vec::new(),
             next_id: 1,
             frame: 0,
@@ -283,9 +321,9 @@ impl Tracker2d {
         match self.cfg.noise_ref_height_px {
             Some(h0) if h0 > 0.0 && b.h < h0 => {
                 let k = (b.h / h0).powi(2).max(self.cfg.min_noise_scale);
-                self.cfg.kalman.scaled(k)
+                self.kalman.scaled(k)
             }
-            _ => self.cfg.kalman,
+            _ => self.kalman,
         }
     }
 
@@ -388,11 +426,12 @@ impl Tracker2d {
             }
         }
         let cfg = &self.cfg;
+        let max_invisible = self.invisible_for_too_long;
         let lost_tracks = &mut self.lost;
         self.tracks.retain(|t| {
             let visibility = t.total_visible as f64 / t.age.max(1) as f64;
             let lost = (t.age < cfg.age_threshold && visibility < cfg.min_visibility)
-                || t.consecutive_invisible >= cfg.invisible_for_too_long;
+                || t.consecutive_invisible >= max_invisible;
             if lost && t.confirmed {
                 events.push(TrackEvent {
                     id: t.id,

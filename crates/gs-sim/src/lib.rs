@@ -16,6 +16,7 @@ pub mod presets;
 mod presets_aerial;
 mod presets_field;
 mod presets_postures;
+mod presets_tuned_flights;
 pub mod render;
 pub mod scene;
 pub mod simulator;

@@ -52,7 +52,13 @@ fn outfit(k: usize) -> Appearance {
     }
 }
 
-fn person(id: u64, height: f64, speed: f64, path: &[[f64; 2]], start: f64) -> PersonSpec {
+pub(crate) fn person(
+    id: u64,
+    height: f64,
+    speed: f64,
+    path: &[[f64; 2]],
+    start: f64,
+) -> PersonSpec {
     PersonSpec {
         id,
         height,

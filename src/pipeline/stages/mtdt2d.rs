@@ -88,7 +88,12 @@ impl Mtdt2dStage {
 
     /// A stage with an explicit configuration (a learned detector without its model falls
     /// back to motion + HOG with a warning).
-    pub fn with_config(session: &SessionInfo, cfg: Mtdt2dConfig) -> Result<Self, StageError> {
+    pub fn with_config(session: &SessionInfo, mut cfg: Mtdt2dConfig) -> Result<Self, StageError> {
+        // The tracker's per-frame values hold at the drone's declared rate (0: not declared).
+        let rate = f64::from(session.frame_rate);
+        if rate.is_finite() && rate > 0.0 {
+            cfg.tracker.frame_rate = Some(rate);
+        }
         let (mtdt, cfg) = crate::pipeline::detector2d::build(cfg).map_err(err)?;
         Ok(Self {
             mtdt,
