@@ -43,6 +43,9 @@ fn thread_cpu_s() -> f64 {
         .map_or(0.0, |ns| ns as f64 * 1e-9)
 }
 
+/// Frames skipped before each processed one: the irregular pattern of a busy stage.
+const BUSY_GAPS: [usize; 7] = [0, 2, 0, 3, 1, 0, 4];
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let kind = args.get(1).map(String::as_str).unwrap_or("learned");
@@ -100,7 +103,29 @@ fn main() {
     let mut m = Mtdt2d::new(cfg).expect("pipeline (bash scripts/models.sh?)");
     let (mut log, mut gt) = (TrackLog::new(), Vec::new());
     let (mut wall, mut cpu) = (0.0, 0.0);
+    // `SKIP=irregular|K`: the stage skips frames as a busy one does (scored on the frames it
+    // processed); `SKIP_TELL=0` keeps the tracker blind to the skipped frames.
+    let gaps: Vec<usize> = match std::env::var("SKIP").as_deref() {
+        Ok("irregular") => BUSY_GAPS.to_vec(),
+        Ok(k) => vec![k.parse().expect("SKIP is irregular or a number")],
+        Err(_) => vec![0],
+    };
+    let tell = std::env::var("SKIP_TELL").map_or(true, |v| v != "0");
+    let mut processed = 0;
+    let mut next = 0;
+    let mut seen = std::collections::HashSet::new();
     for i in 0..sim.len() {
+        if i < next {
+            continue;
+        }
+        let gap = gaps[processed % gaps.len()];
+        next = i + gap + 1;
+        if tell && processed > 0 {
+            let prev_gap = gaps[(processed - 1) % gaps.len()];
+            m.skip_frames(prev_gap as u32);
+        }
+        processed += 1;
+        seen.insert(i as i64 + 1);
         let f = sim.render(i).expect("render");
         let seq = i as u64 + 1;
         for p in &f.people {
@@ -158,12 +183,17 @@ fn main() {
         std::fs::write(format!("{dir}/gt.csv"), csv(&gt)).expect("write gt");
         std::fs::write(format!("{dir}/tracks.csv"), csv(&rows)).expect("write tracks");
     }
+    // Only the frames the stage processed are scored (no bridged states between them).
+    let rows: Vec<MotRow> = rows
+        .into_iter()
+        .filter(|r| seen.contains(&r.frame))
+        .collect();
     let mm = evaluate_mot_challenge(&gt, &rows, &Mot2dConfig::default()).expect("metrics");
-    let n = sim.len() as f64;
+    let n = processed as f64;
     println!(
         "{{\"detector\":\"{kind}\",\"scene\":\"{scene}\",\"learned_every\":{},\"frames\":{},\"ms_per_frame\":{:.1},\"cpu_ms_per_frame\":{:.1},\"mota\":{:.4},\"idf1\":{:.4},\"id_switches\":{},\"fp\":{},\"fn\":{},\"gt_boxes\":{}}}",
         if learned { every } else { 0 },
-        sim.len(),
+        processed,
         1e3 * wall / n,
         1e3 * cpu / n,
         mm.mota,

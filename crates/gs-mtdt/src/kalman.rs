@@ -64,12 +64,18 @@ impl<const D: usize> ConstantVelocityKalman<D> {
 
     /// Advances one step (x <- F x, P <- F P F' + Q) and returns the predicted position.
     pub fn predict(&mut self) -> SVector<f64, D> {
-        let f = Matrix2::new(1.0, 1.0, 0.0, 1.0);
+        self.predict_steps(1.0)
+    }
+
+    /// Advances `n` steps at once (frames the tracker did not see): F moves the position by
+    /// `n` velocities, and both noises, random walks, grow `n` times.
+    pub fn predict_steps(&mut self, n: f64) -> SVector<f64, D> {
+        let f = Matrix2::new(1.0, n, 0.0, 1.0);
         let q = Matrix2::new(
-            self.params.motion_noise[0],
+            self.params.motion_noise[0] * n,
             0.0,
             0.0,
-            self.params.motion_noise[1],
+            self.params.motion_noise[1] * n,
         );
         for i in 0..D {
             self.state[i] = f * self.state[i];
@@ -170,6 +176,30 @@ mod tests {
         );
         let pred = kf.predict();
         assert!((pred[0] - 120.0).abs() < 1.0, "{pred}");
+    }
+
+    #[test]
+    fn a_skipped_step_moves_by_its_velocities_and_grows_its_noise() {
+        let mut kf = ConstantVelocityKalman::<2>::new(V2::new(0.0, 0.0), KalmanParams::default());
+        for t in 1..40 {
+            kf.predict();
+            kf.correct(&V2::new(3.0 * t as f64, 0.0));
+        }
+        let (x0, var0) = (kf.position()[0], kf.position_variance()[0]);
+        let v = kf.velocity()[0];
+        let mut three = kf.clone();
+        let p = three.predict_steps(3.0);
+        assert!((p[0] - (x0 + 3.0 * v)).abs() < 1e-9, "{p}");
+        // One step's variance grows by the motion noise and the velocity's spread; three
+        // steps' by more than two of them would.
+        let mut one = kf.clone();
+        one.predict();
+        assert!(three.position_variance()[0] > one.position_variance()[0] + 2.0 * 100.0);
+        assert!(one.position_variance()[0] > var0 + 100.0);
+        // predict_steps(1) is predict.
+        let mut same = kf.clone();
+        same.predict_steps(1.0);
+        assert_eq!(same, one);
     }
 
     #[test]

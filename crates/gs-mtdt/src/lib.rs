@@ -9,6 +9,7 @@ pub mod camshift;
 pub mod cascade;
 pub mod error;
 pub mod flow;
+pub mod frame_gap;
 pub mod head_pose;
 pub mod hog;
 pub mod kalman;

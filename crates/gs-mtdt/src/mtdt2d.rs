@@ -275,6 +275,12 @@ impl Mtdt2d {
         &self.cfg
     }
 
+    /// `n` frames of the stream went by unprocessed before the next one: the tracker predicts
+    /// across them (see [`Tracker2d::skip_frames`]).
+    pub fn skip_frames(&mut self, n: u32) {
+        self.tracker.skip_frames(n);
+    }
+
     /// Processes an RGB frame; `external` detections are used by the external detector.
     pub fn process(&mut self, frame: &ColorImage, external: &[Detection2D]) -> Result<FrameResult> {
         // External detections need the pixels only for their colour histograms.

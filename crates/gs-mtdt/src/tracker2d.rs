@@ -257,6 +257,8 @@ pub struct Tracker2d {
     tracks: Vec<Track>,
     next_id: u64,
     frame: u64,
+    /// Frames of the stream that went by unseen since the last update (see `skip_frames`).
+    skipped: u32,
     lost: LostTracks,
 }
 
@@ -271,6 +273,7 @@ impl Tracker2d {
             tracks: Vec::new(),
             next_id: 1,
             frame: 0,
+            skipped: 0,
             lost: LostTracks::default(),
         }
     }
@@ -278,6 +281,13 @@ impl Tracker2d {
     /// The configuration in use.
     pub fn config(&self) -> &TrackerConfig {
         &self.cfg
+    }
+
+    /// `n` frames of the stream went by without being tracked (the stage was busy): the next
+    /// update predicts across them and counts them towards the deletion age, so the filter
+    /// runs on the stream's clock, not on how many frames it was shown.
+    pub fn skip_frames(&mut self, n: u32) {
+        self.skipped = self.skipped.saturating_add(n);
     }
 
     /// Moves every live track with the image: the camera moved by `m` since the last frame, so
@@ -304,7 +314,7 @@ impl Tracker2d {
             .iter()
             .map(|t| {
                 let mut kf = t.kf.clone();
-                let c = kf.predict();
+                let c = kf.predict_steps(f64::from(self.skipped) + 1.0);
                 let b = BBox::new(
                     c[0] - t.size.0 / 2.0,
                     c[1] - t.size.1 / 2.0,
@@ -360,8 +370,16 @@ impl Tracker2d {
         detections: &[Detection2D],
         appearance: &[Option<Histogram>],
     ) -> (Vec<TrackState>, Vec<TrackEvent>) {
-        self.frame += 1;
+        let steps = 1 + std::mem::take(&mut self.skipped);
+        self.frame += u64::from(steps);
         let now = self.frame;
+        let mut events = Vec::new();
+        // A track that went unseen for the deletion age during the skipped frames is gone
+        // before it could take a detection.
+        let max_invisible = self.invisible_for_too_long;
+        self.drop_tracks(&mut events, |t| {
+            t.consecutive_invisible + steps > max_invisible
+        });
         let valid: Vec<usize> = (0..detections.len())
             .filter(|&i| detections[i].bbox.is_valid())
             .collect();
@@ -373,13 +391,12 @@ impl Tracker2d {
                 .map(|i| (detections[i].clone(), appearance.get(i).cloned().flatten()))
                 .unzip();
         for t in &mut self.tracks {
-            t.kf.predict();
+            t.kf.predict_steps(f64::from(steps));
         }
         let a = assign(
             &self.cost_matrix(&dets, &hists),
             self.cfg.cost_of_non_assignment,
         );
-        let mut events = Vec::new();
         let alpha = self.cfg.size_smoothing.clamp(0.0, 1.0);
         let rate = self.cfg.appearance.update_rate;
         for &(ti, di) in &a.matches {
@@ -417,31 +434,20 @@ impl Tracker2d {
         for &ti in &a.unassigned_tracks {
             let t = &mut self.tracks[ti];
             t.age += 1;
-            t.consecutive_invisible += 1;
-            if t.confirmed && t.consecutive_invisible == 1 {
+            let was_visible = t.consecutive_invisible == 0;
+            t.consecutive_invisible += steps;
+            if t.confirmed && was_visible {
                 events.push(TrackEvent {
                     id: t.id,
                     kind: TrackEventKind::Lost,
                 });
             }
         }
-        let cfg = &self.cfg;
-        let max_invisible = self.invisible_for_too_long;
-        let lost_tracks = &mut self.lost;
-        self.tracks.retain(|t| {
+        let (age_threshold, min_visibility) = (self.cfg.age_threshold, self.cfg.min_visibility);
+        self.drop_tracks(&mut events, |t| {
             let visibility = t.total_visible as f64 / t.age.max(1) as f64;
-            let lost = (t.age < cfg.age_threshold && visibility < cfg.min_visibility)
-                || t.consecutive_invisible >= max_invisible;
-            if lost && t.confirmed {
-                events.push(TrackEvent {
-                    id: t.id,
-                    kind: TrackEventKind::Deleted,
-                });
-                if let (true, Some(h)) = (cfg.reid.enabled, &t.appearance) {
-                    lost_tracks.remember(t.id, t.last_visible, h.clone(), t.last_seen);
-                }
-            }
-            !lost
+            (t.age < age_threshold && visibility < min_visibility)
+                || t.consecutive_invisible >= max_invisible
         });
         self.lost.expire(now, &self.cfg.reid);
         let candidates: Vec<(BBox, Option<&Histogram>)> = a
@@ -474,5 +480,25 @@ impl Tracker2d {
             });
         }
         (self.tracks.iter().map(Track::state).collect(), events)
+    }
+
+    /// Deletes the tracks `lost` picks: a confirmed one reports it and is remembered for
+    /// re-identification.
+    fn drop_tracks(&mut self, events: &mut Vec<TrackEvent>, lost: impl Fn(&Track) -> bool) {
+        let reid = self.cfg.reid.enabled;
+        let lost_tracks = &mut self.lost;
+        self.tracks.retain(|t| {
+            let gone = lost(t);
+            if gone && t.confirmed {
+                events.push(TrackEvent {
+                    id: t.id,
+                    kind: TrackEventKind::Deleted,
+                });
+                if let (true, Some(h)) = (reid, &t.appearance) {
+                    lost_tracks.remember(t.id, t.last_visible, h.clone(), t.last_seen);
+                }
+            }
+            !gone
+        });
     }
 }

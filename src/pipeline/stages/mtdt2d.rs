@@ -15,6 +15,7 @@ use crate::store::{
 };
 use backfill::{Backfill, BackfillKind, BackfillLog};
 use gs_core::{BBox, Detection2D, RgbdFrame};
+use gs_mtdt::frame_gap::{frames_skipped, StreamPoint};
 use gs_mtdt::report::DEFAULT_MAX_BRIDGED_GAP;
 use gs_mtdt::tracker2d::TrackState as Tracked2d;
 use gs_mtdt::{DetectorKind, Mtdt2d, Mtdt2dConfig, TrackEventKind};
@@ -53,6 +54,10 @@ pub struct Mtdt2dStage {
     drone_id: String,
     /// Skeletons and postures of the confirmed people.
     skeletons: Skeletons,
+    /// The drone's declared frame rate (0: not declared).
+    frame_rate: f64,
+    /// The last frame this stage processed: frames skipped since are predicted across.
+    last_frame: Option<StreamPoint>,
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -108,6 +113,8 @@ impl Mtdt2dStage {
                 session.intrinsics.clone(),
                 f64::from(session.frame_rate),
             ),
+            frame_rate: rate,
+            last_frame: None,
         })
     }
 
@@ -183,6 +190,15 @@ impl Stage for Mtdt2dStage {
     fn process(&mut self, frame: &RgbdFrame, ctx: &mut StageContext) -> Result<(), StageError> {
         if !ctx.external.is_empty() {
             self.use_external()?;
+        }
+        // Frames the stage skipped (busy) still passed on the stream's clock.
+        let here = StreamPoint {
+            seq: frame.seq,
+            timestamp_ns: frame.timestamp_ns,
+        };
+        if let Some(prev) = self.last_frame.replace(here) {
+            self.mtdt
+                .skip_frames(frames_skipped(prev, here, self.frame_rate));
         }
         let out = self
             .mtdt
@@ -354,6 +370,28 @@ mod tests {
                 confidence: 0.8,
             },
         ]
+    }
+
+    #[test]
+    fn frames_the_stage_skipped_pass_on_the_streams_clock() {
+        let session = session();
+        let mut stage = Mtdt2dStage::new(&session).expect("stage");
+        let mut last = StageContext::new(session.clone());
+        // Every frame at first, then every third one (a busy stage): 3 px a frame throughout.
+        for seq in (1..=10).chain((13..=60).step_by(3)) {
+            let mut ctx = StageContext::new(session.clone());
+            ctx.external = external_detections(&boxes(seq));
+            stage.process(&frame(seq), &mut ctx).expect("process");
+            last = ctx;
+        }
+        assert_eq!(last.live.tracks.len(), 2);
+        let truth = external_detections(&boxes(58));
+        for t in &last.live.tracks {
+            let b = BBox::new(t.left.into(), t.top.into(), t.width.into(), t.height.into());
+            assert!(truth.iter().any(|d| d.bbox.iou(&b) > 0.7), "track {t:?}");
+            // Per stream frame, not per processed one (9 px).
+            assert!((t.vx.abs() - 3.0).abs() < 0.5, "velocity {t:?}");
+        }
     }
 
     #[test]
