@@ -384,12 +384,17 @@ mod tests {
             stage.process(&frame(seq), &mut ctx).expect("process");
             last = ctx;
         }
+        // Per stream frame, not per processed one (9 px).
+        assert_follow_the_boxes(&last, 58);
+    }
+
+    /// The live tracks after frame `seq` sit on its two boxes, moving 3 px a frame.
+    fn assert_follow_the_boxes(last: &StageContext, seq: u64) {
         assert_eq!(last.live.tracks.len(), 2);
-        let truth = external_detections(&boxes(58));
+        let truth = external_detections(&boxes(seq));
         for t in &last.live.tracks {
             let b = BBox::new(t.left.into(), t.top.into(), t.width.into(), t.height.into());
             assert!(truth.iter().any(|d| d.bbox.iou(&b) > 0.7), "track {t:?}");
-            // Per stream frame, not per processed one (9 px).
             assert!((t.vx.abs() - 3.0).abs() < 0.5, "velocity {t:?}");
         }
     }
@@ -427,13 +432,7 @@ mod tests {
         let min_visible = stage.cfg.tracker.min_visible_count as u64;
         let confirmed_at = first_live.expect("tracks were confirmed");
         assert!(confirmed_at > 1 && confirmed_at <= min_visible + 2);
-        assert_eq!(last.live.tracks.len(), 2);
-        let truth = external_detections(&boxes(30));
-        for t in &last.live.tracks {
-            let b = BBox::new(t.left.into(), t.top.into(), t.width.into(), t.height.into());
-            assert!(truth.iter().any(|d| d.bbox.iou(&b) > 0.7), "track {t:?}");
-            assert!((t.vx.abs() - 3.0).abs() < 0.5, "velocity {t:?}");
-        }
+        assert_follow_the_boxes(&last, 30);
         let ids: Vec<u64> = last.live.tracks.iter().map(|t| t.id).collect();
         assert_ne!(ids[0], ids[1]);
         for u in &last.outputs.tracks {

@@ -14,6 +14,7 @@ use crate::proto;
 use crate::store::{self, DetectionRecord, TrackKind, TrackState, TrackStateRecord, TrackUpsert};
 use gs_core::{Intrinsics, RgbdFrame};
 use gs_geo::AlignConfig;
+use gs_mtdt::frame_gap::{frames_skipped, StreamPoint};
 use gs_mtdt::people3d::{
     FrameDetections, People3d, People3dConfig, TrackState3d, TrackStatus, Visibility,
 };
@@ -71,6 +72,10 @@ pub struct Mtdt3dStage {
     map_frame: MapFrameJoin<Held>,
     /// Each track's latest known posture.
     postures: HashMap<u64, Posture>,
+    /// The declared frame rate (0: not declared) and the last frame tracked: frames skipped
+    /// since are predicted across.
+    frame_rate: f64,
+    last_tracked: Option<StreamPoint>,
 }
 
 /// The pose network that finds sitting and lying people among the low clusters, or `None`
@@ -131,7 +136,27 @@ impl Mtdt3dStage {
             odometry: None,
             map_frame: MapFrameJoin::default(),
             postures: HashMap::new(),
+            frame_rate: f64::from(session.frame_rate),
+            last_tracked: None,
         })
+    }
+
+    /// Tracks a frame's people (in `pose`'s world, or the camera frame), first telling the
+    /// tracker how many frames of the stream went by since the last one it tracked.
+    fn track(
+        &mut self,
+        seq: u64,
+        timestamp_ns: i64,
+        det: &FrameDetections,
+        pose: Option<&Isometry3<f64>>,
+    ) -> Vec<TrackState3d> {
+        let here = StreamPoint { seq, timestamp_ns };
+        if let Some(prev) = self.last_tracked.replace(here) {
+            self.chain
+                .tracker
+                .skip_frames(frames_skipped(prev, here, self.frame_rate));
+        }
+        self.chain.track(det, pose)
     }
 }
 
@@ -184,7 +209,7 @@ impl Mtdt3dStage {
     fn track_ready(&mut self, ready: Vec<Ready<Held>>, now: u64, ctx: &mut StageContext) {
         ctx.live_seq = None;
         for r in ready {
-            let tracks = self.chain.track(&r.item.det, Some(&r.pose));
+            let tracks = self.track(r.seq, r.item.timestamp_ns, &r.item.det, Some(&r.pose));
             let at = FrameAt {
                 seq: r.seq,
                 timestamp_ns: r.item.timestamp_ns,
@@ -403,7 +428,7 @@ impl Stage for Mtdt3dStage {
                 .detector
                 .detect(depth, Some(&frame.color), &self.intrinsics)
                 .map_err(err)?;
-            let tracks = self.chain.track(&det, odometry.as_ref());
+            let tracks = self.track(frame.seq, frame.timestamp_ns, &det, odometry.as_ref());
             push_detections(ctx, &det);
             let at = FrameAt {
                 seq: frame.seq,

@@ -88,6 +88,56 @@ fn tracks_that_ended_leave_nothing_behind() {
     assert!(stage.postures.is_empty());
 }
 
+/// A busy stage that tracks one frame in three still reports walkers' speed per second: the
+/// frames it skipped are counted from the capture times (without, 3x).
+#[test]
+fn frames_the_stage_skipped_pass_on_the_streams_clock() {
+    let sim = Simulator::new(SimConfig::people_crossing()).expect("sim");
+    let session = session_of(&sim, vec![PipelineKind::Mtdt3d]);
+    let mut stage = Mtdt3dStage::new(&session).expect("stage");
+    let mut last = StageContext::new(session.clone());
+    let mut at = 0;
+    for i in (30..150).step_by(3) {
+        let f = sim.render(i).expect("render");
+        last = StageContext::new(session.clone());
+        stage.process(&f.frame, &mut last).expect("process");
+        at = i;
+    }
+    let (now, before) = (
+        sim.render(at).expect("render"),
+        sim.render(at - 3).expect("render"),
+    );
+    let dt = 3.0 / sim.config().fps;
+    let mut checked = 0;
+    let states = last.outputs.track_states.iter();
+    for s in states.filter(|s| !s.predicted && s.backfill_seq.is_none()) {
+        let (Some(h), &[vx, vy, vz]) = (s.head, s.velocity.as_slice()) else {
+            continue;
+        };
+        let head = Vector3::new(h[0], h[1], h[2]);
+        let Some(p) = now
+            .people
+            .iter()
+            .find(|p| (Vector3::from(p.head_cam) - head).norm() < 0.3)
+        else {
+            continue;
+        };
+        let Some(q) = before.people.iter().find(|q| q.id == p.id) else {
+            continue;
+        };
+        let truth = (Vector3::from(p.head_cam) - Vector3::from(q.head_cam)) / dt;
+        let err = (Vector3::new(vx, vy, vz) - truth).norm();
+        assert!(
+            err < 0.4,
+            "person {}: velocity {:?} against {truth:?}",
+            p.id,
+            s.velocity
+        );
+        checked += 1;
+    }
+    assert!(checked >= 2, "{checked} walkers checked");
+}
+
 /// The stage runs exactly what `eval people3d` measures: the same frames through the
 /// stage and through gs-mtdt's `People3d` chain give the same validated tracks.
 #[test]

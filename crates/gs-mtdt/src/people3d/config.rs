@@ -440,7 +440,8 @@ pub struct Tracker3dConfig {
     pub tentative_max_misses: u32,
     /// A missed track whose head is within this angle behind a nearer person is occluded, degrees.
     pub occlusion_angle_deg: f64,
-    /// Frames a validated track survives unseen before it is removed.
+    /// Frames of the stream (skipped ones included) a validated track survives unseen before
+    /// it is removed.
     pub remove_after: u32,
     /// Largest Bhattacharyya distance for recovering a lost track's id.
     pub recovery_max_appearance: f64,

@@ -86,11 +86,17 @@ struct Track {
     status: TrackStatus,
     visibility: Visibility,
     hits: u32,
+    /// Processed frames missed in a row (the tentative rule counts evidence).
     misses: u32,
+    /// Stream frames since last matched, skipped ones included (the removal age is a time).
+    unseen: u32,
     age: u32,
     appearance: Appearance,
     existence: f64,
 }
+
+/// Most Markov steps of the existence prior applied over one gap of skipped frames.
+const MAX_EXISTENCE_STEPS: u32 = 64;
 
 /// The tracker.
 #[derive(Debug, Clone)]
@@ -101,6 +107,8 @@ pub struct Tracker3d {
     /// Places recently shown not to be a person, with the frame they were last seen.
     non_people: Vec<(Vector3<f64>, u64)>,
     frame: u64,
+    /// Frames of the stream that went by unseen since the last update (see `skip_frames`).
+    skipped: u32,
     /// The camera centre in the tracker's frame (occlusion is judged from it).
     viewpoint: Vector3<f64>,
 }
@@ -114,8 +122,15 @@ impl Tracker3d {
             next_id: 1,
             non_people: Vec::new(),
             frame: 0,
+            skipped: 0,
             viewpoint: Vector3::zeros(),
         }
+    }
+
+    /// `n` frames of the stream went by untracked (the stage was busy): the next update
+    /// predicts across them and counts them towards a lost track's removal age.
+    pub fn skip_frames(&mut self, n: u32) {
+        self.skipped = self.skipped.saturating_add(n);
     }
 
     /// Where the camera is in the tracker's frame, for the next updates: the origin when
@@ -136,7 +151,7 @@ impl Tracker3d {
         dets: &[Measurement3d],
         non_people: &[Vector3<f64>],
     ) -> Vec<TrackState3d> {
-        self.frame += 1;
+        self.frame += 1 + u64::from(self.skipped);
         let (frame, memory) = (self.frame, u64::from(self.cfg.non_person_memory));
         self.non_people
             .retain(|(_, seen)| frame.saturating_sub(*seen) <= memory);
@@ -177,12 +192,17 @@ impl Tracker3d {
     }
 
     fn update_kept(&mut self, dets: &[Measurement3d]) -> Vec<TrackState3d> {
+        let steps = 1 + std::mem::take(&mut self.skipped);
         for t in &mut self.tracks {
-            t.kf.predict();
-            t.age += 1;
-            // Markov existence: stay with the prior, enter with the enter prior.
-            t.existence =
-                self.cfg.existence_prior * t.existence + self.cfg.enter_prior * (1.0 - t.existence);
+            t.kf.predict_steps(f64::from(steps));
+            t.age = t.age.saturating_add(steps);
+            t.unseen = t.unseen.saturating_add(steps);
+            // Markov existence, once per stream frame: stay with the prior, enter with the
+            // enter prior (converged long before `MAX_EXISTENCE_STEPS`).
+            for _ in 0..steps.min(MAX_EXISTENCE_STEPS) {
+                t.existence = self.cfg.existence_prior * t.existence
+                    + self.cfg.enter_prior * (1.0 - t.existence);
+            }
         }
         let cost = self.cost_matrix(dets);
         let a = assign(&cost, self.cfg.cost_of_non_assignment);
@@ -193,6 +213,7 @@ impl Tracker3d {
             t.kf.correct(&d.head);
             t.hits += 1;
             t.misses = 0;
+            t.unseen = 0;
             t.visibility = Visibility::Visible;
             t.appearance.blend(&d.appearance, cfg.appearance_blend);
             t.existence = bayes_hit(t.existence, d.confidence, cfg.detection_probability);
@@ -227,6 +248,7 @@ impl Tracker3d {
                     let t = &mut self.tracks[ti];
                     t.kf = ConstantVelocityKalman::new(dets[di].head, self.cfg.kalman);
                     t.misses = 0;
+                    t.unseen = 0;
                     t.hits += 1;
                     t.visibility = Visibility::Visible;
                     t.appearance
@@ -242,6 +264,7 @@ impl Tracker3d {
                         visibility: Visibility::Visible,
                         hits: 1,
                         misses: 0,
+                        unseen: 0,
                         age: 0,
                         appearance: dets[di].appearance.clone(),
                         existence: self.cfg.enter_prior.max(dets[di].confidence),
@@ -256,7 +279,7 @@ impl Tracker3d {
             .iter()
             .map(|t| match t.status {
                 TrackStatus::New => t.misses <= self.cfg.tentative_max_misses,
-                TrackStatus::Validated => t.misses <= self.cfg.remove_after,
+                TrackStatus::Validated => t.unseen <= self.cfg.remove_after,
             })
             .collect();
         let fps = self.cfg.frame_rate;
