@@ -370,7 +370,7 @@ impl Tracker2d {
         detections: &[Detection2D],
         appearance: &[Option<Histogram>],
     ) -> (Vec<TrackState>, Vec<TrackEvent>) {
-        let steps = 1 + std::mem::take(&mut self.skipped);
+        let steps = std::mem::take(&mut self.skipped).saturating_add(1);
         self.frame += u64::from(steps);
         let now = self.frame;
         let mut events = Vec::new();
@@ -378,7 +378,7 @@ impl Tracker2d {
         // before it could take a detection.
         let max_invisible = self.invisible_for_too_long;
         self.drop_tracks(&mut events, |t| {
-            t.consecutive_invisible + steps > max_invisible
+            t.consecutive_invisible.saturating_add(steps) > max_invisible
         });
         let valid: Vec<usize> = (0..detections.len())
             .filter(|&i| detections[i].bbox.is_valid())
@@ -435,7 +435,7 @@ impl Tracker2d {
             let t = &mut self.tracks[ti];
             t.age += 1;
             let was_visible = t.consecutive_invisible == 0;
-            t.consecutive_invisible += steps;
+            t.consecutive_invisible = t.consecutive_invisible.saturating_add(steps);
             if t.confirmed && was_visible {
                 events.push(TrackEvent {
                     id: t.id,

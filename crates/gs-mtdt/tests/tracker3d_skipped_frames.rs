@@ -77,3 +77,15 @@ fn a_lost_person_is_removed_after_the_same_number_of_stream_frames() {
         "removed after {unseen}"
     );
 }
+
+#[test]
+fn a_huge_skip_ends_every_track_without_overflowing() {
+    let mut tr = Tracker3d::new(Tracker3dConfig::default());
+    for f in 0..30 {
+        tr.update(&[walker(f)]);
+    }
+    tr.skip_frames(u32::MAX);
+    tr.skip_frames(u32::MAX);
+    assert!(tr.update(&[]).is_empty());
+    assert_eq!(tr.update(&[walker(0)]).len(), 1);
+}

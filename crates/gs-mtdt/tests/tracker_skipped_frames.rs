@@ -90,3 +90,19 @@ fn a_lost_person_is_deleted_after_the_same_time_however_many_frames_were_process
     assert_eq!(updates_until_deleted(true), Some(frames / 3));
     assert_eq!(updates_until_deleted(false), Some(frames));
 }
+
+#[test]
+fn a_huge_skip_ends_every_track_without_overflowing() {
+    let mut tr = Tracker2d::new(at_30());
+    for f in 0..30 {
+        tr.update(&[walker(f)]);
+    }
+    tr.skip_frames(u32::MAX);
+    tr.skip_frames(u32::MAX);
+    let (states, events) = tr.update(&[]);
+    assert!(states.is_empty(), "{states:?}");
+    assert!(events.iter().any(|e| e.kind == TrackEventKind::Deleted));
+    // The next person is tracked afresh.
+    let (states, _) = tr.update(&[walker(0)]);
+    assert_eq!(states.len(), 1);
+}

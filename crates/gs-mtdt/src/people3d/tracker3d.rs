@@ -192,7 +192,7 @@ impl Tracker3d {
     }
 
     fn update_kept(&mut self, dets: &[Measurement3d]) -> Vec<TrackState3d> {
-        let steps = 1 + std::mem::take(&mut self.skipped);
+        let steps = std::mem::take(&mut self.skipped).saturating_add(1);
         for t in &mut self.tracks {
             t.kf.predict_steps(f64::from(steps));
             t.age = t.age.saturating_add(steps);
