@@ -111,21 +111,18 @@ fn main() {
         Err(_) => vec![0],
     };
     let tell = std::env::var("SKIP_TELL").map_or(true, |v| v != "0");
-    let mut processed = 0;
-    let mut next = 0;
-    let mut seen = std::collections::HashSet::new();
-    for i in 0..sim.len() {
-        if i < next {
-            continue;
-        }
-        let gap = gaps[processed % gaps.len()];
-        next = i + gap + 1;
-        if tell && processed > 0 {
-            let prev_gap = gaps[(processed - 1) % gaps.len()];
-            m.skip_frames(prev_gap as u32);
-        }
-        processed += 1;
-        seen.insert(i as i64 + 1);
+    // The frames processed, each with the frames skipped after it.
+    let mut schedule: Vec<(usize, usize)> = Vec::new();
+    let mut i = 0;
+    while i < sim.len() {
+        let gap = gaps[schedule.len() % gaps.len()];
+        schedule.push((i, gap));
+        i += gap + 1;
+    }
+    let processed = schedule.len();
+    let seen: std::collections::HashSet<i64> =
+        schedule.iter().map(|&(i, _)| i as i64 + 1).collect();
+    for &(i, skip_after) in &schedule {
         let f = sim.render(i).expect("render");
         let seq = i as u64 + 1;
         for p in &f.people {
@@ -157,6 +154,9 @@ fn main() {
         wall += t.elapsed().as_secs_f64();
         cpu += thread_cpu_s() - c;
         log.push(seq, &out.tracks);
+        if tell {
+            m.skip_frames(skip_after as u32);
+        }
     }
     let rows: Vec<MotRow> = log
         .report(DEFAULT_MAX_BRIDGED_GAP)

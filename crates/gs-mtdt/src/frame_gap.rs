@@ -28,6 +28,32 @@ pub fn frames_skipped(prev: StreamPoint, cur: StreamPoint, frame_rate: f64) -> u
     (frames - 1.0).clamp(0.0, f64::from(MAX_GAP_FRAMES)) as u32
 }
 
+/// A stage's place in its drone's stream: how many frames went by before each one it takes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StreamClock {
+    /// The declared frame rate (0 or non-finite: not declared).
+    frame_rate: f64,
+    last: Option<StreamPoint>,
+}
+
+impl StreamClock {
+    /// A clock for a stream declared at `frame_rate` frames a second.
+    pub fn new(frame_rate: f64) -> Self {
+        Self {
+            frame_rate,
+            last: None,
+        }
+    }
+
+    /// Frames skipped between the last frame taken and `here` (0 for the first), which is
+    /// taken now.
+    pub fn take(&mut self, here: StreamPoint) -> u32 {
+        self.last
+            .replace(here)
+            .map_or(0, |prev| frames_skipped(prev, here, self.frame_rate))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -59,6 +85,14 @@ mod tests {
         assert_eq!(frames_skipped(a, b, 30.0), 2);
         assert_eq!(frames_skipped(at(7, 50.0), at(10, 10.0), 30.0), 2);
         assert_eq!(frames_skipped(at(1, 0.0), at(3, 66.7), f64::NAN), 1);
+    }
+
+    #[test]
+    fn a_clock_counts_from_the_frame_it_took_last() {
+        let mut c = StreamClock::new(30.0);
+        assert_eq!(c.take(at(5, 0.0)), 0);
+        assert_eq!(c.take(at(6, 33.3)), 0);
+        assert_eq!(c.take(at(9, 133.3)), 2);
     }
 
     #[test]

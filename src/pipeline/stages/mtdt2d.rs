@@ -15,7 +15,7 @@ use crate::store::{
 };
 use backfill::{Backfill, BackfillKind, BackfillLog};
 use gs_core::{BBox, Detection2D, RgbdFrame};
-use gs_mtdt::frame_gap::{frames_skipped, StreamPoint};
+use gs_mtdt::frame_gap::{StreamClock, StreamPoint};
 use gs_mtdt::report::DEFAULT_MAX_BRIDGED_GAP;
 use gs_mtdt::tracker2d::TrackState as Tracked2d;
 use gs_mtdt::{DetectorKind, Mtdt2d, Mtdt2dConfig, TrackEventKind};
@@ -54,10 +54,8 @@ pub struct Mtdt2dStage {
     drone_id: String,
     /// Skeletons and postures of the confirmed people.
     skeletons: Skeletons,
-    /// The drone's declared frame rate (0: not declared).
-    frame_rate: f64,
-    /// The last frame this stage processed: frames skipped since are predicted across.
-    last_frame: Option<StreamPoint>,
+    /// The frames skipped before each one processed: the tracker predicts across them.
+    clock: StreamClock,
 }
 
 fn err(e: impl std::fmt::Display) -> StageError {
@@ -113,8 +111,7 @@ impl Mtdt2dStage {
                 session.intrinsics.clone(),
                 f64::from(session.frame_rate),
             ),
-            frame_rate: rate,
-            last_frame: None,
+            clock: StreamClock::new(rate),
         })
     }
 
@@ -192,14 +189,11 @@ impl Stage for Mtdt2dStage {
             self.use_external()?;
         }
         // Frames the stage skipped (busy) still passed on the stream's clock.
-        let here = StreamPoint {
+        let skipped = self.clock.take(StreamPoint {
             seq: frame.seq,
             timestamp_ns: frame.timestamp_ns,
-        };
-        if let Some(prev) = self.last_frame.replace(here) {
-            self.mtdt
-                .skip_frames(frames_skipped(prev, here, self.frame_rate));
-        }
+        });
+        self.mtdt.skip_frames(skipped);
         let out = self
             .mtdt
             .process(&frame.color, &ctx.external)

@@ -14,7 +14,7 @@ use crate::proto;
 use crate::store::{self, DetectionRecord, TrackKind, TrackState, TrackStateRecord, TrackUpsert};
 use gs_core::{Intrinsics, RgbdFrame};
 use gs_geo::AlignConfig;
-use gs_mtdt::frame_gap::{frames_skipped, StreamPoint};
+use gs_mtdt::frame_gap::{StreamClock, StreamPoint};
 use gs_mtdt::people3d::{
     FrameDetections, People3d, People3dConfig, TrackState3d, TrackStatus, Visibility,
 };
@@ -72,10 +72,8 @@ pub struct Mtdt3dStage {
     map_frame: MapFrameJoin<Held>,
     /// Each track's latest known posture.
     postures: HashMap<u64, Posture>,
-    /// The declared frame rate (0: not declared) and the last frame tracked: frames skipped
-    /// since are predicted across.
-    frame_rate: f64,
-    last_tracked: Option<StreamPoint>,
+    /// The frames skipped before each one tracked: the tracker predicts across them.
+    clock: StreamClock,
 }
 
 /// The pose network that finds sitting and lying people among the low clusters, or `None`
@@ -136,8 +134,7 @@ impl Mtdt3dStage {
             odometry: None,
             map_frame: MapFrameJoin::default(),
             postures: HashMap::new(),
-            frame_rate: f64::from(session.frame_rate),
-            last_tracked: None,
+            clock: StreamClock::new(f64::from(session.frame_rate)),
         })
     }
 
@@ -150,12 +147,8 @@ impl Mtdt3dStage {
         det: &FrameDetections,
         pose: Option<&Isometry3<f64>>,
     ) -> Vec<TrackState3d> {
-        let here = StreamPoint { seq, timestamp_ns };
-        if let Some(prev) = self.last_tracked.replace(here) {
-            self.chain
-                .tracker
-                .skip_frames(frames_skipped(prev, here, self.frame_rate));
-        }
+        let skipped = self.clock.take(StreamPoint { seq, timestamp_ns });
+        self.chain.tracker.skip_frames(skipped);
         self.chain.track(det, pose)
     }
 }
