@@ -80,6 +80,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .into_iter()
                     .map(|(n, c)| (format!("{n} (validation)"), c)),
             ),
+            "holdout" => seqs.extend(
+                SimConfig::holdout_family()
+                    .into_iter()
+                    .map(|(n, c)| (format!("{n} (hold-out)"), c)),
+            ),
+            "holdout_dolly" => seqs.push((n.clone(), SimConfig::holdout_dolly())),
+            "holdout_pan" => seqs.push((n.clone(), SimConfig::holdout_pan())),
             "validation_arc" => seqs.push((n.clone(), SimConfig::validation_arc())),
             "validation_group" => seqs.push((n.clone(), SimConfig::validation_group())),
             "group_arc" => seqs.push(("group_arc (tuned)".into(), SimConfig::group_arc())),

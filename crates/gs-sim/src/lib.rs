@@ -15,6 +15,7 @@ mod posture;
 pub mod presets;
 mod presets_aerial;
 mod presets_field;
+mod presets_holdout;
 mod presets_postures;
 mod presets_tuned_flights;
 pub mod render;

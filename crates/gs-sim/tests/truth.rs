@@ -257,3 +257,30 @@ fn presets_move_smoothly() {
         }
     }
 }
+
+#[test]
+fn holdout_family_shows_every_person_and_moves_the_camera() {
+    for (name, cfg) in SimConfig::holdout_family() {
+        let ids: Vec<u64> = cfg.people.iter().map(|p| p.id).collect();
+        let sim = Simulator::new(cfg).expect("sim");
+        let mut seen: std::collections::HashMap<u64, usize> = Default::default();
+        for i in (0..sim.len()).step_by(15) {
+            for p in sim.render(i).expect("frame").people {
+                if p.visibility >= 0.3 {
+                    *seen.entry(p.id).or_default() += 1;
+                }
+            }
+        }
+        for id in ids {
+            // Every person is expected by the scorer in a good share of the sequence.
+            assert!(
+                seen.get(&id).copied().unwrap_or(0) >= 4,
+                "{name}: person {id} {seen:?}"
+            );
+        }
+        let (a, b) = (sim.pose(0), sim.pose(sim.len() / 2));
+        let moved = (b.translation.vector - a.translation.vector).norm()
+            + (a.rotation.inverse() * b.rotation).angle();
+        assert!(moved > 0.3, "{name}: the camera moves ({moved})");
+    }
+}
