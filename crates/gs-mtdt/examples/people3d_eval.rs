@@ -2,9 +2,11 @@
 //! the sequence the chain was tuned on) and the validation family (`validation_arc`,
 //! `validation_group`: never tuned on), 3D CLEAR MOT in the world frame.
 //!
-//!     cargo run -p gs-mtdt --example people3d_eval -- [frames] [sequence...] [--learnt] [--served old|any|confirmed] [--world] [--diag] [--pose-net]
+//!     cargo run -p gs-mtdt --example people3d_eval -- [frames] [sequence...] [--learnt] [--served old|any|confirmed] [--world] [--diag] [--pose-net] [--dump DIR] [--no-cascade] [--no-same-person]
 //!
-//! `--world` tracks in the world frame with the true camera pose (`process_in_world`);
+//! `--no-cascade` and `--no-same-person` turn the tracker's matching cascade and
+//! same-person rule off (ablation). `--dump DIR` writes each sequence's served heads and true heads (with visibility) as CSV
+//! for diagnosis (e.g. with py-motmetrics); `--world` tracks in the world frame with the true camera pose (`process_in_world`);
 //! `--diag` prints where the false people far from everyone stand; `--pose-net` loads
 //! models/openpose_mobilenet_thin.pb so that sitting and lying people are looked for too.
 //!
@@ -30,6 +32,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut diag = false;
     let mut world = false;
     let mut pose_net = false;
+    let (mut no_cascade, mut no_same_person) = (false, false);
+    let mut dump: Option<std::path::PathBuf> = None;
     let mut served = Served::Confirmed;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -38,6 +42,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--diag" => diag = true,
             "--world" => world = true,
             "--pose-net" => pose_net = true,
+            "--no-cascade" => no_cascade = true,
+            "--no-same-person" => no_same_person = true,
+            "--dump" => dump = args.next().map(Into::into),
             "--served" => {
                 served = match args.next().as_deref() {
                     Some("old") => Served::ValidatedVisible,
@@ -99,11 +106,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             other => return Err(format!("unknown sequence {other}").into()),
         }
     }
-    let cfg = if learnt {
+    let mut cfg = if learnt {
         People3dConfig::default().with_learnt_fusion()
     } else {
         People3dConfig::default()
     };
+    if no_cascade {
+        cfg.tracker.matching_cascade = false;
+    }
+    if no_same_person {
+        cfg.tracker.same_person_radius = 0.0;
+    }
     println!(
         "fusion {}, served {served:?}, {} frame, {frames} frames, pose net {pose_net}",
         if learnt { "learnt" } else { "hand-set" },
@@ -125,6 +138,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         let r = score_sequence_with(sim, frames, cfg.clone(), served, world, net);
         println!("{name}: {}", r.line());
+        if let Some(dir) = &dump {
+            write_rows(dir, &name, &r)?;
+        }
         if diag {
             // Where the false people far from everyone stand, on a 0.5 m grid.
             let mut cells: std::collections::BTreeMap<(i64, i64), (usize, f64)> =
@@ -149,4 +165,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     Ok(())
+}
+
+/// Writes `<seq>_served.csv` (frame,id,x,y,z) and `<seq>_truth.csv` (frame,id,x,y,z,visibility).
+fn write_rows(dir: &std::path::Path, name: &str, r: &sim3d::SeqReport) -> std::io::Result<()> {
+    use std::fmt::Write as _;
+    std::fs::create_dir_all(dir)?;
+    let stem: String = name.chars().take_while(|c| *c != ' ').collect();
+    let mut s = String::from("frame,id,x,y,z\n");
+    for p in &r.served_rows {
+        let _ = writeln!(
+            s,
+            "{},{},{:.4},{:.4},{:.4}",
+            p.frame, p.id, p.head.x, p.head.y, p.head.z
+        );
+    }
+    std::fs::write(dir.join(format!("{stem}_served.csv")), s)?;
+    let mut s = String::from("frame,id,x,y,z,visibility\n");
+    for (p, v) in &r.truth_rows {
+        let _ = writeln!(
+            s,
+            "{},{},{:.4},{:.4},{:.4},{v:.3}",
+            p.frame, p.id, p.head.x, p.head.y, p.head.z
+        );
+    }
+    std::fs::write(dir.join(format!("{stem}_truth.csv")), s)
 }

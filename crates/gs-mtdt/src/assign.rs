@@ -97,6 +97,41 @@ pub fn assign(cost: &DMatrix<f64>, cost_of_non_assignment: f64) -> Assignment {
     out
 }
 
+/// DeepSORT's matching cascade: tracks are assigned level by level in ascending `level`
+/// (frames since last seen), each level only to the detections the earlier levels left.
+///
+/// Why: a coasting track's grown covariance makes its Mahalanobis distance to a detection
+/// smaller than that of the track seen a frame ago, so with one joint assignment two tracks
+/// on one person take the detection in turns, an identity switch each time.
+pub fn assign_cascade(
+    cost: &DMatrix<f64>,
+    level: &[u32],
+    cost_of_non_assignment: f64,
+) -> Assignment {
+    let (n_t, n_d) = cost.shape();
+    // Rows without a level (a short `level`) go last.
+    let level_of = |t: usize| level.get(t).copied().unwrap_or(u32::MAX);
+    let mut groups: Vec<u32> = (0..n_t).map(level_of).collect();
+    groups.sort_unstable();
+    groups.dedup();
+    let mut out = Assignment::default();
+    let mut free: Vec<usize> = (0..n_d).collect();
+    for g in groups {
+        let rows: Vec<usize> = (0..n_t).filter(|&t| level_of(t) == g).collect();
+        let sub = DMatrix::from_fn(rows.len(), free.len(), |i, j| cost[(rows[i], free[j])]);
+        let a = assign(&sub, cost_of_non_assignment);
+        out.matches
+            .extend(a.matches.iter().map(|&(i, j)| (rows[i], free[j])));
+        out.unassigned_tracks
+            .extend(a.unassigned_tracks.iter().map(|&i| rows[i]));
+        free = a.unassigned_detections.iter().map(|&j| free[j]).collect();
+    }
+    out.matches.sort_unstable();
+    out.unassigned_tracks.sort_unstable();
+    out.unassigned_detections = free;
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -176,6 +211,32 @@ mod tests {
             assert_eq!(a.matches.len() + a.unassigned_tracks.len(), nt);
             assert_eq!(a.matches.len() + a.unassigned_detections.len(), nd);
         }
+    }
+
+    #[test]
+    fn cascade_gives_the_detection_to_the_track_seen_last() {
+        // Track 1 coasts (level 5) and is cheaper to the one detection; track 0 was seen
+        // last frame (level 0) and takes it; the joint assignment would give it to track 1.
+        let cost = DMatrix::from_row_slice(2, 1, &[3.0, 1.0]);
+        assert_eq!(assign(&cost, 20.0).matches, vec![(1, 0)]);
+        let a = assign_cascade(&cost, &[0, 5], 20.0);
+        assert_eq!(a.matches, vec![(0, 0)]);
+        assert_eq!(a.unassigned_tracks, vec![1]);
+        assert!(a.unassigned_detections.is_empty());
+    }
+
+    #[test]
+    fn cascade_leaves_later_levels_what_earlier_ones_cannot_take() {
+        // Level 0 cannot take detection 1 (over the threshold): the coasting track does.
+        let cost = DMatrix::from_row_slice(2, 2, &[2.0, 50.0, 1.0, 4.0]);
+        let a = assign_cascade(&cost, &[0, 3], 20.0);
+        assert_eq!(a.matches, vec![(0, 0), (1, 1)]);
+        // Every row and column is accounted for once, also with a short level list.
+        let a = assign_cascade(&cost, &[1], 20.0);
+        assert_eq!(a.matches.len() + a.unassigned_tracks.len(), 2);
+        assert_eq!(a.matches.len() + a.unassigned_detections.len(), 2);
+        let a = assign_cascade(&DMatrix::zeros(0, 2), &[], 20.0);
+        assert_eq!(a.unassigned_detections, vec![0, 1]);
     }
 
     #[test]

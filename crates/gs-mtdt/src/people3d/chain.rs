@@ -79,6 +79,17 @@ impl People3d {
         if let Some(w) = pose {
             self.tracker.set_viewpoint(w.translation.vector);
         }
+        if let Some(g) = &det.ground {
+            // n . p + d = 0 in the camera; in the world p = R^T (q - t) gives R n, d - R n . t.
+            let (n, d) = match pose {
+                Some(w) => {
+                    let n = w.rotation * g.n;
+                    (n, g.d - n.dot(&w.translation.vector))
+                }
+                None => (g.n, g.d),
+            };
+            self.tracker.set_floor(n, d);
+        }
         let meas: Vec<Measurement3d> = det
             .people
             .iter()

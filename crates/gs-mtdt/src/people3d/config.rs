@@ -427,6 +427,22 @@ pub struct Tracker3dConfig {
     pub appearance_weight: f64,
     /// Cost of leaving a track and a detection unassigned.
     pub cost_of_non_assignment: f64,
+    /// Assign detections to the tracks seen most recently first (DeepSORT's matching
+    /// cascade, `assign::assign_cascade`); off: one joint assignment as in the thesis.
+    pub matching_cascade: bool,
+    /// A detection the assignment left over within this distance across the floor of a
+    /// track's head is that person (`same_person`): it updates an unmatched track's place,
+    /// and starts no track next to a matched one. Two standing people's heads are never
+    /// this close (bodies are >= 0.25 m deep); a head estimate dropped to the shoulders of a
+    /// half-hidden person is. Metres; 0 turns it off.
+    pub same_person_radius: f64,
+    /// Largest height difference of such a same-person pair, metres: a head hidden behind
+    /// someone drops to the shoulders (~0.3 m); someone kneeling by a person lying is more.
+    pub same_person_max_drop: f64,
+    /// Frames in a row two validated tracks must share one spot before they are merged as
+    /// one person: people crossing pass each other's spot within a few frames, a person's
+    /// two tracks stay (0.33 s at 30 fps).
+    pub same_person_frames: u32,
     /// Confident detections a new track needs to be validated.
     pub validate_hits: u32,
     /// Existence probability a new track needs to be validated.
@@ -481,6 +497,10 @@ impl Default for Tracker3dConfig {
             max_distance: 0.8,
             appearance_weight: 2.0,
             cost_of_non_assignment: 8.0,
+            matching_cascade: true,
+            same_person_radius: 0.2,
+            same_person_max_drop: 0.45,
+            same_person_frames: 10,
             validate_hits: 3,
             validate_existence: 0.5,
             non_person_memory: 30,

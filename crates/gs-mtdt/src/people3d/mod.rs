@@ -13,6 +13,7 @@ pub mod fusion;
 pub mod ground;
 pub mod low;
 pub mod proposal;
+pub mod same_person;
 pub mod subcluster;
 pub mod tracker3d;
 pub mod voxel;

@@ -5,7 +5,8 @@
 
 use super::appearance::Appearance;
 use super::config::Tracker3dConfig;
-use crate::assign::{assign, strongest};
+use super::same_person;
+use crate::assign::{assign, assign_cascade, strongest, Assignment};
 use crate::kalman::ConstantVelocityKalman;
 use gs_core::TrackId;
 use nalgebra::{DMatrix, Vector3};
@@ -93,6 +94,8 @@ struct Track {
     age: u32,
     appearance: Appearance,
     existence: f64,
+    /// The head's height above the floor when last measured (a levelled update keeps it).
+    head_height: Option<f64>,
 }
 
 /// Most Markov steps of the existence prior applied over one gap of skipped frames.
@@ -111,6 +114,10 @@ pub struct Tracker3d {
     skipped: u32,
     /// The camera centre in the tracker's frame (occlusion is judged from it).
     viewpoint: Vector3<f64>,
+    /// The floor in the tracker's frame, once known (see `set_floor`).
+    floor: Option<same_person::Floor>,
+    /// Pairs of validated tracks on one spot, with the frames in a row they have been.
+    sharing: Vec<(TrackId, TrackId, u32)>,
 }
 
 impl Tracker3d {
@@ -124,6 +131,8 @@ impl Tracker3d {
             frame: 0,
             skipped: 0,
             viewpoint: Vector3::zeros(),
+            floor: None,
+            sharing: Vec::new(),
         }
     }
 
@@ -139,6 +148,16 @@ impl Tracker3d {
     pub fn set_viewpoint(&mut self, camera: Vector3<f64>) {
         if camera.iter().all(|v| v.is_finite()) {
             self.viewpoint = camera;
+        }
+    }
+
+    /// The floor `n . p + d = 0` (normal up) in the tracker's frame (the ground plane, turned
+    /// into the world frame when tracking there), for the next updates: what "the same place
+    /// across the floor" means (`Tracker3dConfig::same_person_radius`) and the heads'
+    /// heights. A degenerate one is ignored; until one is given, 3D distance is used.
+    pub fn set_floor(&mut self, n: Vector3<f64>, d: f64) {
+        if let Some(f) = same_person::Floor::new(n, d) {
+            self.floor = Some(f);
         }
     }
 
@@ -204,13 +223,30 @@ impl Tracker3d {
                     + self.cfg.enter_prior * (1.0 - t.existence);
             }
         }
-        let cost = self.cost_matrix(dets);
-        let a = assign(&cost, self.cfg.cost_of_non_assignment);
+        self.merge_same_person();
+        let cost = self.cost_matrix(dets, steps);
+        let a = if self.cfg.matching_cascade {
+            let unseen: Vec<u32> = self.tracks.iter().map(|t| t.unseen).collect();
+            assign_cascade(&cost, &unseen, self.cfg.cost_of_non_assignment)
+        } else {
+            assign(&cost, self.cfg.cost_of_non_assignment)
+        };
+        let (a, levelled) = self.same_person(dets, a);
         let mut matched = vec![None; self.tracks.len()];
         for &(ti, di) in &a.matches {
             matched[ti] = Some(di);
+            let floor = self.floor;
             let (cfg, t, d) = (&self.cfg, &mut self.tracks[ti], &dets[di]);
-            t.kf.correct(&d.head);
+            if !levelled.contains(&ti) {
+                t.kf.correct(&d.head);
+                t.head_height = floor.map(|f| f.height(&d.head));
+            } else if let (Some(f), Some(h)) = (floor, t.head_height) {
+                // Something in front can only lower the top one sees: a lower detection
+                // keeps the height last measured, a higher one is the head.
+                let h = h.max(f.height(&d.head));
+                t.kf.correct(&f.at_height(&d.head, h));
+                t.head_height = Some(h);
+            }
             t.hits += 1;
             t.misses = 0;
             t.unseen = 0;
@@ -247,6 +283,7 @@ impl Tracker3d {
                 Some(ti) => {
                     let t = &mut self.tracks[ti];
                     t.kf = ConstantVelocityKalman::new(dets[di].head, self.cfg.kalman);
+                    t.head_height = self.floor.map(|f| f.height(&dets[di].head));
                     t.misses = 0;
                     t.unseen = 0;
                     t.hits += 1;
@@ -268,6 +305,7 @@ impl Tracker3d {
                         age: 0,
                         appearance: dets[di].appearance.clone(),
                         existence: self.cfg.enter_prior.max(dets[di].confidence),
+                        head_height: self.floor.map(|f| f.height(&dets[di].head)),
                     });
                     det_of.push(Some(di));
                     self.next_id += 1;
@@ -307,10 +345,104 @@ impl Tracker3d {
         out
     }
 
-    fn cost_matrix(&self, dets: &[Measurement3d]) -> DMatrix<f64> {
+    /// Hands each detection the assignment left over that stands on a tracked person's spot
+    /// to that person (module `same_person`): an unmatched validated track takes it (returned among
+    /// the levelled tracks: corrected across the floor only), next to a matched track it is
+    /// dropped. Detections away from every track stay unassigned.
+    fn same_person(&self, dets: &[Measurement3d], mut a: Assignment) -> (Assignment, Vec<usize>) {
+        let radius = self.cfg.same_person_radius;
+        if !self.same_person_on() || a.unassigned_detections.is_empty() {
+            return (a, Vec::new());
+        }
+        // Only validated tracks: a tentative one fed detections of any height would gather
+        // the scattered hits of furniture into one track and validate it.
+        let positions: Vec<Vector3<f64>> = self
+            .tracks
+            .iter()
+            .map(|t| match t.status {
+                TrackStatus::Validated => t.kf.position(),
+                TrackStatus::New => Vector3::repeat(f64::INFINITY),
+            })
+            .collect();
+        let up = self.floor.map(|f| f.n);
+        let mut taken: Vec<bool> = vec![false; self.tracks.len()];
+        for &(ti, _) in &a.matches {
+            taken[ti] = true;
+        }
+        let (mut levelled, mut left) = (Vec::new(), Vec::new());
+        for &di in &a.unassigned_detections {
+            let near = same_person::nearest_across(
+                &dets[di].head,
+                positions.iter(),
+                up.as_ref(),
+                radius,
+                self.cfg.same_person_max_drop,
+            );
+            match near {
+                Some(ti) if !taken[ti] => {
+                    taken[ti] = true;
+                    a.matches.push((ti, di));
+                    levelled.push(ti);
+                }
+                Some(_) => {}
+                None => left.push(di),
+            }
+        }
+        a.matches.sort_unstable();
+        a.unassigned_tracks.retain(|ti| !levelled.contains(ti));
+        a.unassigned_detections = left;
+        (a, levelled)
+    }
+
+    /// Two validated tracks predicted on one person's spot (module `same_person`) for
+    /// `same_person_frames` frames in a row are one person: the one with fewer hits goes,
+    /// else the two take that person's detections in turns (its head and, when the head is
+    /// hidden, its shoulders).
+    fn merge_same_person(&mut self) {
+        let (radius, drop) = (self.cfg.same_person_radius, self.cfg.same_person_max_drop);
+        if !self.same_person_on() {
+            return;
+        }
+        let up = self.floor.map(|f| f.n);
+        let mut sharing = Vec::new();
+        let mut gone = vec![false; self.tracks.len()];
+        for i in 0..self.tracks.len() {
+            for j in i + 1..self.tracks.len() {
+                let (a, b) = (&self.tracks[i], &self.tracks[j]);
+                if a.status != TrackStatus::Validated || b.status != TrackStatus::Validated {
+                    continue;
+                }
+                let (pa, pb) = (a.kf.position(), b.kf.position());
+                if !same_person::same_spot(&pa, &pb, up.as_ref(), radius, drop) {
+                    continue;
+                }
+                let before = self
+                    .sharing
+                    .iter()
+                    .find(|(x, y, _)| (*x, *y) == (a.id, b.id))
+                    .map_or(0, |s| s.2);
+                let n = before + 1;
+                if n >= self.cfg.same_person_frames && !gone[i] && !gone[j] {
+                    gone[if a.hits >= b.hits { j } else { i }] = true;
+                } else {
+                    sharing.push((a.id, b.id, n));
+                }
+            }
+        }
+        self.sharing = sharing;
+        let mut it = gone.iter();
+        self.tracks.retain(|_| !*it.next().unwrap_or(&false));
+    }
+
+    fn cost_matrix(&self, dets: &[Measurement3d], steps: u32) -> DMatrix<f64> {
         let r = self.cfg.kalman.measurement_noise;
+        let owner = self.spot_owners(dets, steps);
         DMatrix::from_fn(self.tracks.len(), dets.len(), |ti, di| {
             let t = &self.tracks[ti];
+            // A track also seen last frame still competes (people passing close).
+            if owner[di].is_some_and(|o| o != ti) && t.unseen > steps {
+                return f64::INFINITY;
+            }
             let e = dets[di].head - t.kf.position();
             let var = t.kf.position_variance();
             let m2: f64 = (0..3).map(|k| e[k] * e[k] / (var[k] + r)).sum();
@@ -319,6 +451,45 @@ impl Tracker3d {
             }
             m2.sqrt() + self.cfg.appearance_weight * t.appearance.distance(&dets[di].appearance)
         })
+    }
+
+    /// Whether the same-person rule is on (a positive radius; NaN is off).
+    fn same_person_on(&self) -> bool {
+        self.cfg.same_person_radius > 0.0
+    }
+
+    /// Per detection, the validated track seen last frame on whose spot it stands (module
+    /// `same_person`): no coasting track may take it (its wide gate would, and then the two
+    /// take that person's detections in turns).
+    fn spot_owners(&self, dets: &[Measurement3d], steps: u32) -> Vec<Option<usize>> {
+        let radius = self.cfg.same_person_radius;
+        if !self.same_person_on() {
+            return vec![None; dets.len()];
+        }
+        let up = self.floor.map(|f| f.n);
+        let far = Vector3::repeat(f64::INFINITY);
+        let recent: Vec<Vector3<f64>> = self
+            .tracks
+            .iter()
+            .map(|t| {
+                if t.status == TrackStatus::Validated && t.unseen <= steps {
+                    t.kf.position()
+                } else {
+                    far
+                }
+            })
+            .collect();
+        dets.iter()
+            .map(|d| {
+                same_person::nearest_across(
+                    &d.head,
+                    recent.iter(),
+                    up.as_ref(),
+                    radius,
+                    self.cfg.same_person_max_drop,
+                )
+            })
+            .collect()
     }
 
     /// A head hidden behind a nearer seen head, seen from the camera at the origin.

@@ -12,6 +12,8 @@ use std::time::Instant;
 
 /// Ground-truth people less visible than this are not expected (as `eval people3d`).
 pub const MIN_VISIBILITY: f64 = 0.3;
+/// Issue 13's own protocol: people less visible than this are ignored (don't care).
+pub const ISSUE_MIN_VISIBILITY: f64 = 0.2;
 /// A false person this close to a true one (any visibility) counts as "near a person".
 const NEAR_PERSON_M: f64 = 1.0;
 /// Rendered frames buffered ahead of the chain (rendering runs on its own thread).
@@ -63,9 +65,16 @@ pub struct SeqReport {
     pub fp_object: usize,
     /// Mean chain time per frame, milliseconds (this build; not the speed of record).
     pub ms_per_frame: f64,
+    /// Every served head (frame, track id, world head), for diagnosis.
+    pub served_rows: Vec<Point3Row>,
+    /// Every true person (frame, id, world head) with its visibility, for diagnosis.
+    pub truth_rows: Vec<(Point3Row, f64)>,
     /// CLEAR MOT with the MOTChallenge "don't care" rule: a served person on a true person
     /// too hidden to be expected (0 < visibility < 0.3) is neither right nor false.
     pub mot_dont_care: MotMetrics,
+    /// CLEAR MOT by issue 13's protocol: people with visibility >= 0.2 expected, served
+    /// people on less visible ones (and on no expected one) ignored.
+    pub mot_issue: MotMetrics,
     /// World positions (x, y, z) of the false people far from everyone, for diagnosis.
     pub object_fps: Vec<[f64; 3]>,
 }
@@ -94,10 +103,14 @@ impl SeqReport {
             self.ms_per_frame
         );
         format!(
-            "{strict}; don't-care hidden people: MOTA {:.3} FP {} ({:.3}/frame)",
+            "{strict}; don't-care hidden people: MOTA {:.3} FP {} ({:.3}/frame); issue protocol (vis >= 0.2, below ignored): MOTA {:.3} switches {} FP {:.3}/frame MOTP {:.3}",
             dc.mota,
             dc.false_positives,
-            dc.false_positives as f64 / self.frames.max(1) as f64
+            dc.false_positives as f64 / self.frames.max(1) as f64,
+            self.mot_issue.mota,
+            self.mot_issue.id_switches,
+            self.mot_issue.false_positives as f64 / self.frames.max(1) as f64,
+            self.mot_issue.motp
         )
     }
 }
@@ -157,8 +170,10 @@ pub fn score_sequence_with(
     let mut mtdt = People3d::new(cfg).expect("chain");
     mtdt.set_pose_net(net);
     let (mut gt, mut hyp, mut hyp_dc) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut gt_issue, mut hyp_issue) = (Vec::new(), Vec::new());
     let (mut dup, mut near, mut hidden, mut object) = (0, 0, 0, 0);
     let mut object_fps = Vec::new();
+    let mut truth_rows = Vec::new();
     let mut ms = 0.0;
     let mut n = 0;
     render_frames(&sim, frames, |i, f| {
@@ -186,7 +201,27 @@ pub fn score_sequence_with(
             .map(|p| (p.id as i64, Point3::from(p.head_world), p.visibility))
             .collect();
         let (d, nr, hd, o) = classify(&heads, &truth);
-        let cares = cared_for(&heads, &truth);
+        let cares = cared_for(&heads, &truth, MIN_VISIBILITY);
+        for ((id, head), _) in heads
+            .iter()
+            .zip(cared_for(&heads, &truth, ISSUE_MIN_VISIBILITY))
+            .filter(|(_, c)| *c)
+        {
+            hyp_issue.push(Point3Row {
+                frame: i as i64,
+                id: *id,
+                head: *head,
+            });
+        }
+        for (id, head, vis) in &truth {
+            if *vis >= ISSUE_MIN_VISIBILITY {
+                gt_issue.push(Point3Row {
+                    frame: i as i64,
+                    id: *id,
+                    head: *head,
+                });
+            }
+        }
         for ((id, head), _) in heads.iter().zip(&cares).filter(|(_, c)| **c) {
             hyp_dc.push(Point3Row {
                 frame: i as i64,
@@ -207,6 +242,14 @@ pub fn score_sequence_with(
             });
         }
         for (id, head, vis) in truth {
+            truth_rows.push((
+                Point3Row {
+                    frame: i as i64,
+                    id,
+                    head,
+                },
+                vis,
+            ));
             if vis >= MIN_VISIBILITY {
                 gt.push(Point3Row {
                     frame: i as i64,
@@ -218,23 +261,32 @@ pub fn score_sequence_with(
     });
     let mot = evaluate_mot3d(&gt, &hyp, &Mot3dConfig::default()).expect("metrics");
     let mot_dont_care = evaluate_mot3d(&gt, &hyp_dc, &Mot3dConfig::default()).expect("metrics");
+    let mot_issue =
+        evaluate_mot3d(&gt_issue, &hyp_issue, &Mot3dConfig::default()).expect("metrics");
     SeqReport {
         fp_per_frame: mot.false_positives as f64 / n.max(1) as f64,
         mot,
         mot_dont_care,
+        mot_issue,
         frames: n,
         fp_duplicate: dup,
         fp_near_person: near,
         fp_hidden_person: hidden,
         fp_object: object,
         ms_per_frame: ms / n.max(1) as f64,
+        served_rows: hyp,
+        truth_rows,
         object_fps,
     }
 }
 
-/// Per served head, false when it lies on a person too hidden to be expected and on no
-/// expected one (the MOTChallenge "don't care" rule for distractors).
-fn cared_for(heads: &[(i64, Point3<f64>)], truth: &[(i64, Point3<f64>, f64)]) -> Vec<bool> {
+/// Per served head, false when it lies on a person too hidden to be expected (visibility
+/// under `min_vis`) and on no expected one (the MOTChallenge "don't care" rule).
+fn cared_for(
+    heads: &[(i64, Point3<f64>)],
+    truth: &[(i64, Point3<f64>, f64)],
+    min_vis: f64,
+) -> Vec<bool> {
     let max = Mot3dConfig::default().max_distance_m;
     heads
         .iter()
@@ -244,7 +296,7 @@ fn cared_for(heads: &[(i64, Point3<f64>)], truth: &[(i64, Point3<f64>, f64)]) ->
                     .iter()
                     .any(|(_, t, vis)| keep(*vis) && (h - t).norm() <= max)
             };
-            near(&|v| v >= MIN_VISIBILITY) || !near(&|v| v > 0.0 && v < MIN_VISIBILITY)
+            near(&|v| v >= min_vis) || !near(&|v| v > 0.0 && v < min_vis)
         })
         .collect()
 }
