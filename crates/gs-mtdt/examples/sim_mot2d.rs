@@ -1,7 +1,7 @@
 //! The 2D pipeline on a simulated flight, scored against the people's visible boxes
 //! (visibility >= 0.3) with CLEAR MOT and IDF1: `cargo run --release -p gs-mtdt --example
 //! sim_mot2d -- [motion_hog|learned|auto|external] [validation_arc|validation_group|loop_flight|
-//! demo_flight|crossing_arc|postures_a|aerial|aerial_b|aerial_c|aerial_c_high] [learned_every]`. `external` tracks the
+//! demo_flight|crossing_arc|postures_a|holdout_dolly|holdout_pan|aerial|aerial_b|aerial_c|aerial_c_high] [learned_every]`. `external` tracks the
 //! simulated onboard detector's boxes (as a colour-only drone sends them, as `bench finds` does;
 //! the aerial scenes' `_high` is their second drone). Prints one JSON line. One thread
 //! (OpenCV), rendering outside the clock. The tracker runs at the flight's frame rate as the
@@ -64,6 +64,8 @@ fn main() {
         "demo_flight" => SimConfig::demo_flight(),
         "crossing_arc" => SimConfig::crossing_arc(),
         "postures_a" => SimConfig::postures_a(),
+        "holdout_dolly" => SimConfig::holdout_dolly(),
+        "holdout_pan" => SimConfig::holdout_pan(),
         _ => SimConfig::validation_arc(),
     };
     let sim = Simulator::new(sim_cfg).expect("simulator");

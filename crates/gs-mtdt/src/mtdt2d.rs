@@ -345,6 +345,15 @@ impl Mtdt2d {
                 self.tracker.compensate(&m);
             }
         }
+        // No estimate: background subtraction needs a still camera, the others run on drones.
+        let moving = match self.camera {
+            Some(_) => !self.still,
+            None => matches!(
+                self.cfg.detector,
+                DetectorKind::External | DetectorKind::Learned
+            ),
+        };
+        self.tracker.set_camera_moving(moving);
         let (tracks, events) = self.tracker.update_with_appearance(&detections, &hists);
         if let Some(u) = &mut self.upper {
             learn_hues(u, &tracks, &detections, self.cfg.upper_body.covered_iou)?;

@@ -21,6 +21,14 @@ pub struct ReidConfig {
     /// Growth of the search radius per frame since the last detection, in box heights
     /// (walking ~1.5 m/s at 10 fps is ~0.09 heights of a 1.7 m person per frame).
     pub speed: f64,
+    /// While the camera moves, also give a confirmed track still coasting (not yet
+    /// deleted) its id back: a person back from behind someone is where they were, but the
+    /// moving camera's prediction has drifted off them, and a new identity would start. Apart
+    /// from `enabled`: on PETS09's still camera it swapped people (see docs/BENCHMARKS.md).
+    pub coasting: bool,
+    /// Largest Bhattacharyya distance for a coasting track: a person coming out from behind
+    /// someone shows only part of their clothes (measured 0.40-0.58 for the right person).
+    pub coasting_gate: f64,
 }
 
 impl Default for ReidConfig {
@@ -33,6 +41,35 @@ impl Default for ReidConfig {
             gate: 0.35,
             base_radius: 0.5,
             speed: 0.1,
+            coasting: true,
+            coasting_gate: 0.6,
+        }
+    }
+}
+
+impl ReidConfig {
+    /// `window` and `speed` (per frame at `reference_fps`) at the stream's `frame_rate`: the
+    /// same time and the same walking speed.
+    pub fn at_frame_rate(&self, reference_fps: f64, frame_rate: Option<f64>) -> Self {
+        match frame_rate {
+            Some(f) if f.is_finite() && f > 0.0 && reference_fps > 0.0 => {
+                let r = f / reference_fps;
+                Self {
+                    window: (f64::from(self.window) * r).round() as u32,
+                    speed: self.speed / r,
+                    ..self.clone()
+                }
+            }
+            _ => self.clone(),
+        }
+    }
+
+    /// The rule for coasting tracks: on, with the coasting gate.
+    pub fn for_coasting(&self) -> Self {
+        Self {
+            enabled: true,
+            gate: self.coasting_gate,
+            ..self.clone()
         }
     }
 }

@@ -260,13 +260,20 @@ pub struct Tracker2d {
     /// Frames of the stream that went by unseen since the last update (see `skip_frames`).
     skipped: u32,
     lost: LostTracks,
+    /// `cfg.reid` at the stream's frame rate.
+    reid: ReidConfig,
+    /// Whether the camera moves (see `set_camera_moving`).
+    camera_moving: bool,
 }
 
 impl Tracker2d {
     /// An empty tracker; ids start at 1.
     pub fn new(cfg: TrackerConfig) -> Self {
         let (kalman, invisible_for_too_long) = cfg.at_frame_rate();
+        let reid = cfg.reid.at_frame_rate(REFERENCE_FPS, cfg.frame_rate);
         Self {
+            reid,
+            camera_moving: false,
             cfg,
             kalman,
             invisible_for_too_long,
@@ -288,6 +295,13 @@ impl Tracker2d {
     /// runs on the stream's clock, not on how many frames it was shown.
     pub fn skip_frames(&mut self, n: u32) {
         self.skipped = self.skipped.saturating_add(n);
+    }
+
+    /// Whether the camera moves from now on (the 2D stage knows: its camera-motion estimate,
+    /// or a detector that only runs from drones); while it does, coasting tracks can be
+    /// re-identified (`ReidConfig::coasting`).
+    pub fn set_camera_moving(&mut self, moving: bool) {
+        self.camera_moving = moving;
     }
 
     /// Moves every live track with the image: the camera moved by `m` since the last frame, so
@@ -449,15 +463,28 @@ impl Tracker2d {
             (t.age < age_threshold && visibility < min_visibility)
                 || t.consecutive_invisible >= max_invisible
         });
-        self.lost.expire(now, &self.cfg.reid);
+        self.lost.expire(now, &self.reid);
         let candidates: Vec<(BBox, Option<&Histogram>)> = a
             .unassigned_detections
             .iter()
             .map(|&di| (dets[di].bbox, hists[di].as_ref()))
             .collect();
-        let reborn = self.lost.reidentify(now, &candidates, &self.cfg.reid);
+        let reborn = self.lost.reidentify(now, &candidates, &self.reid);
+        let resumed = if self.reid.coasting && self.camera_moving {
+            let open = (&a.unassigned_detections[..], &dets[..], &hists[..]);
+            self.resume_coasting(now, &candidates, &reborn, open, &mut events)
+        } else {
+            vec![false; candidates.len()]
+        };
         let room = self.cfg.max_tracks.saturating_sub(self.tracks.len());
-        for (&di, old) in a.unassigned_detections.iter().zip(reborn).take(room) {
+        let fresh = a
+            .unassigned_detections
+            .iter()
+            .zip(reborn)
+            .zip(resumed)
+            .filter(|(_, r)| !*r)
+            .map(|(c, _)| c);
+        for (&di, old) in fresh.take(room) {
             let d = &dets[di];
             let id = old.unwrap_or_else(|| {
                 self.next_id += 1;
@@ -480,6 +507,66 @@ impl Tracker2d {
             });
         }
         (self.tracks.iter().map(Track::state).collect(), events)
+    }
+
+    /// A coasting confirmed track takes back the candidate that looks like it where it was
+    /// (`ReidConfig::coasting`; candidates `reborn` gave an id are left alone): it jumps to
+    /// the detection and goes on, confirmed. Candidate `k` is detection `unassigned[k]`.
+    /// Returns which candidates were taken.
+    fn resume_coasting(
+        &mut self,
+        now: u64,
+        candidates: &[(BBox, Option<&Histogram>)],
+        reborn: &[Option<TrackId>],
+        (unassigned, dets, hists): (&[usize], &[Detection2D], &[Option<Histogram>]),
+        events: &mut Vec<TrackEvent>,
+    ) -> Vec<bool> {
+        let mut coasting = LostTracks::default();
+        for t in self
+            .tracks
+            .iter()
+            .filter(|t| t.confirmed && t.consecutive_invisible > 0)
+        {
+            if let Some(h) = &t.appearance {
+                coasting.remember(t.id, t.last_visible, h.clone(), t.last_seen);
+            }
+        }
+        if coasting.is_empty() {
+            return vec![false; candidates.len()];
+        }
+        let open: Vec<(BBox, Option<&Histogram>)> = candidates
+            .iter()
+            .zip(reborn)
+            .map(|(&(b, h), r)| (b, if r.is_some() { None } else { h }))
+            .collect();
+        let taken = coasting.reidentify(now, &open, &self.reid.for_coasting());
+        let rate = self.cfg.appearance.update_rate;
+        for (ci, id) in taken.iter().enumerate() {
+            let Some(id) = id else { continue };
+            let di = unassigned.get(ci).copied().unwrap_or(usize::MAX);
+            let (Some(d), Some(h)) = (dets.get(di), hists.get(di)) else {
+                continue;
+            };
+            let noises = self.noises(&d.bbox);
+            let Some(t) = self.tracks.iter_mut().find(|t| t.id == *id) else {
+                continue;
+            };
+            t.kf = ConstantVelocityKalman::new(centre(&d.bbox), noises);
+            if let (Some(th), Some(dh)) = (&mut t.appearance, h) {
+                th.blend(dh, rate);
+            }
+            t.last_visible = d.bbox;
+            t.last_seen = now;
+            t.size = (d.bbox.w, d.bbox.h);
+            t.total_visible += 1;
+            t.consecutive_invisible = 0;
+            t.score = d.score;
+            events.push(TrackEvent {
+                id: t.id,
+                kind: TrackEventKind::Updated,
+            });
+        }
+        taken.iter().map(Option::is_some).collect()
     }
 
     /// Deletes the tracks `lost` picks: a confirmed one reports it and is remembered for
