@@ -78,6 +78,16 @@ async fn a_find_keeps_the_posture_its_track_showed_through_a_restart() {
     // A newer posture of the same track replaces it (the person sat up).
     events.emit("s1", sighting(1, 7, Some(Posture::Sitting)));
     find_where(&map, |f| f.posture == Some(Posture::Sitting)).await;
+    // The live map shows a change before its store write returns: restart once it is stored.
+    let t0 = std::time::Instant::now();
+    loop {
+        let stored = store.load_finds().await.expect("load");
+        if stored.first().and_then(|f| f.posture) == Some(Posture::Sitting) {
+            break;
+        }
+        assert!(t0.elapsed() < WAIT, "stored now: {stored:?}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
     let _ = stop.send(true);
 
     // A restarted server has it from the store.
