@@ -11,6 +11,7 @@ use crate::kalman::ConstantVelocityKalman;
 use gs_core::TrackId;
 use nalgebra::{DMatrix, Vector3};
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
 
 /// A person measurement handed to the tracker (any fixed frame: camera or map).
 #[derive(Debug, Clone, PartialEq)]
@@ -117,7 +118,7 @@ pub struct Tracker3d {
     /// The floor in the tracker's frame, once known (see `set_floor`).
     floor: Option<same_person::Floor>,
     /// Pairs of validated tracks on one spot, with the frames in a row they have been.
-    sharing: Vec<(TrackId, TrackId, u32)>,
+    sharing: HashMap<(TrackId, TrackId), u32>,
 }
 
 impl Tracker3d {
@@ -132,7 +133,7 @@ impl Tracker3d {
             skipped: 0,
             viewpoint: Vector3::zeros(),
             floor: None,
-            sharing: Vec::new(),
+            sharing: HashMap::new(),
         }
     }
 
@@ -404,7 +405,7 @@ impl Tracker3d {
             return;
         }
         let up = self.floor.map(|f| f.n);
-        let mut sharing = Vec::new();
+        let mut sharing = HashMap::new();
         let mut gone = vec![false; self.tracks.len()];
         for i in 0..self.tracks.len() {
             for j in i + 1..self.tracks.len() {
@@ -416,16 +417,12 @@ impl Tracker3d {
                 if !same_person::same_spot(&pa, &pb, up.as_ref(), radius, drop) {
                     continue;
                 }
-                let before = self
-                    .sharing
-                    .iter()
-                    .find(|(x, y, _)| (*x, *y) == (a.id, b.id))
-                    .map_or(0, |s| s.2);
-                let n = before + 1;
+                // A map: many tracks on one spot (a hostile stream) must not cost pairs^2.
+                let n = self.sharing.get(&(a.id, b.id)).map_or(0, |n| *n) + 1;
                 if n >= self.cfg.same_person_frames && !gone[i] && !gone[j] {
                     gone[if a.hits >= b.hits { j } else { i }] = true;
                 } else {
-                    sharing.push((a.id, b.id, n));
+                    sharing.insert((a.id, b.id), n);
                 }
             }
         }
