@@ -6,7 +6,8 @@
 //! the aerial scenes' `_high` is their second drone). Prints one JSON line. One thread
 //! (OpenCV), rendering outside the clock. The tracker runs at the flight's frame rate as the
 //! service runs it; `MTDT_CFG='{"tracker":{"frame_rate":null}}'` overrides config fields (JSON),
-//! `DUMP=dir` writes the ground truth and the reported tracks there as CSV.
+//! `DUMP=dir` writes the ground truth and the reported tracks there as CSV (and every person
+//! with a box, with their visibility, as people.csv; the stage's detections as detections.csv).
 
 use gs_core::Detection2D;
 use gs_eval::readers::MotRow;
@@ -104,6 +105,10 @@ fn main() {
     };
     let mut m = Mtdt2d::new(cfg).expect("pipeline (bash scripts/models.sh?)");
     let (mut log, mut gt) = (TrackLog::new(), Vec::new());
+    // Every person with a box, with their visibility (for `DUMP`).
+    let mut all_people: Vec<String> = Vec::new();
+    // The stage's detections (source, score) per frame (for `DUMP`).
+    let mut all_dets: Vec<String> = Vec::new();
     let (mut wall, mut cpu) = (0.0, 0.0);
     // `SKIP=irregular|K`: the stage skips frames as a busy one does (scored on the frames it
     // processed); `SKIP_TELL=0` keeps the tracker blind to the skipped frames.
@@ -128,6 +133,12 @@ fn main() {
         let f = sim.render(i).expect("render");
         let seq = i as u64 + 1;
         for p in &f.people {
+            if let Some(b) = p.bbox {
+                all_people.push(format!(
+                    "{seq},{},{:.1},{:.1},{:.1},{:.1},{:.3}\n",
+                    p.id, b.x, b.y, b.w, b.h, p.visibility
+                ));
+            }
             if let (Some(b), true) = (p.bbox, p.visibility >= MIN_VISIBILITY) {
                 gt.push(MotRow {
                     frame: seq as i64,
@@ -156,6 +167,13 @@ fn main() {
         wall += t.elapsed().as_secs_f64();
         cpu += thread_cpu_s() - c;
         log.push(seq, &out.tracks);
+        for d in &out.detections {
+            let b = d.bbox;
+            all_dets.push(format!(
+                "{seq},{},{:.1},{:.1},{:.1},{:.1},{:.3}\n",
+                d.source, b.x, b.y, b.w, b.h, d.score
+            ));
+        }
         if tell {
             m.skip_frames(skip_after as u32);
         }
@@ -184,6 +202,8 @@ fn main() {
         };
         std::fs::write(format!("{dir}/gt.csv"), csv(&gt)).expect("write gt");
         std::fs::write(format!("{dir}/tracks.csv"), csv(&rows)).expect("write tracks");
+        std::fs::write(format!("{dir}/people.csv"), all_people.concat()).expect("write people");
+        std::fs::write(format!("{dir}/detections.csv"), all_dets.concat()).expect("write dets");
     }
     // Only the frames the stage processed are scored (no bridged states between them).
     let rows: Vec<MotRow> = rows

@@ -23,6 +23,8 @@ pub const FETCH_COMMAND: &str = "bash scripts/models.sh";
 pub const SOURCE: &str = "ssdlite";
 /// OpenCV's import description of the graph (no weights), generated once from the model.
 const TEXT_GRAPH: &str = include_str!("../graphs/ssdlite_mobilenet_v2_person.pbtxt");
+/// Default [`LearnedConfig::weak_score`]: ByteTrack's low-score floor (0.1).
+pub const WEAK_SCORE: f64 = 0.1;
 /// Values per row of OpenCV's DetectionOutput: image, label, score, x1, y1, x2, y2.
 const ROW: usize = 7;
 
@@ -44,8 +46,11 @@ pub struct LearnedConfig {
     pub swap_rb: bool,
     /// Label of the person class in the network's output.
     pub person_label: f32,
-    /// Minimum score of a kept detection.
+    /// Minimum score of a person (a detection that may start a track).
     pub min_score: f64,
+    /// Minimum score of a weak detection (`weak_score` <= score < `min_score`): it only keeps
+    /// a live track going (see `weak`); `min_score` or above: none kept.
+    pub weak_score: f64,
     /// Smallest kept box height, pixels of the frame.
     pub min_height: f64,
 }
@@ -61,6 +66,7 @@ impl Default for LearnedConfig {
             swap_rb: true,
             person_label: 1.0,
             min_score: 0.3,
+            weak_score: WEAK_SCORE,
             min_height: 8.0,
         }
     }
@@ -139,7 +145,7 @@ impl LearnedPeople {
         &self.cfg
     }
 
-    /// People in a BGR frame (the whole frame resized to the network input).
+    /// People in a BGR frame (the whole frame resized to the network input), weak ones too.
     pub fn detect(&mut self, bgr: &Mat) -> Result<Vec<Detection2D>> {
         if bgr.empty() || bgr.channels() != 3 {
             return Err(MtdtError::InvalidInput(
@@ -163,11 +169,13 @@ impl LearnedPeople {
     }
 }
 
-/// Person boxes in frame pixels from DetectionOutput rows (normalised corners).
+/// Person boxes in frame pixels from DetectionOutput rows (normalised corners), weak ones
+/// (score >= `weak_score`) included.
 pub fn parse_rows(rows: &[f32], cfg: &LearnedConfig, width: i32, height: i32) -> Vec<Detection2D> {
     let (w, h) = (f64::from(width), f64::from(height));
+    let floor = cfg.min_score.min(cfg.weak_score);
     rows.chunks_exact(ROW)
-        .filter(|r| r[1] == cfg.person_label && f64::from(r[2]) >= cfg.min_score)
+        .filter(|r| r[1] == cfg.person_label && f64::from(r[2]) >= floor)
         .filter_map(|r| {
             let clamp = |v: f32| f64::from(v).clamp(0.0, 1.0);
             let (x1, y1) = (clamp(r[3]) * w, clamp(r[4]) * h);
@@ -193,7 +201,7 @@ mod tests {
         let rows = [
             0.0, 1.0, 0.9, 0.5, 0.25, 0.75, 1.2,  // person, clamped at the bottom
             0.0, 2.0, 0.9, 0.1, 0.1, 0.2, 0.4,    // another class
-            0.0, 1.0, 0.1, 0.1, 0.1, 0.2, 0.4,    // below the score floor
+            0.0, 1.0, 0.05, 0.1, 0.1, 0.2, 0.4,   // below the weak floor
             0.0, 1.0, 0.8, 0.3, 0.3, 0.3, 0.5,    // zero width
         ];
         let d = parse_rows(&rows, &cfg, 640, 480);

@@ -24,6 +24,7 @@ pub mod skeleton;
 pub mod skeleton_depth;
 pub mod tracker2d;
 pub mod upper_body;
+pub mod weak;
 
 pub use assign::{assign, Assignment};
 pub use error::{MtdtError, Result};

@@ -297,6 +297,7 @@ impl Mtdt2d {
     pub fn process_bgr(&mut self, bgr: &Mat, external: &[Detection2D]) -> Result<FrameResult> {
         self.frame += 1;
         let mut blobs = Vec::new();
+        let mut weak = Vec::new();
         let detections = match self.cfg.detector {
             DetectorKind::External => external
                 .iter()
@@ -315,12 +316,12 @@ impl Mtdt2d {
                     .collect()
             }
             DetectorKind::MotionHog => self.motion_hog(bgr, &mut blobs)?,
-            DetectorKind::Learned => self.learned_or_flow(bgr)?,
+            DetectorKind::Learned => self.learned_or_flow(bgr, &mut weak)?,
             DetectorKind::Auto => {
                 if self.camera_still(bgr)? {
                     self.motion_hog(bgr, &mut blobs)?
                 } else {
-                    self.learned_or_flow(bgr)?
+                    self.learned_or_flow(bgr, &mut weak)?
                 }
             }
             DetectorKind::UpperBody => {
@@ -354,7 +355,7 @@ impl Mtdt2d {
             ),
         };
         self.tracker.set_camera_moving(moving);
-        let (tracks, events) = self.tracker.update_with_appearance(&detections, &hists);
+        let (tracks, events) = self.tracker.update_with_weak(&detections, &hists, &weak);
         if let Some(u) = &mut self.upper {
             learn_hues(u, &tracks, &detections, self.cfg.upper_body.covered_iou)?;
         }
@@ -408,8 +409,13 @@ impl Mtdt2d {
         Ok(still)
     }
 
-    /// The learned detector on every `learned_every`-th frame, flow-propagated boxes between.
-    fn learned_or_flow(&mut self, bgr: &Mat) -> Result<Vec<Detection2D>> {
+    /// The learned detector on every `learned_every`-th frame, flow-propagated boxes between;
+    /// its weak detections go to `weak`.
+    fn learned_or_flow(
+        &mut self,
+        bgr: &Mat,
+        weak: &mut Vec<Detection2D>,
+    ) -> Result<Vec<Detection2D>> {
         let k = u64::from(self.cfg.learned_every.max(1));
         let detect_now = self.learned_frames.is_multiple_of(k);
         self.learned_frames += 1;
@@ -429,10 +435,14 @@ impl Mtdt2d {
                 })
                 .collect());
         }
-        match &mut self.learned {
-            Some(l) => l.detect(bgr),
-            None => Ok(Vec::new()),
-        }
+        let found = match &mut self.learned {
+            Some(l) => l.detect(bgr)?,
+            None => Vec::new(),
+        };
+        let bar = self.cfg.learned.min_score;
+        let (strong, faint): (Vec<_>, Vec<_>) = found.into_iter().partition(|d| d.score >= bar);
+        *weak = faint;
+        Ok(strong)
     }
 
     /// Predicted boxes of the tracks that motion explained recently.

@@ -6,6 +6,7 @@ use crate::appearance::{AppearanceCost, Histogram};
 use crate::assign::{assign, strongest};
 use crate::kalman::{ConstantVelocityKalman, KalmanParams};
 use crate::reid::{LostTracks, ReidConfig};
+use crate::weak::{match_weak, WeakConfig};
 use gs_core::{BBox, Detection2D, TrackId};
 use nalgebra::{DMatrix, Vector2};
 use serde::{Deserialize, Serialize};
@@ -71,6 +72,8 @@ pub struct TrackerConfig {
     pub appearance: AppearanceCost,
     /// Re-identification of recently deleted tracks by appearance.
     pub reid: ReidConfig,
+    /// Weak detections (see [`Tracker2d::update_with_weak`]) matched to the tracks left.
+    pub weak: WeakConfig,
     /// Detections associated per frame; beyond it the highest-scoring are kept (the
     /// assignment costs memory in the square of detections plus tracks).
     pub max_detections: usize,
@@ -95,6 +98,7 @@ impl Default for TrackerConfig {
             size_smoothing: 1.0,
             appearance: AppearanceCost::default(),
             reid: ReidConfig::default(),
+            weak: WeakConfig::default(),
             max_detections: DEFAULT_MAX_DETECTIONS,
             max_tracks: DEFAULT_MAX_TRACKS,
         }
@@ -384,6 +388,20 @@ impl Tracker2d {
         detections: &[Detection2D],
         appearance: &[Option<Histogram>],
     ) -> (Vec<TrackState>, Vec<TrackEvent>) {
+        self.update_with_weak(detections, appearance, &[])
+    }
+
+    /// As [`Tracker2d::update_with_appearance`], with `weak` detections too (scored below the
+    /// detector's bar for a new person): once the others are assigned, a track left without
+    /// one that was seen recently takes the weak box overlapping its prediction
+    /// (`TrackerConfig::weak`); weak boxes start no track and leave the track's colours as
+    /// they are (a half-hidden person's box holds the occluder's).
+    pub fn update_with_weak(
+        &mut self,
+        detections: &[Detection2D],
+        appearance: &[Option<Histogram>],
+        weak: &[Detection2D],
+    ) -> (Vec<TrackState>, Vec<TrackEvent>) {
         let steps = std::mem::take(&mut self.skipped).saturating_add(1);
         self.frame += u64::from(steps);
         let now = self.frame;
@@ -411,41 +429,18 @@ impl Tracker2d {
             &self.cost_matrix(&dets, &hists),
             self.cfg.cost_of_non_assignment,
         );
-        let alpha = self.cfg.size_smoothing.clamp(0.0, 1.0);
         let rate = self.cfg.appearance.update_rate;
         for &(ti, di) in &a.matches {
             let t = &mut self.tracks[ti];
-            let d = &dets[di];
-            t.kf.correct(&centre(&d.bbox));
             match (&mut t.appearance, &hists[di]) {
                 (Some(th), Some(dh)) => th.blend(dh, rate),
                 (th @ None, Some(dh)) => *th = Some(dh.clone()),
                 _ => {}
             }
-            t.last_visible = d.bbox;
-            t.last_seen = now;
-            t.size = (
-                alpha * d.bbox.w + (1.0 - alpha) * t.size.0,
-                alpha * d.bbox.h + (1.0 - alpha) * t.size.1,
-            );
-            t.age += 1;
-            t.total_visible += 1;
-            t.consecutive_invisible = 0;
-            t.score = d.score;
-            if !t.confirmed && t.total_visible > self.cfg.min_visible_count {
-                t.confirmed = true;
-                events.push(TrackEvent {
-                    id: t.id,
-                    kind: TrackEventKind::Created,
-                });
-            } else if t.confirmed {
-                events.push(TrackEvent {
-                    id: t.id,
-                    kind: TrackEventKind::Updated,
-                });
-            }
+            self.take(ti, &dets[di], now, &mut events);
         }
-        for &ti in &a.unassigned_tracks {
+        let unassigned = self.take_weak(&a.unassigned_tracks, weak, now, &mut events);
+        for &ti in &unassigned {
             let t = &mut self.tracks[ti];
             t.age += 1;
             let was_visible = t.consecutive_invisible == 0;
@@ -507,6 +502,68 @@ impl Tracker2d {
             });
         }
         (self.tracks.iter().map(Track::state).collect(), events)
+    }
+
+    /// Track `ti` takes detection `d` this frame (its colours are the caller's).
+    fn take(&mut self, ti: usize, d: &Detection2D, now: u64, events: &mut Vec<TrackEvent>) {
+        let alpha = self.cfg.size_smoothing.clamp(0.0, 1.0);
+        let min_visible_count = self.cfg.min_visible_count;
+        let t = &mut self.tracks[ti];
+        t.kf.correct(&centre(&d.bbox));
+        t.last_visible = d.bbox;
+        t.last_seen = now;
+        t.size = (
+            alpha * d.bbox.w + (1.0 - alpha) * t.size.0,
+            alpha * d.bbox.h + (1.0 - alpha) * t.size.1,
+        );
+        t.age += 1;
+        t.total_visible += 1;
+        t.consecutive_invisible = 0;
+        t.score = d.score;
+        if !t.confirmed && t.total_visible > min_visible_count {
+            t.confirmed = true;
+            events.push(TrackEvent {
+                id: t.id,
+                kind: TrackEventKind::Created,
+            });
+        } else if t.confirmed {
+            events.push(TrackEvent {
+                id: t.id,
+                kind: TrackEventKind::Updated,
+            });
+        }
+    }
+
+    /// The second association: of the tracks `open` (left by the strong detections), those
+    /// seen recently take the `weak` boxes overlapping their prediction. Returns the tracks
+    /// still without a detection.
+    fn take_weak(
+        &mut self,
+        open: &[usize],
+        weak: &[Detection2D],
+        now: u64,
+        events: &mut Vec<TrackEvent>,
+    ) -> Vec<usize> {
+        if !self.cfg.weak.enabled {
+            return open.to_vec();
+        }
+        let max_invisible = self.cfg.weak.max_invisible;
+        let eligible: Vec<usize> = open
+            .iter()
+            .copied()
+            .filter(|&ti| self.tracks[ti].consecutive_invisible <= max_invisible)
+            .collect();
+        let weak: Vec<&Detection2D> = weak.iter().filter(|d| d.bbox.is_valid()).collect();
+        let predicted: Vec<BBox> = eligible.iter().map(|&ti| self.tracks[ti].bbox()).collect();
+        let boxes: Vec<BBox> = weak.iter().map(|d| d.bbox).collect();
+        let pairs = match_weak(&predicted, &boxes, self.cfg.weak.min_iou);
+        let mut taken = vec![false; self.tracks.len()];
+        for (k, wi) in pairs {
+            let ti = eligible[k];
+            self.take(ti, weak[wi], now, events);
+            taken[ti] = true;
+        }
+        open.iter().copied().filter(|&ti| !taken[ti]).collect()
     }
 
     /// A coasting confirmed track takes back the candidate that looks like it where it was
