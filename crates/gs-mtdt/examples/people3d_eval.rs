@@ -8,12 +8,15 @@
 //! same-person rule off (ablation). `--dump DIR` writes each sequence's served heads and true heads (with visibility) as CSV
 //! for diagnosis (e.g. with py-motmetrics); `--world` tracks in the world frame with the true camera pose (`process_in_world`);
 //! `--diag` prints where the false people far from everyone stand; `--pose-net` loads
-//! models/openpose_mobilenet_thin.pb so that sitting and lying people are looked for too.
+//! models/openpose_mobilenet_thin.pb so that sitting and lying people are looked for too;
+//! `PEOPLE3D_CFG='{"tracker":{"level_velocity":false}}'` overrides config fields.
 //!
 //! Sequences: people_crossing (= tuned), tuned_all (people_crossing, demo, loop_flight),
 //! validation_arc, validation_group, validation (both), close_pair, group_of_three,
 //! coat_stand (default: tuned and validation). Prints one line per sequence.
 
+#[path = "../tests/support/json_patch.rs"]
+mod json_patch;
 #[allow(dead_code)]
 #[path = "../tests/support/sim3d.rs"]
 mod sim3d;
@@ -106,11 +109,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             other => return Err(format!("unknown sequence {other}").into()),
         }
     }
-    let mut cfg = if learnt {
+    let cfg = if learnt {
         People3dConfig::default().with_learnt_fusion()
     } else {
         People3dConfig::default()
     };
+    // `PEOPLE3D_CFG='{"tracker":{...}}'` overrides config fields (parameter studies).
+    let mut cfg = json_patch::patched(cfg, "PEOPLE3D_CFG");
     if no_cascade {
         cfg.tracker.matching_cascade = false;
     }

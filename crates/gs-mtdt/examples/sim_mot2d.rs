@@ -9,6 +9,9 @@
 //! `DUMP=dir` writes the ground truth and the reported tracks there as CSV (and every person
 //! with a box, with their visibility, as people.csv; the stage's detections as detections.csv).
 
+#[path = "../tests/support/json_patch.rs"]
+mod json_patch;
+
 use gs_core::Detection2D;
 use gs_eval::readers::MotRow;
 use gs_eval::{evaluate_mot_challenge, Mot2dConfig};
@@ -27,16 +30,6 @@ fn high(mut cfg: SimConfig) -> SimConfig {
 }
 
 /// Overwrites `a`'s fields with `b`'s, recursively.
-fn merge(a: &mut serde_json::Value, b: &serde_json::Value) {
-    if let (Some(ao), Some(bo)) = (a.as_object_mut(), b.as_object()) {
-        for (k, v) in bo {
-            merge(ao.entry(k.clone()).or_insert(serde_json::Value::Null), v);
-        }
-    } else {
-        *a = b.clone();
-    }
-}
-
 fn thread_cpu_s() -> f64 {
     std::fs::read_to_string("/proc/thread-self/schedstat")
         .ok()
@@ -86,17 +79,7 @@ fn main() {
     let mut cfg = cfg;
     cfg.tracker.frame_rate = Some(sim.config().fps);
     // `MTDT_CFG='{"tracker":{...}}'` overrides fields of the chosen config (parameter studies).
-    let cfg = match std::env::var("MTDT_CFG") {
-        Ok(patch) => {
-            let mut v = serde_json::to_value(&cfg).expect("config as json");
-            merge(
-                &mut v,
-                &serde_json::from_str(&patch).expect("MTDT_CFG is json"),
-            );
-            serde_json::from_value(v).expect("MTDT_CFG fits Mtdt2dConfig")
-        }
-        Err(_) => cfg,
-    };
+    let cfg = json_patch::patched(cfg, "MTDT_CFG");
     let learned = cfg.detector == DetectorKind::Learned;
     // The onboard detector of the drone `bench finds` flies as this one (seeded per drone).
     let onboard = gs_sim::OnboardDetector {

@@ -92,3 +92,26 @@ fn two_people_shoulder_to_shoulder_stay_two() {
     assert_eq!(ids.len(), 2, "{ids:?}");
     assert!(served[10..].iter().all(|n| *n == 2), "{served:?}");
 }
+
+/// Most confirmed tracks at once over a person detected at the head and, in every frame, a
+/// second time at the shoulder 0.18 m aside and 0.32 m lower.
+fn most_tracks_at_once(one_head_per_spot: bool) -> usize {
+    let mut t = tracker(Tracker3dConfig {
+        one_head_per_spot,
+        ..Tracker3dConfig::default()
+    });
+    (0..60)
+        .map(|_| {
+            let out = t.update(&[at(0.0, 1.72, 3.0), at(0.12, 1.40, 3.13)]);
+            out.iter().filter(|s| s.confirmed).count()
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+#[test]
+fn a_second_piece_under_a_head_never_becomes_a_person() {
+    assert_eq!(most_tracks_at_once(true), 1);
+    // Without the rule the shoulder is a second person until the two tracks merge.
+    assert!(most_tracks_at_once(false) > 1);
+}

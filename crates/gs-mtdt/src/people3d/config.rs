@@ -443,6 +443,10 @@ pub struct Tracker3dConfig {
     /// one person: people crossing pass each other's spot within a few frames, a person's
     /// two tracks stay (0.33 s at 30 fps).
     pub same_person_frames: u32,
+    /// Of two detections on one spot (`same_person_radius` across the floor, the lower at
+    /// most `same_person_max_drop` under the other), the lower is a second piece of that
+    /// person (a shoulder beside a half-hidden head) and is left out of tracking.
+    pub one_head_per_spot: bool,
     /// Confident detections a new track needs to be validated.
     pub validate_hits: u32,
     /// Existence probability a new track needs to be validated.
@@ -501,6 +505,7 @@ impl Default for Tracker3dConfig {
             same_person_radius: 0.2,
             same_person_max_drop: 0.45,
             same_person_frames: 10,
+            one_head_per_spot: true,
             validate_hits: 3,
             validate_existence: 0.5,
             non_person_memory: 30,

@@ -47,6 +47,26 @@ pub fn nearest_across<'a>(
         .map(|(i, _)| i)
 }
 
+/// Per head, whether a higher head of the same frame stands on its spot (within `radius`
+/// across the floor and `max_drop` above): one person's second piece (a shoulder, an arm)
+/// detected beside their head. Two people's heads are never that close across the floor.
+pub fn under_another(
+    heads: &[Vector3<f64>],
+    up: &Vector3<f64>,
+    radius: f64,
+    max_drop: f64,
+) -> Vec<bool> {
+    heads
+        .iter()
+        .map(|a| {
+            heads.iter().any(|b| {
+                let rise = (b - a).dot(up);
+                rise > 0.0 && same_spot(a, b, Some(up), radius, max_drop)
+            })
+        })
+        .collect()
+}
+
 /// The floor `n . p + d = 0` (unit normal `n` up) in the tracker's frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Floor {
@@ -104,6 +124,21 @@ mod tests {
         // A head 0.6 m lower on the same spot (kneeling by someone lying) is someone else.
         let kneeling = Vector3::new(0.05, -1.0, 3.0);
         assert!(!same_spot(&kneeling, &track, Some(&up), 0.2, 0.45));
+    }
+
+    #[test]
+    fn of_two_heads_on_one_spot_the_lower_is_under_the_other() {
+        let up = Vector3::new(0.0, 0.0, 1.0);
+        let heads = [
+            Vector3::new(0.0, 0.0, 1.55),   // a head
+            Vector3::new(0.12, 0.14, 1.23), // that person's shoulder, 0.18 m aside
+            Vector3::new(0.40, 0.0, 1.70),  // someone 0.4 m away
+            Vector3::new(0.40, 0.05, 1.00), // kneeling by them, 0.7 m lower: someone else
+        ];
+        assert_eq!(
+            under_another(&heads, &up, 0.2, 0.45),
+            vec![false, true, false, false]
+        );
     }
 
     #[test]

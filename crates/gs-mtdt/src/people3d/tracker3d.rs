@@ -199,10 +199,29 @@ impl Tracker3d {
             .filter(|&i| dets[i].head.iter().all(|v| v.is_finite()))
             .collect();
         let conf: Vec<f64> = finite.iter().map(|&i| dets[i].confidence).collect();
-        let kept: Vec<usize> = strongest(&conf, self.cfg.max_measurements)
+        let mut kept: Vec<usize> = strongest(&conf, self.cfg.max_measurements)
             .into_iter()
             .map(|k| finite[k])
             .collect();
+        if let (true, true, Some(f)) = (
+            self.cfg.one_head_per_spot,
+            self.same_person_on(),
+            self.floor,
+        ) {
+            let heads: Vec<Vector3<f64>> = kept.iter().map(|&i| dets[i].head).collect();
+            let under = same_person::under_another(
+                &heads,
+                &f.n,
+                self.cfg.same_person_radius,
+                self.cfg.same_person_max_drop,
+            );
+            kept = kept
+                .into_iter()
+                .zip(under)
+                .filter(|(_, u)| !u)
+                .map(|(i, _)| i)
+                .collect();
+        }
         let picked: Vec<Measurement3d> = kept.iter().map(|&i| dets[i].clone()).collect();
         let mut out = self.update_kept(&picked);
         for t in &mut out {
