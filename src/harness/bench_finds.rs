@@ -121,8 +121,10 @@ fn scene(name: &str, drone: usize) -> anyhow::Result<SimConfig> {
         ("aerial_b", _) => SimConfig::aerial_b_second_drone(),
         ("aerial_c", 0) => SimConfig::aerial_c(),
         ("aerial_c", _) => SimConfig::aerial_c_second_drone(),
+        ("aerial_d", 0) => SimConfig::aerial_d(),
+        ("aerial_d", _) => SimConfig::aerial_d_second_drone(),
         _ => anyhow::bail!(
-            "unknown scene {name} (field_search, aerial, aerial_b, aerial_c, validation_arc, \
+            "unknown scene {name} (field_search, aerial, aerial_b, aerial_c, aerial_d, validation_arc, \
              validation_group, demo_flight)"
         ),
     })
@@ -518,7 +520,10 @@ fn score(
             }));
         }
     }
-    let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len().max(1) as f64).sqrt();
+    // None (null) when no find was scored: an empty sum is -0.0, not a measured error.
+    let rms = (!errors.is_empty())
+        .then(|| (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt());
+    let max_error = errors.iter().copied().reduce(f64::max);
     // People that two drones tracked: in one find with both drones' tracks?
     let mut both = 0;
     let mut both_one_find = 0;
@@ -560,7 +565,7 @@ fn score(
         "finds_of_two_people": two_people,
         "finds_of_no_one": no_one,
         "horizontal_error_rms_m": rms,
-        "horizontal_error_max_m": errors.iter().copied().fold(0.0, f64::max),
+        "horizontal_error_max_m": max_error,
         "scored_finds": errors.len(),
         "people_seen_by_both_drones": both,
         "of_them_in_one_find": both_one_find,

@@ -14,6 +14,7 @@ pub mod person;
 mod posture;
 pub mod presets;
 mod presets_aerial;
+mod presets_aerial_holdout;
 mod presets_field;
 mod presets_holdout;
 mod presets_postures;

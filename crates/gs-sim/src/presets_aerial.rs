@@ -12,7 +12,7 @@ use crate::scene::BlockKind;
 use crate::trajectory::Trajectory;
 
 /// Frames of one orbit (30 s at 30 fps).
-const ORBIT_FRAMES: usize = 900;
+pub(crate) const ORBIT_FRAMES: usize = 900;
 /// The field is this big (its fence is the horizon); the sky is far above any drone.
 const FIELD_SIZE: [f64; 3] = [140.0, 140.0, 90.0];
 /// Daylight: the scene is lit evenly (no lamps).
@@ -22,7 +22,7 @@ const GIMBAL_SIGMA_DEG: f64 = 1.0;
 /// Error of the barometer's height above ground, metres.
 const BARO_SIGMA_M: f64 = 0.5;
 
-fn field(seed: u64, blocks: Vec<BlockSpec>) -> RoomSpec {
+pub(crate) fn field(seed: u64, blocks: Vec<BlockSpec>) -> RoomSpec {
     RoomSpec {
         size: FIELD_SIZE,
         texture_seed: seed,
@@ -34,7 +34,7 @@ fn field(seed: u64, blocks: Vec<BlockSpec>) -> RoomSpec {
 }
 
 /// A shed, a van, a car and crates: what a person may stand behind.
-fn obstacles(shift: [f64; 2]) -> Vec<BlockSpec> {
+pub(crate) fn obstacles(shift: [f64; 2]) -> Vec<BlockSpec> {
     let at = |x: f64, y: f64| [x + shift[0], y + shift[1]];
     let mut v = Vec::new();
     let mut put = |c: [f64; 2], half: [f64; 2], h: f64, kind| {
