@@ -191,6 +191,34 @@ struct Track {
 }
 
 impl Track {
+    /// Marks detection `d` seen by this track at frame `now` (its place, size and colours
+    /// are the caller's); confirms it once seen in more than `min_visible_count` frames.
+    fn seen(
+        &mut self,
+        d: &Detection2D,
+        now: u64,
+        min_visible_count: u32,
+        events: &mut Vec<TrackEvent>,
+    ) {
+        self.last_visible = d.bbox;
+        self.last_seen = now;
+        self.total_visible += 1;
+        self.consecutive_invisible = 0;
+        self.score = d.score;
+        if !self.confirmed && self.total_visible > min_visible_count {
+            self.confirmed = true;
+            events.push(TrackEvent {
+                id: self.id,
+                kind: TrackEventKind::Created,
+            });
+        } else if self.confirmed {
+            events.push(TrackEvent {
+                id: self.id,
+                kind: TrackEventKind::Updated,
+            });
+        }
+    }
+
     fn bbox(&self) -> BBox {
         let c = self.kf.position();
         BBox::new(
@@ -510,28 +538,12 @@ impl Tracker2d {
         let min_visible_count = self.cfg.min_visible_count;
         let t = &mut self.tracks[ti];
         t.kf.correct(&centre(&d.bbox));
-        t.last_visible = d.bbox;
-        t.last_seen = now;
         t.size = (
             alpha * d.bbox.w + (1.0 - alpha) * t.size.0,
             alpha * d.bbox.h + (1.0 - alpha) * t.size.1,
         );
         t.age += 1;
-        t.total_visible += 1;
-        t.consecutive_invisible = 0;
-        t.score = d.score;
-        if !t.confirmed && t.total_visible > min_visible_count {
-            t.confirmed = true;
-            events.push(TrackEvent {
-                id: t.id,
-                kind: TrackEventKind::Created,
-            });
-        } else if t.confirmed {
-            events.push(TrackEvent {
-                id: t.id,
-                kind: TrackEventKind::Updated,
-            });
-        }
+        t.seen(d, now, min_visible_count, events);
     }
 
     /// The second association: of the tracks `open` (left by the strong detections), those
@@ -598,6 +610,7 @@ impl Tracker2d {
             .collect();
         let taken = coasting.reidentify(now, &open, &self.reid.for_coasting());
         let rate = self.cfg.appearance.update_rate;
+        let min_visible_count = self.cfg.min_visible_count;
         for (ci, id) in taken.iter().enumerate() {
             let Some(id) = id else { continue };
             let di = unassigned.get(ci).copied().unwrap_or(usize::MAX);
@@ -612,16 +625,8 @@ impl Tracker2d {
             if let (Some(th), Some(dh)) = (&mut t.appearance, h) {
                 th.blend(dh, rate);
             }
-            t.last_visible = d.bbox;
-            t.last_seen = now;
             t.size = (d.bbox.w, d.bbox.h);
-            t.total_visible += 1;
-            t.consecutive_invisible = 0;
-            t.score = d.score;
-            events.push(TrackEvent {
-                id: t.id,
-                kind: TrackEventKind::Updated,
-            });
+            t.seen(d, now, min_visible_count, events);
         }
         taken.iter().map(Option::is_some).collect()
     }
