@@ -46,9 +46,10 @@ const SETTLE_MAX: Duration = Duration::from_secs(30);
 #[derive(Debug, Clone, clap::Args)]
 pub struct FindsBench {
     /// Scene: field_search (open-air yard, two drones' laps; the default), aerial / aerial_b
-    /// (colour-only drones 20-30 m up; aerial_b is the family nothing was tuned on), aerial_c
-    /// (colour-only drones 10 m and 40 m up, not tuned on either), or a
-    /// single-drone preset (validation_arc, validation_group, demo_flight).
+    /// (colour-only drones 20-30 m up; development), aerial_c (colour-only drones 10 m and 40
+    /// m up; read since session 19, so development too), aerial_d (colour-only, 22 m and 27 m:
+    /// the hold-out, only ever scored), or a single-drone preset (validation_arc,
+    /// validation_group, demo_flight).
     #[arg(long, default_value = "field_search")]
     pub scene: String,
     /// Drones flying the scene at once (1 or 2; the second flies its own path).

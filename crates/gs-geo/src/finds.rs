@@ -5,7 +5,8 @@
 //! people in one camera are two people). Positions are filtered per find (a constant-position
 //! Kalman filter whose process noise is walking speed), so a walker's find follows them.
 
-use nalgebra::Vector3;
+use crate::shift::{drone_shift, ShiftRule};
+use nalgebra::{Vector2, Vector3};
 use std::collections::{BTreeSet, HashMap};
 
 /// Over this long (seconds) a person's walk is taken as straight: the filter's position
@@ -39,6 +40,15 @@ pub struct MergeConfig {
     /// Two finds whose filtered positions come this close (metres, and within the gate) are
     /// one person: closer than the gate, since a filtered position still wanders.
     pub max_absorb_m: f64,
+    /// Join a new track where its sightings lie once shifted by its drone's current offset
+    /// from the map, voted for by everyone that drone sees at the moment (crate::shift).
+    pub join_by_shift: bool,
+    /// The largest offset a drone may have from the map, metres (two receivers' errors).
+    pub shift_max_m: f64,
+    /// A drone's sighting lies on a find when within this of it once shifted, metres.
+    pub shift_inlier_m: f64,
+    /// A drone sees now what it saw within this long, seconds (one GNSS error holds ~1 s).
+    pub shift_age_s: f64,
 }
 
 impl Default for MergeConfig {
@@ -52,6 +62,12 @@ impl Default for MergeConfig {
             walk_speed_mps: 1.5,
             hold_s: 0.5,
             max_absorb_m: 1.5,
+            // Tried, off: on the development flights two drones' first tracks of a pair 3 m
+            // apart still cross-joined (docs/BENCHMARKS.md, session 25).
+            join_by_shift: false,
+            shift_max_m: 4.0,
+            shift_inlier_m: 1.0,
+            shift_age_s: 0.5,
         }
     }
 }
@@ -138,6 +154,8 @@ pub struct FindMerger {
     drone_of: HashMap<String, String>,
     /// When each track was first seen (tracks of finds restored after a restart are not).
     started: HashMap<(String, u64), f64>,
+    /// Where and when each track was last seen (uncorrected), for its drone's offset.
+    last_seen: HashMap<(String, u64), (f64, Vector2<f64>)>,
     next_id: u64,
 }
 
@@ -155,6 +173,7 @@ impl FindMerger {
             held: HashMap::new(),
             drone_of: HashMap::new(),
             started: HashMap::new(),
+            last_seen: HashMap::new(),
             next_id: first_id.max(1),
         }
     }
@@ -196,6 +215,13 @@ impl FindMerger {
             .or_insert_with(|| s.drone_id.clone());
         let start = self.started.entry(key.clone()).or_insert(s.t_s);
         *start = start.min(s.t_s);
+        let seen = self
+            .last_seen
+            .entry(key.clone())
+            .or_insert((s.t_s, s.enu.xy()));
+        if s.t_s >= seen.0 {
+            *seen = (s.t_s, s.enu.xy());
+        }
         let mut changes = Vec::new();
         if self.of_track.contains_key(&key) {
             changes.extend(self.add_known(s));
@@ -210,17 +236,50 @@ impl FindMerger {
     /// Joins every held track whose first sighting is `hold_s` older than `now_s` (call it
     /// now and then: a track seen for less than the hold gets no later sighting to do it).
     pub fn flush_due(&mut self, now_s: f64) -> Vec<FindChange> {
-        let due: Vec<(String, u64)> = self
+        let mut due: Vec<(String, u64)> = self
             .held
             .iter()
             .filter(|(_, v)| v.first().is_some_and(|f| now_s - f.t_s >= self.cfg.hold_s))
             .map(|(k, _)| k.clone())
             .collect();
+        // One session's tracks after another's (not the map's hash order): when two drones'
+        // first tracks fall due together, the second drone's offset is then voted for against
+        // all of the first one's finds, not the one or two made so far.
+        due.sort();
         let mut changes = Vec::new();
         for k in due {
             changes.extend(self.join_held(k));
         }
+        let keep = self.cfg.shift_age_s;
+        self.last_seen.retain(|_, (t, _)| now_s - *t <= keep);
         changes
+    }
+
+    /// The offset of `key`'s drone from the map at `t_s`, voted for by where its tracks seen
+    /// then (and `at`, the held track's mean) lie against the finds; zero when it cannot tell.
+    fn shift_of(&self, key: &(String, u64), at: Vector2<f64>, t_s: f64) -> Vector2<f64> {
+        if !self.cfg.join_by_shift {
+            return Vector2::zeros();
+        }
+        let age = self.cfg.shift_age_s;
+        let seen: Vec<Vector2<f64>> = self
+            .last_seen
+            .iter()
+            .filter(|(k, (t, _))| k.0 == key.0 && k.1 != key.1 && (t_s - t).abs() <= age)
+            .map(|(_, (_, p))| *p)
+            .chain(std::iter::once(at))
+            .collect();
+        let finds: Vec<Vector2<f64>> = self
+            .finds
+            .values()
+            .filter(|f| (t_s - f.last_s).abs() <= self.cfg.window_s)
+            .map(|f| f.enu.xy())
+            .collect();
+        let rule = ShiftRule {
+            max_m: self.cfg.shift_max_m,
+            inlier_m: self.cfg.shift_inlier_m,
+        };
+        drone_shift(&seen, &finds, &rule).unwrap_or_else(Vector2::zeros)
     }
 
     /// Joins a held track to the find nearest its sightings' mean (or a new one), then
@@ -238,9 +297,15 @@ impl FindMerger {
             sigma_m: held.iter().map(|h| h.sigma_m).sum::<f64>() / n,
             ..last
         };
+        // Where its drone's offset from the map puts it.
+        let d = self.shift_of(&key, mean.enu.xy(), mean.t_s);
+        let probe = Sighting {
+            enu: mean.enu + Vector3::new(d.x, d.y, 0.0),
+            ..mean
+        };
         let mut changes = Vec::new();
         let mut rest = held.into_iter();
-        match self.nearest(&mean, None) {
+        match self.nearest(&probe, None) {
             Some(id) => {
                 self.of_track.insert(key, id);
             }

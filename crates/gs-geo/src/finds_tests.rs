@@ -222,3 +222,44 @@ fn a_track_restarted_after_a_miss_joins_its_predecessors_find() {
     }
     assert_eq!(m.finds().count(), 2, "two people in one frame");
 }
+
+/// Drone a sees three people (two of them 3 m apart) for two seconds; from the second second
+/// drone b sees them too, all 2.2 m east of where they are (its GNSS error). Which of a's
+/// tracks ends up in one find with each of b's.
+fn joined_with_a_common_offset(cfg: MergeConfig) -> Vec<(u64, u64)> {
+    let people = [(0.0, 0.0), (3.0, 0.0), (-4.0, 6.0)];
+    let mut m = FindMerger::new(cfg, 1);
+    for i in 0..60 {
+        let t = i as f64 / 30.0;
+        for (k, (x, y)) in people.iter().enumerate() {
+            m.add(sighting("a", k as u64 + 1, t, *x, *y, 1.6));
+            if t >= 1.0 {
+                m.add(sighting("b", k as u64 + 11, t, x + 2.2, *y, 1.6));
+            }
+        }
+    }
+    m.flush_due(10.0);
+    (1..=3)
+        .filter_map(|a| {
+            let f = find_of(&m, "a", a)?;
+            let b = f.tracks.iter().find(|t| t.0 == "b")?.1;
+            Some((a, b))
+        })
+        .collect()
+}
+
+#[test]
+fn a_drone_whose_fixes_are_off_joins_each_person_to_their_own_find() {
+    let shifted = MergeConfig {
+        join_by_shift: true,
+        ..MergeConfig::default()
+    };
+    assert_eq!(
+        joined_with_a_common_offset(shifted),
+        vec![(1, 11), (2, 12), (3, 13)]
+    );
+    // Joined where its sightings lie (the default), b's view of the western of the two lands
+    // on the eastern one's find.
+    let unshifted = joined_with_a_common_offset(MergeConfig::default());
+    assert!(unshifted.contains(&(2, 11)), "{unshifted:?}");
+}

@@ -21,6 +21,10 @@ pub struct GroundConfig {
     pub min_depression_deg: f64,
     /// Ground points farther than this from the camera are not placed, metres.
     pub max_range_m: f64,
+    /// A box whose bottom lies this close to the image's bottom edge (pixels; the ground
+    /// point's own noise) is cut off by it: the feet are out of view, the ray through the
+    /// box's bottom misses them by metres, and the person is not placed from it.
+    pub edge_margin_px: f64,
 }
 
 impl Default for GroundConfig {
@@ -31,8 +35,15 @@ impl Default for GroundConfig {
             pixel_sigma_px: 3.0,
             min_depression_deg: 8.0,
             max_range_m: 300.0,
+            edge_margin_px: 3.0,
         }
     }
+}
+
+/// Whether the box (left, top, width, height) in an image `height_px` tall is cut off by the
+/// image's bottom edge, so its bottom is not the person's.
+pub fn cut_off_below(bbox: &[f64; 4], height_px: f64, cfg: &GroundConfig) -> bool {
+    bbox[1] + bbox[3] >= height_px - cfg.edge_margin_px
 }
 
 /// A ground point placed from a ray.

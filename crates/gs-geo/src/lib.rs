@@ -9,11 +9,12 @@ pub mod error;
 pub mod export;
 pub mod finds;
 pub mod ground;
+mod shift;
 pub mod track;
 
 pub use align::{AlignConfig, AlignKind, Alignment, GpsAligner};
 pub use enu::EnuFrame;
 pub use error::GeoError;
 pub use finds::{Find, FindChange, FindMerger, MergeConfig, Sighting};
-pub use ground::{ground_pixel, intersect_ground, GroundConfig, GroundHit};
+pub use ground::{cut_off_below, ground_pixel, intersect_ground, GroundConfig, GroundHit};
 pub use track::{GpsTrack, TrackConfig};

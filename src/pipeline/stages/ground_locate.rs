@@ -8,8 +8,8 @@
 use super::geo_locate::Located;
 use gs_core::{GeoFix, Intrinsics, RgbdFrame};
 use gs_geo::{
-    ground_pixel, intersect_ground, AlignConfig, AlignKind, EnuFrame, GpsAligner, GpsTrack,
-    GroundConfig, TrackConfig,
+    cut_off_below, ground_pixel, intersect_ground, AlignConfig, AlignKind, EnuFrame, GpsAligner,
+    GpsTrack, GroundConfig, TrackConfig,
 };
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
@@ -109,6 +109,9 @@ impl GroundLocator {
     /// Where the person in `bbox` (left, top, width, height) on the frame last observed is.
     pub fn locate(&self, bbox: &[f64; 4]) -> Option<Located> {
         let (cam, ground_z) = self.camera.as_ref()?;
+        if cut_off_below(bbox, f64::from(self.intrinsics.height), &self.cfg) {
+            return None;
+        }
         let (u, v) = ground_pixel(bbox);
         let (x, y) = self.intrinsics.normalize(u, v);
         let focal = self.intrinsics.fx.max(self.intrinsics.fy);
@@ -175,6 +178,10 @@ mod tests {
             last = loc.locate(&[feet.x - w / 2.0, feet.y - h + w / 2.0, w, h]);
         }
         let l = last.expect("placed");
+        // A box cut off by the image's bottom edge is not placed: its feet are out of view.
+        let h = f64::from(k.height);
+        assert!(loc.locate(&[300.0, h - 40.0, 12.0, 40.0]).is_none());
+        assert!(loc.locate(&[300.0, h - 60.0, 12.0, 40.0]).is_some());
         let got = enu.to_enu(&GeoFix::new(l.lat, l.lon, l.alt).expect("fix"));
         assert!((got - person).xy().norm() < 0.05, "{got} vs {person}");
         assert!(l.sigma_m > 0.5 && l.sigma_m < 3.0, "{}", l.sigma_m);
