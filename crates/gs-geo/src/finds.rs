@@ -215,12 +215,16 @@ impl FindMerger {
             .or_insert_with(|| s.drone_id.clone());
         let start = self.started.entry(key.clone()).or_insert(s.t_s);
         *start = start.min(s.t_s);
-        let seen = self
-            .last_seen
-            .entry(key.clone())
-            .or_insert((s.t_s, s.enu.xy()));
-        if s.t_s >= seen.0 {
-            *seen = (s.t_s, s.enu.xy());
+        // Only the offset vote reads where tracks were last seen: no work on every sighting
+        // while it is off.
+        if self.cfg.join_by_shift {
+            let seen = self
+                .last_seen
+                .entry(key.clone())
+                .or_insert((s.t_s, s.enu.xy()));
+            if s.t_s >= seen.0 {
+                *seen = (s.t_s, s.enu.xy());
+            }
         }
         let mut changes = Vec::new();
         if self.of_track.contains_key(&key) {
@@ -250,8 +254,10 @@ impl FindMerger {
         for k in due {
             changes.extend(self.join_held(k));
         }
-        let keep = self.cfg.shift_age_s;
-        self.last_seen.retain(|_, (t, _)| now_s - *t <= keep);
+        if self.cfg.join_by_shift {
+            let keep = self.cfg.shift_age_s;
+            self.last_seen.retain(|_, (t, _)| now_s - *t <= keep);
+        }
         changes
     }
 
