@@ -37,6 +37,8 @@ const TRACK_MATCH_M: f64 = 0.5;
 const TRACK_MATCH_IOU: f64 = 0.3;
 /// A track is "of several people" when more than this share of its states matched others.
 const MIXED_SHARE: f64 = 0.1;
+/// `--seed` steps the scene's seeds by this (a drone's own step is 1000).
+const SEED_STRIDE: u64 = 7919;
 /// The search map is idle once no find changed for this long.
 const SETTLE: Duration = Duration::from_secs(2);
 /// Longest wait for the search map after the flights.
@@ -80,6 +82,10 @@ pub struct FindsBench {
     /// (the session's default) has to find the people in the images.
     #[arg(long)]
     pub server_detector: bool,
+    /// Another draw of the scene's noise (GNSS fixes, the onboard detector's boxes): 0 is
+    /// the scene as published; each other value is one more independent trial of it.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
 }
 
 /// When each find first appeared, and the (session, seq) of the frame that made it.
@@ -154,6 +160,8 @@ fn render(a: &FindsBench, drone: usize, slam: bool, mp: &MultiProgress) -> anyho
     if drone > 0 {
         cfg.seed += 1000 * drone as u64;
     }
+    // Apart from the drones' 1000s.
+    cfg.seed += SEED_STRIDE * a.seed;
     let sim = Simulator::new(cfg).context("building the simulated flight")?;
     // The first frames of the flight (a shorter sequence would fly the same path faster).
     let n = a.frames.unwrap_or(sim.len()).min(sim.len());
@@ -165,7 +173,7 @@ fn render(a: &FindsBench, drone: usize, slam: bool, mp: &MultiProgress) -> anyho
     pb.set_message(drone.to_string());
     let (mut frames, mut truth) = (Vec::new(), Vec::new());
     let onboard = gs_sim::OnboardDetector {
-        seed: 0x0b0a + drone as u64,
+        seed: 0x0b0a + drone as u64 + SEED_STRIDE * a.seed,
         ..Default::default()
     };
     for i in 0..n {

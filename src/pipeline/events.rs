@@ -219,6 +219,11 @@ pub struct SightingEvent {
     /// its GPS track) are dated back by it on the search map.
     #[serde(default)]
     pub age_s: f64,
+    /// When its frame was taken, nanoseconds on the drone's clock (the frame's timestamp):
+    /// the search map dates sightings by it, mapped onto its own clock at each session's
+    /// first sighting, so a flight replayed faster than it was flown keeps its own time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub taken_ns: Option<i64>,
     /// The person's posture from their skeleton, when known (2D stage).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<crate::store::PostureDoc>)]

@@ -8,6 +8,7 @@ pub mod jobs;
 pub mod limits;
 pub(crate) mod open;
 pub mod products;
+pub mod search_clock;
 pub mod search_map;
 #[cfg(test)]
 mod search_map_tests;

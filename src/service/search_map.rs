@@ -2,6 +2,7 @@
 //! gs-geo's FindMerger, one map for the whole search. Finds are kept in the store and each
 //! change is published as a `find` event (new, updated, merged) right after it is stored.
 
+use super::search_clock::SearchClock;
 pub use crate::pipeline::events::FindEvent;
 use crate::pipeline::events::{EventBody, EventBus, FindChangeKind, SightingEvent};
 use crate::store::{FindRecord, SightingRef, Store};
@@ -12,8 +13,6 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::{Arc, Mutex, MutexGuard};
 use tokio::sync::broadcast;
 
-/// A sighting is dated back by at most this (seconds).
-const MAX_SIGHTING_AGE_S: f64 = 60.0;
 /// Sightings taken into one store transaction at most.
 const BATCH: usize = 256;
 /// How often held tracks are looked at when no sighting comes.
@@ -21,6 +20,8 @@ const HOLD_TICK: std::time::Duration = std::time::Duration::from_millis(100);
 
 struct Inner {
     merger: FindMerger,
+    /// Dates sightings by their frames' time.
+    clock: SearchClock,
     /// The search's ENU frame: anchored at the first find ever made.
     frame: Option<EnuFrame>,
     /// The newest sighting's frame and box of each find.
@@ -95,6 +96,7 @@ impl SearchMap {
         Self {
             inner: Mutex::new(Inner {
                 merger: FindMerger::new(MergeConfig::default(), 1),
+                clock: SearchClock::default(),
                 frame: None,
                 latest: BTreeMap::new(),
                 by_track: HashMap::new(),
@@ -229,14 +231,10 @@ impl SearchMap {
                     seq: s.seq,
                     bbox: s.bbox,
                 };
-                // A sighting placed late is dated back to its frame (bounded: a drone's
-                // timestamps are not trusted beyond the search window).
-                let age = if s.age_s.is_finite() {
-                    s.age_s.clamp(0.0, MAX_SIGHTING_AGE_S)
-                } else {
-                    0.0
-                };
-                let sighting = sighting_of(&r, now - age, enu, s.at.sigma_m, s.confidence);
+                // Dated by its frame's time (a sighting placed late goes back to its frame).
+                let taken = s.taken_ns.map(|ns| ns as f64 * 1e-9);
+                let t = g.clock.date(&session_id, taken, now, s.age_s);
+                let sighting = sighting_of(&r, t, enu, s.at.sigma_m, s.confidence);
                 if let Some(p) = s.posture {
                     g.postures.insert((r.session_id.clone(), r.track_id), p);
                 }
@@ -245,7 +243,9 @@ impl SearchMap {
                 g.note(changes, Some(&session_id), &mut out);
             }
             // Tracks held long enough that no new sighting joined: joined now.
-            let due = g.merger.flush_due(now);
+            // Each session's on its own clock (a replay runs ahead, two streams apart).
+            let Inner { merger, clock, .. } = &mut *g;
+            let due = merger.flush_due_by(|sess| clock.present(sess, now));
             g.note(due, None, &mut out);
             let Inner {
                 merger, by_track, ..

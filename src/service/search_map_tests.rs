@@ -26,8 +26,16 @@ fn sighting(track_id: u64, seq: u64, posture: Option<Posture>) -> EventBody {
         bbox: None,
         confidence: 0.8,
         age_s: 0.0,
+        taken_ns: None,
         posture,
     })
+}
+
+/// A fresh SQLite store in `dir`.
+async fn sqlite_in(dir: &tempfile::TempDir) -> Store {
+    Store::connect(&format!("sqlite://{}/f.db", dir.path().display()))
+        .await
+        .expect("store")
 }
 
 async fn started(
@@ -56,9 +64,7 @@ async fn find_where(map: &SearchMap, ok: impl Fn(&crate::store::FindRecord) -> b
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_find_keeps_the_posture_its_track_showed_through_a_restart() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let store = Store::connect(&format!("sqlite://{}/f.db", dir.path().display()))
-        .await
-        .expect("store");
+    let store = sqlite_in(&dir).await;
     let events = EventBus::new(64);
     let (map, stop) = started(&store, &events).await;
     for seq in 1..=3 {
@@ -95,4 +101,34 @@ async fn a_find_keeps_the_posture_its_track_showed_through_a_restart() {
     let finds = again.list();
     assert_eq!(finds.len(), 1);
     assert_eq!(finds[0].posture, Some(Posture::Sitting));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_flight_replayed_in_a_burst_keeps_its_frames_time_on_the_map() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let store = sqlite_in(&dir).await;
+    let events = EventBus::new(256);
+    let (map, _stop) = started(&store, &events).await;
+    // Three seconds of a drone's flight at 30 fps, sent as fast as the server takes it.
+    let t0_ns = 5_000_000_000_i64;
+    for seq in 1..=90u64 {
+        let EventBody::Sighting(mut s) = sighting(1, seq, None) else {
+            unreachable!("a sighting");
+        };
+        s.taken_ns = Some(t0_ns + (seq as i64 - 1) * 1_000_000_000 / 30);
+        events.emit("s1", EventBody::Sighting(s));
+    }
+    find_where(&map, |f| f.sightings >= 90).await;
+    let f = &map.list()[0];
+    let span = (f.last_seen_at - f.first_seen_at).num_milliseconds();
+    // The frames' 2.97 s, not the few milliseconds they took to arrive.
+    assert!((2960..=2980).contains(&span), "seen over {span} ms");
+    // It starts where the server got the flight's first sighting, not in the drone's epoch.
+    let lag = (chrono::Utc::now() - f.first_seen_at).num_seconds().abs();
+    assert!(
+        lag < 10,
+        "first seen {} (now {})",
+        f.first_seen_at,
+        chrono::Utc::now()
+    );
 }

@@ -34,9 +34,10 @@ pub struct FindRecord {
     pub alt: f64,
     /// Horizontal standard deviation of the position, metres.
     pub sigma_m: f64,
-    /// First sighting (server clock).
+    /// First sighting: its frame's time on the server's clock (the drone's timestamps, mapped
+    /// where its session's first sighting came).
     pub first_seen_at: DateTime<Utc>,
-    /// Last sighting (server clock).
+    /// Last sighting (its frame's time on the server's clock).
     pub last_seen_at: DateTime<Utc>,
     /// Sightings merged into it.
     pub sightings: u64,

@@ -2,10 +2,15 @@
 //! the search's ENU frame) merged into finds. A track stays with its find; a new track joins
 //! the nearest find within the gate (the same person seen again, or by another drone) unless
 //! that find is being seen at the same moment by another track of the same session (two
-//! people in one camera are two people). Positions are filtered per find (a constant-position
-//! Kalman filter whose process noise is walking speed), so a walker's find follows them.
+//! people in one camera are two people), or that track goes on lying metres from another
+//! drone's track of it (a start-up offset joined two people). Positions are filtered per find (a
+//! constant-position Kalman filter whose process noise is walking speed), so a walker's find
+//! follows them; a sighting that comes late (another drone's stream lags) is weighed by how far
+//! the person may have walked since and compared with where its find was then.
 
+use crate::disagree::Disagreements;
 use crate::shift::{drone_shift, ShiftRule};
+use crate::trail::Trail;
 use nalgebra::{Vector2, Vector3};
 use std::collections::{BTreeSet, HashMap};
 
@@ -49,6 +54,21 @@ pub struct MergeConfig {
     pub shift_inlier_m: f64,
     /// A drone sees now what it saw within this long, seconds (one GNSS error holds ~1 s).
     pub shift_age_s: f64,
+    /// How far back a find's past positions are kept, seconds: a drone whose stream lags
+    /// (a slow link, a replay) is compared with where the people were when it saw them.
+    pub trail_s: f64,
+    /// A find's past positions are kept at least this far apart, seconds.
+    pub trail_step_s: f64,
+    /// A find has walked on from a past position once this far from it, metres (closer, its
+    /// filtered position now is the better estimate of where it was).
+    pub walked_on_m: f64,
+    /// Two drones' sightings within this long of each other were taken at once, seconds.
+    pub together_s: f64,
+    /// Two drones' tracks of one find seen at once for this long (seconds) are compared...
+    pub disagree_after_s: f64,
+    /// ...and are two people if on average farther apart than this, metres (beyond the gate:
+    /// what a start-up offset joined, not what a drone's error swings).
+    pub disagree_m: f64,
 }
 
 impl Default for MergeConfig {
@@ -68,6 +88,12 @@ impl Default for MergeConfig {
             shift_max_m: 4.0,
             shift_inlier_m: 1.0,
             shift_age_s: 0.5,
+            trail_s: 30.0,
+            trail_step_s: 0.2,
+            walked_on_m: 2.0,
+            together_s: 0.1,
+            disagree_after_s: 10.0,
+            disagree_m: 2.5,
         }
     }
 }
@@ -83,7 +109,7 @@ pub struct Sighting {
     pub track_id: u64,
     /// The frame.
     pub seq: u64,
-    /// When, seconds on a clock shared by all drones (the server's receive time).
+    /// When, seconds on a clock shared by all drones (its frame's time on the server's clock).
     pub t_s: f64,
     /// Where, in the search's ENU frame, metres.
     pub enu: Vector3<f64>,
@@ -156,6 +182,14 @@ pub struct FindMerger {
     started: HashMap<(String, u64), f64>,
     /// Where and when each track was last seen (uncorrected), for its drone's offset.
     last_seen: HashMap<(String, u64), (f64, Vector2<f64>)>,
+    /// Each find's filtered position over the last `trail_s`, oldest first (time, position).
+    trails: HashMap<u64, Trail>,
+    /// Each track's sightings over the last `trail_s` (to compare two drones' at one moment).
+    track_trails: HashMap<(String, u64), Trail>,
+    /// How far apart two drones' tracks of one find were seen.
+    disagreements: Disagreements,
+    /// The finds each track was found not to be (it does not join them again).
+    vetoed: HashMap<(String, u64), BTreeSet<u64>>,
     next_id: u64,
 }
 
@@ -174,6 +208,10 @@ impl FindMerger {
             drone_of: HashMap::new(),
             started: HashMap::new(),
             last_seen: HashMap::new(),
+            trails: HashMap::new(),
+            track_trails: HashMap::new(),
+            disagreements: Disagreements::default(),
+            vetoed: HashMap::new(),
             next_id: first_id.max(1),
         }
     }
@@ -184,6 +222,7 @@ impl FindMerger {
             self.of_track.insert((sess.clone(), *track), f.id);
         }
         self.next_id = self.next_id.max(f.id + 1);
+        self.trails.insert(f.id, Trail::starting(f.last_s, f.enu));
         self.finds.insert(f.id, f);
     }
 
@@ -209,41 +248,41 @@ impl FindMerger {
             return Vec::new();
         }
         let now = s.t_s;
+        let own = s.session_id.clone();
         let key = (s.session_id.clone(), s.track_id);
         self.drone_of
             .entry(s.session_id.clone())
             .or_insert_with(|| s.drone_id.clone());
         let start = self.started.entry(key.clone()).or_insert(s.t_s);
         *start = start.min(s.t_s);
-        // Only the offset vote reads where tracks were last seen: no work on every sighting
-        // while it is off.
-        if self.cfg.join_by_shift {
-            let seen = self
-                .last_seen
-                .entry(key.clone())
-                .or_insert((s.t_s, s.enu.xy()));
-            if s.t_s >= seen.0 {
-                *seen = (s.t_s, s.enu.xy());
-            }
-        }
+        self.seen(&s);
         let mut changes = Vec::new();
         if self.of_track.contains_key(&key) {
             changes.extend(self.add_known(s));
         } else {
             self.held.entry(key).or_default().push(s);
         }
-        // Tracks held long enough (this one, or one no longer seen) are joined now.
-        changes.extend(self.flush_due(now));
+        // This session's tracks held long enough (this one, or one no longer seen) are joined
+        // now; another drone's clock may lag this one's (a replay streams faster), so its
+        // held tracks wait for its own time.
+        changes.extend(self.flush_due_by(|sess| if sess == own { now } else { f64::NEG_INFINITY }));
         changes
     }
 
     /// Joins every held track whose first sighting is `hold_s` older than `now_s` (call it
     /// now and then: a track seen for less than the hold gets no later sighting to do it).
     pub fn flush_due(&mut self, now_s: f64) -> Vec<FindChange> {
+        self.flush_due_by(|_| now_s)
+    }
+
+    /// Joins every held track whose first sighting is `hold_s` older than its session's
+    /// present, `now_of(session)` (drones' clocks may run apart: a replay runs ahead).
+    pub fn flush_due_by(&mut self, now_of: impl Fn(&str) -> f64) -> Vec<FindChange> {
+        let hold = self.cfg.hold_s;
         let mut due: Vec<(String, u64)> = self
             .held
             .iter()
-            .filter(|(_, v)| v.first().is_some_and(|f| now_s - f.t_s >= self.cfg.hold_s))
+            .filter(|(k, v)| v.first().is_some_and(|f| now_of(&k.0) - f.t_s >= hold))
             .map(|(k, _)| k.clone())
             .collect();
         // One session's tracks after another's (not the map's hash order): when two drones'
@@ -254,10 +293,11 @@ impl FindMerger {
         for k in due {
             changes.extend(self.join_held(k));
         }
-        if self.cfg.join_by_shift {
-            let keep = self.cfg.shift_age_s;
-            self.last_seen.retain(|_, (t, _)| now_s - *t <= keep);
-        }
+        let keep = self.cfg.shift_age_s;
+        self.last_seen.retain(|k, (t, _)| now_of(&k.0) - *t <= keep);
+        let keep = self.cfg.trail_s;
+        self.track_trails
+            .retain(|k, t| t.newest_s().is_some_and(|n| now_of(&k.0) - n <= keep));
         changes
     }
 
@@ -275,11 +315,15 @@ impl FindMerger {
             .map(|(_, (_, p))| *p)
             .chain(std::iter::once(at))
             .collect();
+        // Only finds a shift within the bound can lay a sighting on: the vote's cost then
+        // grows with the people around the drone, not with the whole search's finds.
+        let reach = self.cfg.shift_max_m + self.cfg.shift_inlier_m;
         let finds: Vec<Vector2<f64>> = self
             .finds
             .values()
             .filter(|f| (t_s - f.last_s).abs() <= self.cfg.window_s)
             .map(|f| f.enu.xy())
+            .filter(|f| seen.iter().any(|p| (f - p).norm() <= reach))
             .collect();
         let rule = ShiftRule {
             max_m: self.cfg.shift_max_m,
@@ -342,16 +386,26 @@ impl FindMerger {
             .get(&id)
             .and_then(|f| self.concurrent_track(f, &s));
         if let Some(other) = other {
-            let later_is_mine = self.finds.get(&id).is_some_and(|f| {
-                let at = |k: &(String, u64)| f.tracks.iter().position(|t| t.0 == k.0 && t.1 == k.1);
-                at(&key) > at(&other)
-            });
+            let later_is_mine = self.joined_later(id, &key, &other);
             if later_is_mine {
                 self.detach(id, &key);
                 self.held.entry(key).or_default().push(s);
                 return vec![FindChange::Updated(id)];
             }
             self.detach(id, &other);
+        }
+        // Two drones' tracks that go on disagreeing by more than a drone's error are two
+        // people: the one that joined later leaves, and does not join that find again.
+        if let Some(other) = self.disagreeing_track(id, &s) {
+            let later_is_mine = self.joined_later(id, &key, &other);
+            let leaving = if later_is_mine { key.clone() } else { other };
+            self.vetoed.entry(leaving.clone()).or_default().insert(id);
+            self.disagreements.forget(&leaving);
+            self.detach(id, &leaving);
+            if later_is_mine {
+                self.held.entry(key).or_default().push(s);
+                return vec![FindChange::Updated(id)];
+            }
         }
         self.update(id, s);
         let mut changes = vec![FindChange::Updated(id)];
@@ -363,9 +417,12 @@ impl FindMerger {
                 ..f
             };
             let close = |m: &Self, o: u64| {
-                m.finds
-                    .get(&o)
-                    .is_some_and(|g| horizontal(&g.enu, &probe.enu) <= m.cfg.max_absorb_m)
+                let (Some(a), Some(b)) = (m.finds.get(&id), m.finds.get(&o)) else {
+                    return false;
+                };
+                // Where both were when the one seen longer ago was last seen.
+                let t = a.last_s.min(b.last_s);
+                horizontal(&m.at_time(a, t), &m.at_time(b, t)) <= m.cfg.max_absorb_m
             };
             if let Some(other) = self
                 .nearest(&probe, Some(id))
@@ -377,6 +434,54 @@ impl FindMerger {
             }
         }
         changes
+    }
+
+    /// Whether track `a` joined find `id` after track `b`.
+    fn joined_later(&self, id: u64, a: &(String, u64), b: &(String, u64)) -> bool {
+        self.finds.get(&id).is_some_and(|f| {
+            let at = |k: &(String, u64)| f.tracks.iter().position(|t| t.0 == k.0 && t.1 == k.1);
+            at(a) > at(b)
+        })
+    }
+
+    /// Where and when `s`'s track was seen.
+    fn seen(&mut self, s: &Sighting) {
+        let key = (s.session_id.clone(), s.track_id);
+        let (keep, step) = (self.cfg.trail_s, self.cfg.together_s);
+        let trail = self.track_trails.entry(key.clone()).or_default();
+        if trail.newest_s().is_none_or(|t| s.t_s >= t) {
+            trail.record(s.t_s, s.enu, keep, step);
+        }
+        let seen = self.last_seen.entry(key).or_insert((s.t_s, s.enu.xy()));
+        if s.t_s >= seen.0 {
+            *seen = (s.t_s, s.enu.xy());
+        }
+    }
+
+    /// Another drone's track in find `id` that, seen at the same moments as `s`'s track for
+    /// `disagree_after_s`, lay on average farther than `disagree_m` from it.
+    fn disagreeing_track(&mut self, id: u64, s: &Sighting) -> Option<(String, u64)> {
+        let key = (s.session_id.clone(), s.track_id);
+        let f = self.finds.get(&id)?;
+        let mut out = None;
+        for (sess, track, _) in f.tracks.iter().filter(|t| t.0 != s.session_id) {
+            let other = (sess.clone(), *track);
+            // Where the other drone saw it at this moment (its stream may lag or lead).
+            let Some(at) = self
+                .track_trails
+                .get(&other)
+                .and_then(|t| t.near(s.t_s, self.cfg.together_s))
+            else {
+                continue;
+            };
+            let (apart, span) = self
+                .disagreements
+                .record(&key, s.enu.xy(), &other, at.xy(), s.t_s);
+            if span >= self.cfg.disagree_after_s && apart > self.cfg.disagree_m {
+                out = Some(other);
+            }
+        }
+        out
     }
 
     /// Another track of `s`'s session in find `f` seen at the same time as `s`'s track.
@@ -440,6 +545,7 @@ impl FindMerger {
         let id = self.next_id;
         self.next_id += 1;
         self.of_track.insert(key.clone(), id);
+        self.trails.insert(id, Trail::starting(s.t_s, s.enu));
         self.finds.insert(
             id,
             Find {
@@ -471,7 +577,11 @@ impl FindMerger {
             .filter(|f| (s.t_s - f.last_s).abs() <= self.cfg.window_s)
             // Another track of this session seen at the same time is another person.
             .filter(|f| self.concurrent_track(f, s).is_none())
-            .map(|f| (f.id, horizontal(&f.enu, &s.enu), f.sigma_m))
+            .filter(|f| {
+                let vetoed = self.vetoed.get(&(s.session_id.clone(), s.track_id));
+                !vetoed.is_some_and(|v| v.contains(&f.id))
+            })
+            .map(|f| (f.id, horizontal(&self.at_time(f, s.t_s), &s.enu), f.sigma_m))
             .filter(|(_, d, sigma)| {
                 let gate = self.cfg.gate_sigmas * sigma.hypot(s.sigma_m);
                 *d <= gate.min(self.cfg.max_gate_m)
@@ -485,11 +595,15 @@ impl FindMerger {
         let Some(f) = self.finds.get_mut(&id) else {
             return;
         };
-        let dt = (s.t_s - f.last_s).max(0.0);
+        let dt = s.t_s - f.last_s;
         // A person may set off at walking speed any moment: over a second they go that far,
         // whether the drones saw them once or thirty times in it.
-        let prior = f.filter_var + walk.powi(2) * dt * WALK_MEMORY_S.max(dt);
-        let meas = s.sigma_m.powi(2).max(f64::EPSILON);
+        let walked = |dt: f64| walk.powi(2) * dt * WALK_MEMORY_S.max(dt);
+        let prior = f.filter_var + walked(dt.max(0.0));
+        // A sighting older than the find's newest (another drone's, come late) tells where
+        // the person was then: as a measure of where they are now it is off by as far as
+        // they may have walked since.
+        let meas = s.sigma_m.powi(2).max(f64::EPSILON) + walked((-dt).max(0.0));
         let gain = prior / (prior + meas);
         f.enu += (s.enu - f.enu) * gain;
         f.best_sigma_m = f.best_sigma_m.min(s.sigma_m);
@@ -511,12 +625,32 @@ impl FindMerger {
         if s.t_s >= f.latest.t_s {
             f.latest = s;
         }
+        let (t, at) = (f.last_s, f.enu);
+        let (keep, step) = (self.cfg.trail_s, self.cfg.trail_step_s);
+        self.trails.entry(id).or_default().record(t, at, keep, step);
+    }
+
+    /// Where find `f` was at `t_s`: for a time before its newest sighting, the kept position
+    /// nearest that time if the person has walked on from there since; else its position now
+    /// (then a better estimate of a person standing than the filter's guess at the time).
+    fn at_time(&self, f: &Find, t_s: f64) -> Vector3<f64> {
+        if t_s >= f.last_s - self.cfg.trail_step_s || t_s < f.first_s {
+            return f.enu;
+        }
+        self.trails
+            .get(&f.id)
+            .and_then(|t| t.nearest(t_s))
+            .filter(|then| horizontal(then, &f.enu) > self.cfg.walked_on_m)
+            .unwrap_or(f.enu)
     }
 
     fn absorb(&mut self, into: u64, from: u64) {
         let Some(gone) = self.finds.remove(&from) else {
             return;
         };
+        if let Some(t) = self.trails.remove(&from) {
+            self.trails.entry(into).or_default().absorb(t);
+        }
         for (sess, track, _) in &gone.tracks {
             self.of_track.insert((sess.clone(), *track), into);
         }

@@ -263,3 +263,99 @@ fn a_drone_whose_fixes_are_off_joins_each_person_to_their_own_find() {
     let unshifted = joined_with_a_common_offset(MergeConfig::default());
     assert!(unshifted.contains(&(2, 11)), "{unshifted:?}");
 }
+
+#[test]
+fn a_drone_whose_stream_lags_joins_a_walker_where_they_were_and_does_not_drag_them_back() {
+    // A walker going east at 1.2 m/s for 20 s; drone A's sightings come as they are taken,
+    // drone B's (the same walker) 8 s late, dated by their frames.
+    let walker = |t: f64| 1.2 * t;
+    let lag = 8.0;
+    let mut m = FindMerger::new(MergeConfig::default(), 1);
+    for i in 0..=600 {
+        let t = i as f64 / 30.0;
+        m.add(sighting(
+            "a",
+            1,
+            t,
+            walker(t) + 0.3 * wobble(i),
+            0.3 * wobble(i + 7),
+            1.5,
+        ));
+        let tb = t - lag;
+        if tb >= 0.0 {
+            let j = i + 1000;
+            m.add(sighting(
+                "b",
+                4,
+                tb,
+                walker(tb) + 0.3 * wobble(j),
+                0.3 * wobble(j + 7),
+                1.5,
+            ));
+        }
+    }
+    m.flush_due(30.0);
+    let finds: Vec<&Find> = m.finds().collect();
+    assert_eq!(finds.len(), 1, "{finds:#?}");
+    assert_eq!(finds[0].drones.len(), 2);
+    // Where the walker is now, not where drone B last saw them 8 s (9.6 m) back.
+    let dx = finds[0].enu.x - walker(20.0);
+    assert!(dx.abs() < 1.0, "the find is {dx} m from the walker");
+}
+
+#[test]
+fn two_drones_tracks_joined_across_a_pair_at_start_up_part_once_seen_apart_long_enough() {
+    // Two people 3 m apart. Drone B's first half second is 3 m west (its GNSS filter has one
+    // fix), so its track of the eastern person joins the western one's find; then B is right.
+    let people = [(1, 0.0), (2, 3.0)];
+    let run = |cfg: MergeConfig| {
+        let mut m = FindMerger::new(cfg, 1);
+        for i in 0..(20 * 30) {
+            let t = i as f64 / 30.0;
+            for (track, x) in people {
+                m.add(sighting(
+                    "a",
+                    track,
+                    t,
+                    x + 0.4 * wobble(4 * i + track as usize),
+                    0.0,
+                    1.5,
+                ));
+            }
+            if i >= 15 {
+                let off = if t < 1.0 { -3.0 } else { 0.0 };
+                for (track, x) in people {
+                    let w = 0.4 * wobble(4 * i + 2 + track as usize);
+                    m.add(sighting("b", 10 + track, t, x + off + w, 0.0, 1.5));
+                }
+            }
+        }
+        m.flush_due(30.0);
+        let mut joined: Vec<Vec<(String, u64)>> = m
+            .finds()
+            .map(|f| {
+                let mut v: Vec<(String, u64)> =
+                    f.tracks.iter().map(|t| (t.0.clone(), t.1)).collect();
+                v.sort();
+                v
+            })
+            .collect();
+        joined.sort();
+        joined
+    };
+    let both = |a: u64, b: u64| vec![("a".to_string(), a), ("b".to_string(), b)];
+    let parted = run(MergeConfig::default());
+    assert!(parted.contains(&both(1, 11)), "{parted:?}");
+    assert!(parted.contains(&both(2, 12)), "{parted:?}");
+    // Without the rule B's eastern track stays with the western person.
+    let stuck = run(MergeConfig {
+        disagree_m: f64::INFINITY,
+        ..MergeConfig::default()
+    });
+    assert!(
+        stuck
+            .iter()
+            .any(|f| f.contains(&("a".to_string(), 1)) && f.contains(&("b".to_string(), 12))),
+        "{stuck:?}"
+    );
+}

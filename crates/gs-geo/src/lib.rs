@@ -4,6 +4,7 @@
 //! Pure maths and text; no I/O.
 
 pub mod align;
+mod disagree;
 pub mod enu;
 pub mod error;
 pub mod export;
@@ -11,6 +12,7 @@ pub mod finds;
 pub mod ground;
 mod shift;
 pub mod track;
+mod trail;
 
 pub use align::{AlignConfig, AlignKind, Alignment, GpsAligner};
 pub use enu::EnuFrame;

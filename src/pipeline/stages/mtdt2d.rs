@@ -279,6 +279,7 @@ impl Stage for Mtdt2dStage {
                         bbox: Some(t.bbox),
                         confidence: t.score,
                         age_s: 0.0,
+                        taken_ns: Some(frame.timestamp_ns),
                         posture: self.skeletons.posture(t.id.0),
                     };
                     ctx.events.push(ev.to_stage_event());

@@ -211,6 +211,7 @@ impl SightingJoin {
             bbox: c.bbox,
             confidence: c.confidence,
             age_s: age_ns as f64 * 1e-9,
+            taken_ns: Some(timestamp_ns),
             posture: c.posture,
         })
     }
