@@ -452,9 +452,12 @@ impl FindMerger {
         if trail.newest_s().is_none_or(|t| s.t_s >= t) {
             trail.record(s.t_s, s.enu, keep, step);
         }
-        let seen = self.last_seen.entry(key).or_insert((s.t_s, s.enu.xy()));
-        if s.t_s >= seen.0 {
-            *seen = (s.t_s, s.enu.xy());
+        // Only the offset vote reads where tracks were last seen.
+        if self.cfg.join_by_shift {
+            let seen = self.last_seen.entry(key).or_insert((s.t_s, s.enu.xy()));
+            if s.t_s >= seen.0 {
+                *seen = (s.t_s, s.enu.xy());
+            }
         }
     }
 
