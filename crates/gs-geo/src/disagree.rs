@@ -58,6 +58,12 @@ impl Disagreements {
     pub(crate) fn forget(&mut self, track: &TrackKey) {
         self.tallies.retain(|(a, b), _| a != track && b != track);
     }
+
+    /// Keeps only the pairs of which a track is still `live` (a pair whose tracks are both
+    /// gone is never compared again).
+    pub(crate) fn retain_live(&mut self, live: impl Fn(&TrackKey) -> bool) {
+        self.tallies.retain(|(a, b), _| live(a) || live(b));
+    }
 }
 
 #[cfg(test)]
@@ -74,6 +80,11 @@ mod tests {
         let (m, span) = d.record(&b, Vector2::new(1.5, 0.0), &a, Vector2::zeros(), 3.0);
         assert!((m - 0.5).abs() < 1e-9, "{m}");
         assert!((span - 2.0).abs() < 1e-9);
+        d.retain_live(|k| *k == a);
+        assert!(
+            d.record(&a, Vector2::zeros(), &b, Vector2::zeros(), 3.5).1 > 0.0,
+            "kept"
+        );
         d.forget(&b);
         let (m, span) = d.record(&a, Vector2::new(3.0, 0.0), &b, Vector2::zeros(), 4.0);
         assert!((m - 3.0).abs() < 1e-9 && span == 0.0, "forgotten");

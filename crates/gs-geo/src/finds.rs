@@ -265,7 +265,7 @@ impl FindMerger {
         // This session's tracks held long enough (this one, or one no longer seen) are joined
         // now; another drone's clock may lag this one's (a replay streams faster), so its
         // held tracks wait for its own time.
-        changes.extend(self.flush_due_by(|sess| if sess == own { now } else { f64::NEG_INFINITY }));
+        changes.extend(self.join_due(|sess| if sess == own { now } else { f64::NEG_INFINITY }));
         changes
     }
 
@@ -276,8 +276,22 @@ impl FindMerger {
     }
 
     /// Joins every held track whose first sighting is `hold_s` older than its session's
-    /// present, `now_of(session)` (drones' clocks may run apart: a replay runs ahead).
+    /// present, `now_of(session)` (drones' clocks may run apart: a replay runs ahead), and
+    /// forgets what was kept of tracks no longer seen.
     pub fn flush_due_by(&mut self, now_of: impl Fn(&str) -> f64) -> Vec<FindChange> {
+        let changes = self.join_due(&now_of);
+        let keep = self.cfg.shift_age_s;
+        self.last_seen.retain(|k, (t, _)| now_of(&k.0) - *t <= keep);
+        let keep = self.cfg.trail_s;
+        self.track_trails
+            .retain(|k, t| t.newest_s().is_some_and(|n| now_of(&k.0) - n <= keep));
+        let live = &self.track_trails;
+        self.disagreements.retain_live(|k| live.contains_key(k));
+        changes
+    }
+
+    /// Joins every held track whose first sighting is `hold_s` older than `now_of(session)`.
+    fn join_due(&mut self, now_of: impl Fn(&str) -> f64) -> Vec<FindChange> {
         let hold = self.cfg.hold_s;
         let mut due: Vec<(String, u64)> = self
             .held
@@ -293,11 +307,6 @@ impl FindMerger {
         for k in due {
             changes.extend(self.join_held(k));
         }
-        let keep = self.cfg.shift_age_s;
-        self.last_seen.retain(|k, (t, _)| now_of(&k.0) - *t <= keep);
-        let keep = self.cfg.trail_s;
-        self.track_trails
-            .retain(|k, t| t.newest_s().is_some_and(|n| now_of(&k.0) - n <= keep));
         changes
     }
 

@@ -27,26 +27,25 @@ impl Trail {
         }
     }
 
-    /// The kept position nearest in time to `t_s` (none kept: `None`).
-    pub(crate) fn nearest(&self, t_s: f64) -> Option<Vector3<f64>> {
-        let i = self.0.partition_point(|(t, _)| *t < t_s);
-        let before = i.checked_sub(1).and_then(|k| self.0.get(k));
-        match (before, self.0.get(i)) {
-            (Some(a), Some(b)) if t_s - a.0 <= b.0 - t_s => Some(a.1),
-            (_, Some(b)) => Some(b.1),
-            (a, None) => a.map(|a| a.1),
-        }
-    }
-
-    /// The kept position nearest in time to `t_s` if kept within `tol_s` of it.
-    pub(crate) fn near(&self, t_s: f64, tol_s: f64) -> Option<Vector3<f64>> {
+    /// The kept (time, position) nearest in time to `t_s`; the earlier one on a tie.
+    fn closest(&self, t_s: f64) -> Option<&(f64, Vector3<f64>)> {
         let i = self.0.partition_point(|(t, _)| *t < t_s);
         [i.checked_sub(1), Some(i)]
             .into_iter()
             .flatten()
             .filter_map(|k| self.0.get(k))
-            .filter(|(t, _)| (t - t_s).abs() <= tol_s)
             .min_by(|a, b| (a.0 - t_s).abs().total_cmp(&(b.0 - t_s).abs()))
+    }
+
+    /// The kept position nearest in time to `t_s` (none kept: `None`).
+    pub(crate) fn nearest(&self, t_s: f64) -> Option<Vector3<f64>> {
+        self.closest(t_s).map(|(_, p)| *p)
+    }
+
+    /// The kept position nearest in time to `t_s` if kept within `tol_s` of it.
+    pub(crate) fn near(&self, t_s: f64, tol_s: f64) -> Option<Vector3<f64>> {
+        self.closest(t_s)
+            .filter(|(t, _)| (t - t_s).abs() <= tol_s)
             .map(|(_, p)| *p)
     }
 
