@@ -36,6 +36,9 @@ pub struct FindQuery {
         pattern = r"^-?(180(\.0+)?|(1[0-7][0-9]|[0-9]{1,2})(\.[0-9]+)?),-?(90(\.0+)?|[0-8]?[0-9](\.[0-9]+)?),-?(180(\.0+)?|(1[0-7][0-9]|[0-9]{1,2})(\.[0-9]+)?),-?(90(\.0+)?|[0-8]?[0-9](\.[0-9]+)?)$"
     )]
     pub bbox: Option<String>,
+    /// Only confirmed finds (`true`: seen by two drones or often enough) or only tentative
+    /// ones (`false`: a glimpse of one drone); both when absent.
+    pub confirmed: Option<bool>,
 }
 
 /// The search map's finds.
@@ -92,6 +95,7 @@ fn filtered(state: &ApiState, q: &FindQuery) -> crate::Result<Vec<FindRecord>> {
         .filter(|f| q.since.is_none_or(|t| f.last_seen_at >= t))
         .filter(|f| q.until.is_none_or(|t| f.first_seen_at <= t))
         .filter(|f| bbox.as_ref().is_none_or(|b| b.contains(f)))
+        .filter(|f| q.confirmed.is_none_or(|c| f.confirmed == c))
         .collect())
 }
 
@@ -106,6 +110,7 @@ fn geo(f: &FindRecord) -> GeoFind {
         last_seen: f.last_seen_at.to_rfc3339(),
         drones: f.drones.clone(),
         sightings: f.sightings,
+        confirmed: f.confirmed,
         confidence: f.confidence,
         posture: f.posture.map(|p| p.as_str().to_string()),
     }

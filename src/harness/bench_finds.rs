@@ -47,7 +47,8 @@ const SETTLE_MAX: Duration = Duration::from_secs(30);
 /// Flags of `bench finds`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct FindsBench {
-    /// Scene: field_search (open-air yard, two drones' laps; the default), aerial / aerial_b
+    /// Scene: field_search (open-air yard, two depth drones' laps; the default), field_holdout
+    /// (another yard, the depth drones' hold-out, only ever scored), aerial / aerial_b
     /// (colour-only drones 20-30 m up; development), aerial_c (colour-only drones 10 m and 40
     /// m up; read since session 19, so development too), aerial_d (colour-only, 22 m and 27 m:
     /// the hold-out, only ever scored), or a single-drone preset (validation_arc,
@@ -119,6 +120,8 @@ fn scene(name: &str, drone: usize) -> anyhow::Result<SimConfig> {
     Ok(match (name, drone) {
         ("field_search", 0) => SimConfig::field_search(),
         ("field_search", _) => SimConfig::field_search_second_drone(),
+        ("field_holdout", 0) => SimConfig::field_holdout(),
+        ("field_holdout", _) => SimConfig::field_holdout_second_drone(),
         ("validation_arc", _) => SimConfig::validation_arc(),
         ("validation_group", _) => SimConfig::validation_group(),
         ("demo_flight", _) => SimConfig::demo_flight(),
@@ -131,7 +134,7 @@ fn scene(name: &str, drone: usize) -> anyhow::Result<SimConfig> {
         ("aerial_d", 0) => SimConfig::aerial_d(),
         ("aerial_d", _) => SimConfig::aerial_d_second_drone(),
         _ => anyhow::bail!(
-            "unknown scene {name} (field_search, aerial, aerial_b, aerial_c, aerial_d, validation_arc, \
+            "unknown scene {name} (field_search, field_holdout, aerial, aerial_b, aerial_c, aerial_d, validation_arc, \
              validation_group, demo_flight)"
         ),
     })
@@ -470,6 +473,10 @@ fn score(
     // clean tracks that the merging joined?
     let mut mixed_finds = Vec::new();
     let mut per_find = Vec::new();
+    let mut nobody = Vec::new();
+    let mut no_one_confirmed = 0;
+    // People in at least one confirmed find (the rest only in tentative ones, or none).
+    let mut confirmed_people: BTreeSet<u64> = BTreeSet::new();
     let (mut no_one, mut two_people) = (0, 0);
     let mut finds_of: BTreeMap<u64, usize> = BTreeMap::new();
     // Per person: the drones whose tracks of them are in one find.
@@ -481,7 +488,18 @@ fn score(
             .filter_map(|(s, t, _)| people_of.get(&(s.clone(), *t)).copied())
             .collect();
         match people.len() {
-            0 => no_one += 1,
+            0 => {
+                no_one += 1;
+                no_one_confirmed += usize::from(f.confirmed);
+                // Where a find of no one lies, to tell furniture from a track gone astray.
+                let at = GeoFix::new(f.lat, f.lon, f.alt).map(|g| enu.to_enu(&g));
+                let (e, n) = at.map_or((f64::NAN, f64::NAN), |v| (v.x, v.y));
+                nobody.push(json!({
+                    "id": f.id, "east_m": e, "north_m": n, "sigma_m": f.sigma_m,
+                    "sightings": f.sightings, "drones": f.drones, "tracks": f.tracks.len(),
+                    "confirmed": f.confirmed,
+                }));
+            }
             1 => {}
             _ => {
                 two_people += 1;
@@ -497,6 +515,9 @@ fn score(
             }
         }
         for p in &people {
+            if f.confirmed {
+                confirmed_people.insert(*p);
+            }
             *finds_of.entry(*p).or_default() += 1;
             let sessions: BTreeSet<String> = f
                 .tracks
@@ -586,6 +607,10 @@ fn score(
             .map(|((s, t), v)| json!({"session": s, "track": t, "votes": v}))
             .collect::<Vec<_>>(),
         "finds_of_two_people_detail": mixed_finds,
+        "finds_of_no_one_detail": nobody,
+        "confirmed_finds": finds.iter().filter(|f| f.confirmed).count(),
+        "confirmed_finds_of_no_one": no_one_confirmed,
+        "people_in_a_confirmed_find": confirmed_people.len(),
         "people_split_detail": split_detail(finds, &finds_of, &people_of),
     })
 }

@@ -331,6 +331,7 @@ fn record_of(g: &Inner, id: u64) -> Option<FindRecord> {
         first_seen_at: time_of(f.first_s),
         last_seen_at: time_of(f.last_s),
         sightings: f.sightings,
+        confirmed: f.confirmed(g.merger.config()),
         confidence: f.confidence,
         drones: f.drones.iter().cloned().collect(),
         tracks: f.tracks.clone(),

@@ -41,6 +41,10 @@ pub struct FindRecord {
     pub last_seen_at: DateTime<Utc>,
     /// Sightings merged into it.
     pub sightings: u64,
+    /// Seen by two drones or at least `MergeConfig::confirm_sightings` (10) times; a
+    /// tentative find (false) is a glimpse of one drone: a person seen briefly, or something
+    /// of person height that a few frames took for one. Listed either way.
+    pub confirmed: bool,
     /// Highest detector confidence of its sightings.
     pub confidence: f64,
     /// The drones that saw it.
@@ -77,6 +81,10 @@ struct FindRow {
 
 impl FindRow {
     fn into_record(self) -> crate::Result<FindRecord> {
+        let sightings = to_u64(self.sightings, "sightings")?;
+        let drones: Vec<String> = from_json(&self.drones, "find drones")?;
+        // Derived, not stored: the search map runs the default merging rules.
+        let confirmed = gs_geo::confirmed(sightings, drones.len(), &gs_geo::MergeConfig::default());
         Ok(FindRecord {
             id: to_u64(self.id, "id")?,
             lat: self.lat,
@@ -85,9 +93,10 @@ impl FindRow {
             sigma_m: self.sigma_m,
             first_seen_at: self.first_seen_at,
             last_seen_at: self.last_seen_at,
-            sightings: to_u64(self.sightings, "sightings")?,
+            sightings,
+            confirmed,
             confidence: self.confidence,
-            drones: from_json(&self.drones, "find drones")?,
+            drones,
             tracks: from_json(&self.tracks, "find tracks")?,
             latest: from_json(&self.latest, "find latest")?,
             posture: self

@@ -26,13 +26,18 @@ def main():
                 f"document.querySelectorAll('path.find-marker').length === {expected}")
             seen["markers"] = b.eval("document.querySelectorAll('path.find-marker').length")
             seen["newest"] = b.eval("document.querySelectorAll('path.find-marker.newest').length")
+            seen["tentative"] = b.eval(
+                "document.querySelectorAll('path.find-marker.tentative').length")
+            seen["tentative_listed"] = b.eval(
+                "[...document.querySelectorAll('#find-list li')]"
+                ".filter((li) => li.textContent.includes('(tentative)')).length")
             seen["paths_drawn"] = b.wait("document.querySelectorAll('path.drone-path').length > 0")
             seen["paths"] = b.eval("document.querySelectorAll('path.drone-path').length")
             seen["list"] = b.eval("document.querySelectorAll('#find-list li').length")
             seen["grid_note"] = b.eval("document.getElementById('grid-note').textContent")
             seen["leaflet_loaded"] = b.eval("typeof L === 'object' && typeof L.map === 'function'")
             first = b.eval("Math.min(...window.sar.markers.keys())")
-            b.eval(f"window.sar.markers.get({first}).fire('click')")
+            b.eval(f"(window.sar.markers.get({first}).fire('click'), true)")
             seen["detail_shown"] = b.wait(
                 f"!document.getElementById('find-detail').hidden && "
                 f"document.getElementById('fd-id').textContent === '{first}'")

@@ -16,6 +16,10 @@ use serde_json::Value;
 
 /// Frames streamed (the 3D tracker confirms a person after 8).
 const FRAMES: usize = 60;
+/// Frames the second drone streams: fewer sightings than confirm a find.
+const GLIMPSE_FRAMES: usize = 8;
+/// How far east of the first the second drone flies, metres (its people are others).
+const GLIMPSE_EAST_M: f64 = 80.0;
 /// A fix every this many frames (10 Hz at 30 fps).
 const GPS_EVERY: usize = 3;
 /// RTK-class receiver, metres.
@@ -88,22 +92,52 @@ async fn enu_conversion_agrees_with_pymap3d_to_a_millimetre() {
 
 /// The sequence with GNSS and odometry, and the camera's ENU positions by seq.
 fn render() -> (Vec<proto::Frame>, SimConfig, Vec<Vector3<f64>>) {
+    render_at(origin(), FRAMES)
+}
+
+/// The first `n` frames of the sequence flown at `at`.
+fn render_at(at: GeoFix, n: usize) -> (Vec<proto::Frame>, SimConfig, Vec<Vector3<f64>>) {
     let mut cfg = SimConfig::people_crossing().scaled(0.5);
-    cfg.frames = FRAMES;
+    cfg.frames = n;
     cfg.geo = Some(GeoSpec {
         sigma_m: GPS_SIGMA_M,
         every: GPS_EVERY,
-        ..GeoSpec::at(origin())
+        ..GeoSpec::at(at)
     });
     let sim = Simulator::new(cfg.clone()).expect("sim");
     let mut frames = Vec::new();
     let mut cams = Vec::new();
-    for i in 0..FRAMES {
+    for i in 0..n {
         let f = sim.render(i).expect("render");
         cams.push(f.pose.translation.vector);
         frames.push(encode_rgbd(&f.frame));
     }
     (frames, cfg, cams)
+}
+
+/// Opens a 3D session of `drone` with an RTK receiver; its id.
+async fn open_gnss(
+    c: &mut proto::ingest_client::IngestClient<tonic::transport::Channel>,
+    drone: &str,
+    cfg: &SimConfig,
+) -> String {
+    c.open_session(proto::OpenSessionRequest {
+        drone_id: drone.into(),
+        intrinsics: Some(groundstation::ingest::synth::proto_intrinsics(
+            &cfg.intrinsics,
+        )),
+        depth_scale: cfg.depth_scale,
+        frame_rate: cfg.fps as f32,
+        pipelines: vec![proto::Pipeline::Mtdt3d as i32],
+        wait_for_perception: Some(true),
+        store_frames: Some(true),
+        gps_sigma_m: Some(GPS_SIGMA_M),
+        ..Default::default()
+    })
+    .await
+    .expect("open")
+    .into_inner()
+    .session_id
 }
 
 #[tokio::test]
@@ -123,31 +157,7 @@ async fn people_seen_by_a_gnss_drone_become_finds_on_the_map_in_every_format() {
         .expect("subscribe");
     assert!(events.status().is_success());
     let mut c = srv.client().await;
-    let k = &cfg.intrinsics;
-    let id = c
-        .open_session(proto::OpenSessionRequest {
-            drone_id: "rtk-drone".into(),
-            intrinsics: Some(proto::CameraIntrinsics {
-                fx: k.fx,
-                fy: k.fy,
-                cx: k.cx,
-                cy: k.cy,
-                width: k.width,
-                height: k.height,
-                distortion: vec![],
-            }),
-            depth_scale: cfg.depth_scale,
-            frame_rate: cfg.fps as f32,
-            pipelines: vec![proto::Pipeline::Mtdt3d as i32],
-            wait_for_perception: Some(true),
-            store_frames: Some(true),
-            gps_sigma_m: Some(GPS_SIGMA_M),
-            ..Default::default()
-        })
-        .await
-        .expect("open")
-        .into_inner()
-        .session_id;
+    let id = open_gnss(&mut c, "rtk-drone", &cfg).await;
     let acks = stream(&mut c, for_session(&frames, &id))
         .await
         .expect("stream");
@@ -235,6 +245,27 @@ async fn people_seen_by_a_gnss_drone_become_finds_on_the_map_in_every_format() {
         "{body}"
     );
 
+    // Confirmed (two drones, or seen often) and tentative (a glimpse) partition the finds.
+    let of = |v: &Value| v["finds"].as_array().map_or(0, Vec::len);
+    let confirmed = srv.get_json("/api/v1/finds?confirmed=true").await;
+    let tentative = srv.get_json("/api/v1/finds?confirmed=false").await;
+    assert_eq!(of(&confirmed) + of(&tentative), finds.len());
+    let cfg = gs_geo::MergeConfig::default();
+    for f in finds {
+        let sightings = f["sightings"].as_u64().expect("sightings");
+        let glimpse =
+            sightings < cfg.confirm_sightings && f["drones"].as_array().map(Vec::len) == Some(1);
+        assert_eq!(f["confirmed"], Value::Bool(!glimpse), "{f}");
+    }
+    assert!(
+        of(&confirmed) >= 1,
+        "a person seen all flight is confirmed: {list}"
+    );
+    let r = reqwest::get(format!("{}/api/v1/finds?confirmed=maybe", srv.http))
+        .await
+        .expect("get");
+    assert_eq!(r.status(), 400);
+
     let get = |p: String| {
         let url = format!("{}{p}", srv.http);
         async move {
@@ -299,4 +330,56 @@ async fn people_seen_by_a_gnss_drone_become_finds_on_the_map_in_every_format() {
         rows[1]["gps"].is_null(),
         "seq 2's fix was outside the Earth"
     );
+
+    // A second drone 80 m east glimpses its people for a few frames (its first sightings come
+    // at the third): its finds are tentative, and the map page draws them so.
+    let east = EnuFrame::new(origin())
+        .to_geo(&Vector3::new(GLIMPSE_EAST_M, 0.0, 0.0))
+        .expect("east");
+    let (glimpse, gcfg, _) = render_at(east, GLIMPSE_FRAMES);
+    let gid = open_gnss(&mut c, "glimpse-drone", &gcfg).await;
+    stream(&mut c, for_session(&glimpse, &gid))
+        .await
+        .expect("stream");
+    wait_processed(&srv, &gid, "mtdt3d", GLIMPSE_FRAMES as u64).await;
+    let t0 = std::time::Instant::now();
+    let tentative = loop {
+        let t = srv.get_json("/api/v1/finds?confirmed=false").await;
+        if of(&t) > 0 || t0.elapsed() > std::time::Duration::from_secs(15) {
+            break t;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+    };
+    assert!(
+        of(&tentative) >= 1,
+        "a glimpse is tentative: {tentative} of {}",
+        srv.get_json("/api/v1/finds").await
+    );
+    for f in tentative["finds"].as_array().expect("finds") {
+        assert_eq!(f["drones"], serde_json::json!(["glimpse-drone"]), "{f}");
+        assert!(f["sightings"].as_u64() < Some(gs_geo::MergeConfig::default().confirm_sightings));
+    }
+    let finds = srv.get_json("/api/v1/finds").await;
+    let finds = finds["finds"].as_array().expect("finds").clone();
+
+    // The SAR map page in Chromium: a marker per find, tentative ones drawn (and listed) so,
+    // the path, and a click on a marker shows its coordinates and crop.
+    if let Some(browser) = crate::dashboard_chromium::chromium() {
+        let check = format!("{}/tests/py/sar_map_check.py", env!("CARGO_MANIFEST_DIR"));
+        let url = format!("{}/map", srv.http);
+        let n = finds.len().to_string();
+        let v = python_json(&py, &[&check, &browser, &url, &n]).await;
+        assert_eq!(v["markers_drawn"], true, "{v}");
+        assert_eq!(v["markers"].as_u64(), Some(finds.len() as u64), "{v}");
+        assert_eq!(v["tentative"].as_u64(), Some(of(&tentative) as u64), "{v}");
+        assert_eq!(v["tentative_listed"], v["tentative"], "{v}");
+        assert_eq!(v["paths_drawn"], true, "{v}");
+        assert_eq!(v["list"].as_u64(), Some(finds.len() as u64), "{v}");
+        assert_eq!(v["leaflet_loaded"], true, "{v}");
+        assert_eq!(v["detail_shown"], true, "{v}");
+        assert_eq!(v["crop_shown"], true, "{v}");
+        assert!(v["coords"].as_str().is_some_and(|c| c.contains(',')), "{v}");
+    } else {
+        eprintln!("note: chromium not installed, the SAR map page is not checked");
+    }
 }

@@ -28,6 +28,8 @@ pub struct GeoFind {
     pub drones: Vec<String>,
     /// Sightings merged into it.
     pub sightings: u64,
+    /// Seen by two drones or often enough; false: a tentative glimpse of one drone.
+    pub confirmed: bool,
     /// Highest detector confidence.
     pub confidence: f64,
     /// The person's posture (standing, sitting, lying, unknown), when a skeleton told.
@@ -79,6 +81,7 @@ pub fn finds_geojson(finds: &[GeoFind]) -> Value {
                     "last_seen": f.last_seen,
                     "drones": f.drones,
                     "sightings": f.sightings,
+                    "confirmed": f.confirmed,
                     "confidence": f.confidence,
                     "posture": f.posture,
                 },
@@ -140,8 +143,14 @@ pub fn finds_kml(title: &str, finds: &[GeoFind]) -> String {
             .posture
             .as_deref()
             .map_or_else(String::new, |p| format!("{p}; "));
+        // A tentative find is a glimpse worth a look, not yet a person to send a team to.
+        let (status, suffix) = if f.confirmed {
+            ("", "")
+        } else {
+            ("tentative (one drone, few sightings); ", " (tentative)")
+        };
         let desc = format!(
-            "{posture}within {:.1} m (1 sigma); seen {} times by {}; confidence {:.2}; {} to {}",
+            "{status}{posture}within {:.1} m (1 sigma); seen {} times by {}; confidence {:.2}; {} to {}",
             f.sigma_m,
             f.sightings,
             f.drones.join(", "),
@@ -151,7 +160,7 @@ pub fn finds_kml(title: &str, finds: &[GeoFind]) -> String {
         );
         let _ = write!(
             out,
-            "<Placemark id=\"find-{id}\">\n<name>Find {id}</name>\n<description>{desc}</description>\n\
+            "<Placemark id=\"find-{id}\">\n<name>Find {id}{suffix}</name>\n<description>{desc}</description>\n\
              <TimeSpan><begin>{begin}</begin><end>{end}</end></TimeSpan>\n\
              <Point><coordinates>{lon:.7},{lat:.7},{alt:.2}</coordinates></Point>\n</Placemark>\n",
             id = f.id,
@@ -208,9 +217,26 @@ mod tests {
             last_seen: "2026-12-17T10:01:00Z".into(),
             drones: vec!["d1".into(), "<d&2>".into()],
             sightings: 12,
+            confirmed: true,
             confidence: 0.9,
             posture: Some("lying".into()),
         }
+    }
+
+    #[test]
+    fn a_tentative_find_says_so_in_geojson_and_kml() {
+        let glimpse = GeoFind {
+            confirmed: false,
+            sightings: 3,
+            ..find()
+        };
+        let k = finds_kml("t", &[glimpse.clone(), find()]);
+        assert!(k.contains("<name>Find 3 (tentative)</name>"), "{k}");
+        assert!(k.contains("<description>tentative (one drone"), "{k}");
+        assert_eq!(k.matches("(tentative)").count(), 1, "{k}");
+        let v = finds_geojson(&[glimpse, find()]);
+        assert_eq!(v["features"][0]["properties"]["confirmed"], false);
+        assert_eq!(v["features"][1]["properties"]["confirmed"], true);
     }
 
     #[test]

@@ -69,6 +69,10 @@ pub struct MergeConfig {
     /// ...and are two people if on average farther apart than this, metres (beyond the gate:
     /// what a start-up offset joined, not what a drone's error swings).
     pub disagree_m: f64,
+    /// A find one drone saw fewer times than this is tentative (a glimpse: a person-height
+    /// crate a few frames long, or the first frames of a person); two drones, or this many
+    /// sightings, confirm it.
+    pub confirm_sightings: u64,
 }
 
 impl Default for MergeConfig {
@@ -94,6 +98,7 @@ impl Default for MergeConfig {
             together_s: 0.1,
             disagree_after_s: 10.0,
             disagree_m: 2.5,
+            confirm_sightings: 10,
         }
     }
 }
@@ -150,6 +155,18 @@ pub struct Find {
     pub confidence: f64,
     /// The newest sighting (for its image crop).
     pub latest: Sighting,
+}
+
+impl Find {
+    /// Seen often enough, or by two drones, to be more than a glimpse (`confirm_sightings`).
+    pub fn confirmed(&self, cfg: &MergeConfig) -> bool {
+        confirmed(self.sightings, self.drones.len(), cfg)
+    }
+}
+
+/// Whether a find of `sightings` by `drones` drones is confirmed under `cfg`.
+pub fn confirmed(sightings: u64, drones: usize, cfg: &MergeConfig) -> bool {
+    sightings >= cfg.confirm_sightings || drones >= 2
 }
 
 /// What a sighting did to the map.
@@ -234,6 +251,11 @@ impl FindMerger {
     /// Every find, by id.
     pub fn finds(&self) -> impl Iterator<Item = &Find> {
         self.finds.values()
+    }
+
+    /// The merging rules it runs with.
+    pub fn config(&self) -> &MergeConfig {
+        &self.cfg
     }
 
     /// One find.

@@ -359,3 +359,26 @@ fn two_drones_tracks_joined_across_a_pair_at_start_up_part_once_seen_apart_long_
         "{stuck:?}"
     );
 }
+
+#[test]
+fn a_glimpse_of_one_drone_is_tentative_until_seen_often_or_by_a_second_drone() {
+    let cfg = at_once();
+    let mut m = FindMerger::new(cfg.clone(), 1);
+    let n = cfg.confirm_sightings;
+    for i in 0..n - 1 {
+        m.add(sighting("a", 1, i as f64 * 0.1, 4.0, 4.0, 0.5));
+    }
+    let f = m.get(1).expect("find");
+    assert_eq!(f.sightings, n - 1);
+    assert!(!f.confirmed(&cfg), "one drone, {} sightings", n - 1);
+    m.add(sighting("a", 1, 1.0, 4.0, 4.0, 0.5));
+    assert!(m.get(1).expect("find").confirmed(&cfg));
+    // One sighting of a second drone confirms a glimpse.
+    m.add(sighting("a", 2, 2.0, -6.0, 0.0, 0.5));
+    let two = m.get(2).expect("second find");
+    assert!(!two.confirmed(&cfg));
+    m.add(sighting("b", 9, 2.1, -6.2, 0.1, 0.5));
+    let two = m.get(2).expect("second find");
+    assert_eq!(two.drones.len(), 2);
+    assert!(two.confirmed(&cfg));
+}

@@ -17,6 +17,6 @@ mod trail;
 pub use align::{AlignConfig, AlignKind, Alignment, GpsAligner};
 pub use enu::EnuFrame;
 pub use error::GeoError;
-pub use finds::{Find, FindChange, FindMerger, MergeConfig, Sighting};
+pub use finds::{confirmed, Find, FindChange, FindMerger, MergeConfig, Sighting};
 pub use ground::{cut_off_below, ground_pixel, intersect_ground, GroundConfig, GroundHit};
 pub use track::{GpsTrack, TrackConfig};

@@ -1,6 +1,6 @@
 //! Renders a few frames of a preset as PNGs to look at.
 //!
-//! `cargo run -p gs-sim --example render -- [people_crossing|loop_flight|demo|field_search|aerial|aerial_b|aerial_c|aerial_c_high|postures_a|postures_b] [OUT_DIR] [i,j,k]`
+//! `cargo run -p gs-sim --example render -- [people_crossing|loop_flight|demo|field_search|field_holdout|aerial|aerial_b|aerial_c|aerial_c_high|postures_a|postures_b] [OUT_DIR] [i,j,k]`
 
 use gs_sim::{SimConfig, Simulator};
 use std::path::PathBuf;
@@ -18,6 +18,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "loop_flight" => SimConfig::loop_flight(),
         "demo" => SimConfig::demo(),
         "field_search" => SimConfig::field_search(),
+        "field_holdout" => SimConfig::field_holdout(),
         "aerial" => SimConfig::aerial(),
         "aerial_b" => SimConfig::aerial_b(),
         "aerial_c" => SimConfig::aerial_c(),

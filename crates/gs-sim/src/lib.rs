@@ -16,6 +16,7 @@ pub mod presets;
 mod presets_aerial;
 mod presets_aerial_holdout;
 mod presets_field;
+mod presets_field_holdout;
 mod presets_holdout;
 mod presets_postures;
 mod presets_tuned_flights;

@@ -95,38 +95,40 @@ impl SimConfig {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::Simulator;
 
+    /// The lap spans enough for GNSS to align it, every frame has depth, and the drone sees
+    /// at least `people` people well.
+    pub(crate) fn assert_a_yard_lap(cfg: SimConfig, people: usize) {
+        let sim = Simulator::new(cfg.scaled(0.25)).expect("sim");
+        let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
+        let mut seen = std::collections::BTreeSet::new();
+        for i in (0..sim.len()).step_by(15) {
+            let f = sim.render(i).expect("render");
+            let t = f.pose.translation.vector;
+            for k in 0..2 {
+                lo[k] = lo[k].min(t[k]);
+                hi[k] = hi[k].max(t[k]);
+            }
+            let valid = f
+                .frame
+                .depth
+                .as_ref()
+                .map_or(0, |d| d.data.iter().filter(|v| **v > 0).count());
+            assert!(valid > 0, "frame {i} has no depth");
+            for p in f.people.iter().filter(|p| p.visibility > 0.5) {
+                seen.insert(p.id);
+            }
+        }
+        assert!(hi[0] - lo[0] > 12.0 && hi[1] - lo[1] > 4.0, "{lo:?} {hi:?}");
+        assert!(seen.len() >= people, "people seen: {seen:?}");
+    }
+
     #[test]
     fn both_drones_see_people_in_the_yard_and_the_laps_span_enough_for_gnss() {
-        for cfg in [
-            SimConfig::field_search(),
-            SimConfig::field_search_second_drone(),
-        ] {
-            let sim = Simulator::new(cfg.scaled(0.25)).expect("sim");
-            let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
-            let mut seen = std::collections::BTreeSet::new();
-            for i in (0..sim.len()).step_by(15) {
-                let f = sim.render(i).expect("render");
-                let t = f.pose.translation.vector;
-                for k in 0..2 {
-                    lo[k] = lo[k].min(t[k]);
-                    hi[k] = hi[k].max(t[k]);
-                }
-                let valid = f
-                    .frame
-                    .depth
-                    .as_ref()
-                    .map_or(0, |d| d.data.iter().filter(|v| **v > 0).count());
-                assert!(valid > 0, "frame {i} has no depth");
-                for p in f.people.iter().filter(|p| p.visibility > 0.5) {
-                    seen.insert(p.id);
-                }
-            }
-            assert!(hi[0] - lo[0] > 12.0 && hi[1] - lo[1] > 4.0, "{lo:?} {hi:?}");
-            assert!(seen.len() >= 5, "people seen: {seen:?}");
-        }
+        assert_a_yard_lap(SimConfig::field_search(), 5);
+        assert_a_yard_lap(SimConfig::field_search_second_drone(), 5);
     }
 }
