@@ -474,6 +474,9 @@ fn score(
     let mut mixed_finds = Vec::new();
     let mut per_find = Vec::new();
     let mut nobody = Vec::new();
+    let mut confirmed_errors = Vec::new();
+    // Per person, the confirmed finds they are in.
+    let mut confirmed_finds_of: BTreeMap<u64, usize> = BTreeMap::new();
     let mut no_one_confirmed = 0;
     // People in at least one confirmed find (the rest only in tentative ones, or none).
     let mut confirmed_people: BTreeSet<u64> = BTreeSet::new();
@@ -517,6 +520,7 @@ fn score(
         for p in &people {
             if f.confirmed {
                 confirmed_people.insert(*p);
+                *confirmed_finds_of.entry(*p).or_default() += 1;
             }
             *finds_of.entry(*p).or_default() += 1;
             let sessions: BTreeSet<String> = f
@@ -544,15 +548,20 @@ fn score(
             let at = enu.to_enu(&fix);
             let e = (at.x - w.x).hypot(at.y - w.y);
             errors.push(e);
+            if f.confirmed {
+                confirmed_errors.push(e);
+            }
             per_find.push(json!({
                 "id": f.id, "person": p, "people": people, "error_m": e, "sigma_m": f.sigma_m,
-                "sightings": f.sightings, "drones": f.drones,
+                "sightings": f.sightings, "drones": f.drones, "confirmed": f.confirmed,
             }));
         }
     }
     // None (null) when no find was scored: an empty sum is -0.0, not a measured error.
-    let rms = (!errors.is_empty())
-        .then(|| (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt());
+    let rms_of = |v: &[f64]| {
+        (!v.is_empty()).then(|| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt())
+    };
+    let rms = rms_of(&errors);
     let max_error = errors.iter().copied().reduce(f64::max);
     // People that two drones tracked: in one find with both drones' tracks?
     let mut both = 0;
@@ -611,6 +620,9 @@ fn score(
         "confirmed_finds": finds.iter().filter(|f| f.confirmed).count(),
         "confirmed_finds_of_no_one": no_one_confirmed,
         "people_in_a_confirmed_find": confirmed_people.len(),
+        "people_in_several_confirmed_finds": confirmed_finds_of.values().filter(|n| **n > 1).count(),
+        "confirmed_error_rms_m": rms_of(&confirmed_errors),
+        "confirmed_error_max_m": confirmed_errors.iter().copied().reduce(f64::max),
         "people_split_detail": split_detail(finds, &finds_of, &people_of),
     })
 }
