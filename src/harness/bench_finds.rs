@@ -7,6 +7,7 @@
 //! people split over several finds, finds holding two people, finds that are no one, and how
 //! long after the confirming frame a find appeared.
 
+use super::bench_finds_dump::Received;
 use anyhow::Context;
 use groundstation::cli::replay::drone::{self, Pacing};
 use groundstation::cli::serve;
@@ -87,14 +88,26 @@ pub struct FindsBench {
     /// the scene as published; each other value is one more independent trial of it.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Keep the run's sightings (as the search map received them) and each track's person in
+    /// this folder, for `--remerge`.
+    #[arg(long)]
+    pub dump: Option<std::path::PathBuf>,
+    /// Fly nothing: merge the sightings a `--dump` kept in this folder again (under
+    /// `--merge-config`) and print the merging figures.
+    #[arg(long)]
+    pub remerge: Option<std::path::PathBuf>,
+    /// With `--remerge`: merging rules changed from the defaults, as JSON (e.g.
+    /// '{"disagree_m": 2.0}'; fields of gs_geo::MergeConfig).
+    #[arg(long)]
+    pub merge_config: Option<String>,
 }
 
 /// When each find first appeared, and the (session, seq) of the frame that made it.
-type Births = HashMap<u64, (chrono::DateTime<chrono::Utc>, String, u64)>;
+pub(super) type Births = HashMap<u64, (chrono::DateTime<chrono::Utc>, String, u64)>;
 
 /// Ground truth of one person in one frame.
 #[derive(Debug, Clone)]
-struct Seen {
+pub(super) struct Seen {
     id: u64,
     /// Head, world (= ENU).
     head: Vector3<f64>,
@@ -110,7 +123,7 @@ struct Seen {
 type Truth = Vec<Seen>;
 
 /// One drone's flight, rendered.
-struct Flight {
+pub(super) struct Flight {
     drone_id: String,
     frames: Vec<proto::Frame>,
     truth: Vec<Truth>,
@@ -255,7 +268,7 @@ async fn track_people(
 }
 
 /// How many of a track's states matched each person.
-type Votes = BTreeMap<u64, usize>;
+pub(super) type Votes = BTreeMap<u64, usize>;
 
 /// For each person in several finds: those finds' tracks (session, track, last seen) and
 /// sighting counts, to tell a split track from two drones never joined.
@@ -313,6 +326,19 @@ async fn settled_finds(store: &Store) -> anyhow::Result<Vec<FindRecord>> {
 /// Runs `bench finds`.
 pub fn run(a: FindsBench) -> anyhow::Result<()> {
     serve::init_tracing();
+    if let Some(dir) = &a.remerge {
+        let cfg: gs_geo::MergeConfig = match &a.merge_config {
+            Some(j) => serde_json::from_str(j).context("--merge-config")?,
+            None => gs_geo::MergeConfig::default(),
+        };
+        let report = super::bench_finds_dump::remerge(dir, cfg)?;
+        println!("{}", serde_json::to_string(&report)?);
+        return Ok(());
+    }
+    anyhow::ensure!(
+        a.merge_config.is_none(),
+        "--merge-config goes with --remerge (a flight runs the service's own rules)"
+    );
     anyhow::ensure!((1..=2).contains(&a.drones), "--drones is 1 or 2");
     let kinds = groundstation::pipeline::PipelineKind::parse_list(&a.pipelines)
         .map_err(|e| anyhow::anyhow!("--pipelines: {e}"))?;
@@ -349,10 +375,24 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
         let mut rx = server.sessions.events().subscribe();
         let born: Arc<Mutex<Births>> = Arc::default();
         let sink = Arc::clone(&born);
+        let kept: Arc<Mutex<Vec<Received>>> = Arc::default();
+        let keep = a.dump.is_some().then(|| Arc::clone(&kept));
         let listener = tokio::spawn(async move {
             while let Ok(e) = rx.recv().await {
-                let EventBody::Find(f) = e.body else {
-                    continue;
+                let f = match e.body {
+                    EventBody::Find(f) => f,
+                    EventBody::Sighting(s) => {
+                        if let Some(k) = &keep {
+                            let now_s = chrono::Utc::now().timestamp_micros() as f64 * 1e-6;
+                            k.lock().unwrap_or_else(|p| p.into_inner()).push(Received {
+                                session_id: e.session_id,
+                                now_s,
+                                sighting: s,
+                            });
+                        }
+                        continue;
+                    }
+                    _ => continue,
                 };
                 if f.change != FindChangeKind::New {
                     continue;
@@ -427,6 +467,11 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
             }
         }
         let born = born.lock().unwrap_or_else(|p| p.into_inner()).clone();
+        if let Some(dir) = &a.dump {
+            let kept = kept.lock().unwrap_or_else(|p| p.into_inner());
+            super::bench_finds_dump::write(dir, &kept, &votes_of, &sessions, colour_only(&a.scene))
+                .with_context(|| format!("--dump {}", dir.display()))?;
+        }
         // What each stage of each drone processed and skipped (live flights skip).
         let mut stages = serde_json::Map::new();
         for s in &sessions {
@@ -454,7 +499,7 @@ pub fn run(a: FindsBench) -> anyhow::Result<()> {
 }
 
 /// The figures of one run.
-fn score(
+pub(super) fn score(
     finds: &[FindRecord],
     votes_of: &HashMap<(String, u64), Votes>,
     flights: &HashMap<&str, &Flight>,

@@ -6,6 +6,7 @@ pub mod bench;
 pub mod bench_auth;
 pub mod bench_detectors;
 pub mod bench_finds;
+pub mod bench_finds_dump;
 pub mod bench_load;
 pub mod bench_mtdt2d;
 pub mod bench_people3d;

@@ -219,22 +219,10 @@ impl SearchMap {
             let mut g = self.lock();
             let mut out: Vec<Published> = Vec::new();
             for (session_id, s) in batch {
-                let Ok(fix) = GeoFix::new(s.at.lat, s.at.lon, s.at.alt) else {
+                let Inner { frame, clock, .. } = &mut *g;
+                let Some((r, sighting)) = place(frame, clock, &session_id, &s, now) else {
                     continue;
                 };
-                let frame = g.frame.get_or_insert_with(|| EnuFrame::new(fix));
-                let enu = frame.to_enu(&fix);
-                let r = SightingRef {
-                    session_id: session_id.clone(),
-                    drone_id: s.drone_id.clone(),
-                    track_id: s.track_id,
-                    seq: s.seq,
-                    bbox: s.bbox,
-                };
-                // Dated by its frame's time (a sighting placed late goes back to its frame).
-                let taken = s.taken_ns.map(|ns| ns as f64 * 1e-9);
-                let t = g.clock.date(&session_id, taken, now, s.age_s);
-                let sighting = sighting_of(&r, t, enu, s.at.sigma_m, s.confidence);
                 if let Some(p) = s.posture {
                     g.postures.insert((r.session_id.clone(), r.track_id), p);
                 }
@@ -293,6 +281,32 @@ impl SearchMap {
     }
 }
 
+/// Sighting `s` of session `session_id`, received at `now_s` (seconds), as the merger takes
+/// it: placed in the search's ENU `frame` (anchored at the first sighting ever placed) and
+/// dated by its frame's time on the server's clock; `None` for a position off the Earth.
+pub fn place(
+    frame: &mut Option<EnuFrame>,
+    clock: &mut SearchClock,
+    session_id: &str,
+    s: &SightingEvent,
+    now_s: f64,
+) -> Option<(SightingRef, Sighting)> {
+    let fix = GeoFix::new(s.at.lat, s.at.lon, s.at.alt).ok()?;
+    let enu = frame.get_or_insert_with(|| EnuFrame::new(fix)).to_enu(&fix);
+    let r = SightingRef {
+        session_id: session_id.to_string(),
+        drone_id: s.drone_id.clone(),
+        track_id: s.track_id,
+        seq: s.seq,
+        bbox: s.bbox,
+    };
+    // Dated by its frame's time (a sighting placed late goes back to its frame).
+    let taken = s.taken_ns.map(|ns| ns as f64 * 1e-9);
+    let t = clock.date(session_id, taken, now_s, s.age_s);
+    let sighting = sighting_of(&r, t, enu, s.at.sigma_m, s.confidence);
+    Some((r, sighting))
+}
+
 fn sighting_of(
     r: &SightingRef,
     t_s: f64,
@@ -314,8 +328,27 @@ fn sighting_of(
 
 fn record_of(g: &Inner, id: u64) -> Option<FindRecord> {
     let f = g.merger.get(id)?;
-    let at = g.frame.as_ref()?.to_geo(&f.enu)?;
-    let latest = g.latest.get(&id).cloned().unwrap_or_else(|| SightingRef {
+    let latest = g.latest.get(&id).cloned();
+    record_from(
+        f,
+        g.frame.as_ref()?,
+        g.merger.config(),
+        latest,
+        posture_of(g, f),
+    )
+}
+
+/// Find `f` as stored and served: placed on Earth through the search's ENU `frame`, its
+/// newest sighting `latest` (with its box) when known, else the merger's.
+pub fn record_from(
+    f: &Find,
+    frame: &EnuFrame,
+    cfg: &MergeConfig,
+    latest: Option<SightingRef>,
+    posture: Option<gs_mtdt::posture::Posture>,
+) -> Option<FindRecord> {
+    let at = frame.to_geo(&f.enu)?;
+    let latest = latest.unwrap_or_else(|| SightingRef {
         session_id: f.latest.session_id.clone(),
         drone_id: f.latest.drone_id.clone(),
         track_id: f.latest.track_id,
@@ -323,7 +356,7 @@ fn record_of(g: &Inner, id: u64) -> Option<FindRecord> {
         bbox: None,
     });
     Some(FindRecord {
-        id,
+        id: f.id,
         lat: at.lat,
         lon: at.lon,
         alt: at.alt,
@@ -331,12 +364,12 @@ fn record_of(g: &Inner, id: u64) -> Option<FindRecord> {
         first_seen_at: time_of(f.first_s),
         last_seen_at: time_of(f.last_s),
         sightings: f.sightings,
-        confirmed: f.confirmed(g.merger.config()),
+        confirmed: f.confirmed(cfg),
         confidence: f.confidence,
         drones: f.drones.iter().cloned().collect(),
         tracks: f.tracks.clone(),
         latest,
-        posture: posture_of(g, f),
+        posture,
     })
 }
 

@@ -132,7 +132,10 @@ fn bench_mtdt2d_smoke_with_ground_truth() {
 
 #[test]
 fn bench_finds_smoke() {
-    // Two drones, 60 frames each of the yard at 320x240, odometry as the local map.
+    // Two drones, 60 frames each of the yard at 320x240, odometry as the local map; the
+    // sightings kept for re-merging.
+    let dump = tempfile::tempdir().expect("tempdir");
+    let dir = dump.path().to_str().expect("utf-8 path");
     let v = bench(&[
         "finds",
         "--frames",
@@ -141,6 +144,8 @@ fn bench_finds_smoke() {
         "0.5",
         "--pipelines",
         "mtdt3d",
+        "--dump",
+        dir,
     ]);
     assert_eq!(v["people_in_scene"], 6, "{v}");
     assert_eq!(v["sessions"].as_array().map(Vec::len), Some(2), "{v}");
@@ -157,4 +162,50 @@ fn bench_finds_smoke() {
         assert!(!v[key].is_null(), "{key} missing: {v}");
     }
     assert!(v["finds"].as_u64().is_some_and(|n| n >= 1), "{v}");
+
+    // Merged again from the dump under the service's rules: the same people found, and the
+    // same finds give or take one (the service merges sightings in batches as they queue, the
+    // re-merge one at a time, so a held track may fall due a batch earlier).
+    let again = bench(&["finds", "--remerge", dir]);
+    assert_eq!(again["sessions"], v["sessions"], "{again}");
+    assert_eq!(
+        again["people_found"], v["people_found"],
+        "{again} against {v}"
+    );
+    let (n, m) = (
+        v["finds"].as_i64().expect("finds"),
+        again["finds"].as_i64().expect("finds"),
+    );
+    assert!((n - m).abs() <= 1, "{again} against {v}");
+    // A rule changed takes effect: with no gate, no two tracks share a find.
+    let apart = bench(&[
+        "finds",
+        "--remerge",
+        dir,
+        "--merge-config",
+        r#"{"max_gate_m": 0.0}"#,
+    ]);
+    assert_eq!(apart["of_them_in_one_find"], 0, "{apart}");
+    let joined = again["of_them_in_one_find"].as_i64().expect("count");
+    assert!(
+        apart["finds"].as_i64().expect("finds") >= m + joined,
+        "{apart} against {again}"
+    );
+    let bad = Command::new(env!("CARGO_BIN_EXE_groundstation"))
+        .args([
+            "bench",
+            "finds",
+            "--remerge",
+            dir,
+            "--merge-config",
+            r#"{"gate": 1}"#,
+        ])
+        .output()
+        .expect("run");
+    assert!(!bad.status.success());
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("gate"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
 }

@@ -18,8 +18,10 @@ use std::collections::{BTreeSet, HashMap};
 /// variance grows by (walk speed)^2 x dt x this per sighting gap dt.
 const WALK_MEMORY_S: f64 = 1.0;
 
-/// Parameters of the merging.
-#[derive(Debug, Clone, PartialEq)]
+/// Parameters of the merging (deserialisable, absent fields default, so a bench can try one
+/// rule changed).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct MergeConfig {
     /// Largest horizontal distance (metres) at which two sightings can be one person: people
     /// 3 m apart must stay two.
