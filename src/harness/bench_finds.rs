@@ -107,7 +107,7 @@ pub(super) type Births = HashMap<u64, (chrono::DateTime<chrono::Utc>, String, u6
 
 /// Ground truth of one person in one frame.
 #[derive(Debug, Clone)]
-pub(super) struct Seen {
+struct Seen {
     id: u64,
     /// Head, world (= ENU).
     head: Vector3<f64>,
@@ -520,11 +520,9 @@ pub(super) fn score(
     let mut per_find = Vec::new();
     let mut nobody = Vec::new();
     let mut confirmed_errors = Vec::new();
-    // Per person, the confirmed finds they are in.
+    // Per person, the confirmed finds they are in (absent: only tentative ones, or none).
     let mut confirmed_finds_of: BTreeMap<u64, usize> = BTreeMap::new();
     let mut no_one_confirmed = 0;
-    // People in at least one confirmed find (the rest only in tentative ones, or none).
-    let mut confirmed_people: BTreeSet<u64> = BTreeSet::new();
     let (mut no_one, mut two_people) = (0, 0);
     let mut finds_of: BTreeMap<u64, usize> = BTreeMap::new();
     // Per person: the drones whose tracks of them are in one find.
@@ -564,7 +562,6 @@ pub(super) fn score(
         }
         for p in &people {
             if f.confirmed {
-                confirmed_people.insert(*p);
                 *confirmed_finds_of.entry(*p).or_default() += 1;
             }
             *finds_of.entry(*p).or_default() += 1;
@@ -664,7 +661,7 @@ pub(super) fn score(
         "finds_of_no_one_detail": nobody,
         "confirmed_finds": finds.iter().filter(|f| f.confirmed).count(),
         "confirmed_finds_of_no_one": no_one_confirmed,
-        "people_in_a_confirmed_find": confirmed_people.len(),
+        "people_in_a_confirmed_find": confirmed_finds_of.len(),
         "people_in_several_confirmed_finds": confirmed_finds_of.values().filter(|n| **n > 1).count(),
         "confirmed_error_rms_m": rms_of(&confirmed_errors),
         "confirmed_error_max_m": confirmed_errors.iter().copied().reduce(f64::max),

@@ -53,12 +53,15 @@ function at(lat, lon) {
 
 function fmt(v, d) { return Number(v).toFixed(d); }
 
+// A tentative find (a glimpse of one drone) is worth a look, not yet a person.
+function isTentative(f) { return f.confirmed === false; }
+
 function drawFind(f) {
   const ll = at(f.lat, f.lon);
   sar.finds.set(f.id, f);
   const newest = Date.now() - Date.parse(f.last_seen_at) < NEWEST_MS;
-  // A tentative find (a glimpse of one drone) is drawn hollow: worth a look, not yet a person.
-  const tentative = f.confirmed === false;
+  // Drawn hollow and dashed.
+  const tentative = isTentative(f);
   const style = { radius: 8, weight: 2, color: newest ? "#f85149" : "#ff8c1a", fillOpacity: tentative ? 0.1 : 0.9, dashArray: tentative ? "3 3" : null, className: `find-marker${newest ? " newest" : ""}${tentative ? " tentative" : ""}` };
   let m = sar.markers.get(f.id);
   if (m) { m.setLatLng(ll); m.setStyle(style); } else {
@@ -88,7 +91,7 @@ function renderList() {
   document.getElementById("status").textContent = finds.length ? `${finds.length} finds` : "no finds yet";
   document.getElementById("status").className = "pill ok";
   for (const f of finds) {
-    const li = el("li", `Find ${f.id}${f.confirmed === false ? " (tentative)" : ""}${f.posture ? ` · ${f.posture}` : ""} · ${f.drones.join(", ")} · last ${new Date(f.last_seen_at).toLocaleTimeString()} · ±${fmt(f.sigma_m, 1)} m`);
+    const li = el("li", `Find ${f.id}${isTentative(f) ? " (tentative)" : ""}${f.posture ? ` · ${f.posture}` : ""} · ${f.drones.join(", ")} · last ${new Date(f.last_seen_at).toLocaleTimeString()} · ±${fmt(f.sigma_m, 1)} m`);
     li.dataset.id = f.id;
     li.onclick = () => select(f.id);
     list.append(li);
@@ -105,7 +108,7 @@ async function select(id) {
   document.getElementById("fd-coords").textContent = coords;
   document.getElementById("fd-copy").onclick = () => navigator.clipboard && navigator.clipboard.writeText(coords);
   document.getElementById("fd-meta").textContent =
-    `${f.confirmed === false ? "tentative: a glimpse of one drone · " : ""}${f.posture ? `${f.posture} · ` : ""}±${fmt(f.sigma_m, 1)} m (1 sigma) · alt ${fmt(f.alt, 1)} m · ${f.sightings} sightings by ${f.drones.join(", ")} · ` +
+    `${isTentative(f) ? "tentative: a glimpse of one drone · " : ""}${f.posture ? `${f.posture} · ` : ""}±${fmt(f.sigma_m, 1)} m (1 sigma) · alt ${fmt(f.alt, 1)} m · ${f.sightings} sightings by ${f.drones.join(", ")} · ` +
     `first ${new Date(f.first_seen_at).toLocaleString()} · last ${new Date(f.last_seen_at).toLocaleString()} · confidence ${fmt(f.confidence, 2)}`;
   const sightings = document.getElementById("fd-sightings");
   sightings.replaceChildren(...f.tracks.map(([session, track, t]) => el("li", `session ${session.slice(0, 8)} track ${track} · ${new Date(t * 1000).toLocaleTimeString()}`)));
